@@ -1,0 +1,46 @@
+"""socsim core: the road-network simulator, its signals and controllers.
+
+This package imports numpy and numba only; the web and UI layers live in ``app/``.
+
+Compiled kernels are cached on disk (``cache=True``). Numba invalidates a cached kernel
+only when *its own* source file changes, not when a function it calls in another file
+does, so the cache folder is keyed by a hash of every source file of this package: any
+edit to ``core/`` starts a fresh cache instead of silently running stale machine code.
+The folder is ``.numba_cache/`` in the checkout (git-ignored) unless ``NUMBA_CACHE_DIR``
+is set by the user.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+__version__ = "0.1.0"
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def _source_hash() -> str:
+    digest = hashlib.sha1(__version__.encode())
+    for path in sorted(_PACKAGE_DIR.rglob("*.py")):
+        digest.update(path.relative_to(_PACKAGE_DIR).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _configure_numba_cache() -> None:
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    cache_dir = _PACKAGE_DIR.parent / ".numba_cache" / _source_hash()
+    try:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return  # read-only install: numba falls back to its own default location
+    os.environ["NUMBA_CACHE_DIR"] = str(cache_dir)
+    import numba  # noqa: E402  (after the environment is set)
+
+    numba.config.CACHE_DIR = str(cache_dir)
+
+
+_configure_numba_cache()

@@ -1,0 +1,200 @@
+"""Frozen, validated scenario configuration (SPEC §1, §2, §6).
+
+A :class:`Scenario` is validated once, when it is built; every later layer (simulation,
+CLI, service) can trust it. A bad value raises :class:`ConfigError`, whose message names
+the field and the allowed range, e.g. ``q: must be between 0 and 3600 veh/h (got -5)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+DETECTIONS = ("rvd", "vsn")
+
+
+class ConfigError(ValueError):
+    """A scenario or controller parameter is invalid.
+
+    ``field`` is the dotted name of the offending field (``q``,
+    ``controller_params.cycle_s``); ``str(err)`` is a full sentence naming it.
+    """
+
+    def __init__(self, field_name: str, message: str):
+        self.field = field_name
+        self.message = message
+        super().__init__(f"{field_name}: {message}")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One numeric parameter of a controller: name, default, inclusive range, meaning."""
+
+    name: str
+    default: float
+    minimum: float
+    maximum: float
+    description: str
+    integer: bool = False
+    unit: str = ""
+
+    def validate(self, value: Any, prefix: str = "controller_params") -> float:
+        name = f"{prefix}.{self.name}"
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(name, f"must be a number (got {value!r})")
+        if self.integer and float(value) != int(value):
+            raise ConfigError(name, f"must be an integer (got {value!r})")
+        if not math.isfinite(value) or not (self.minimum <= value <= self.maximum):
+            raise ConfigError(
+                name, f"must be between {_fmt(self.minimum)} and {_fmt(self.maximum)}"
+                f"{' ' + self.unit if self.unit else ''} (got {value!r})")
+        return int(value) if self.integer else float(value)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _fmt(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else repr(x)
+
+
+# Field limits: (minimum, maximum, unit). One table, used by validation and by the docs/API.
+LIMITS: dict[str, tuple[float, float, str]] = {
+    "grid": (1, 64, "intersections per side"),
+    "link_cells": (3, 1000, "cells"),
+    "q": (0.0, 3600.0, "veh/h"),
+    "slow_fraction": (0.0, 1.0, ""),
+    "p_fast": (0.0, 1.0, ""),
+    "p_slow": (0.0, 1.0, ""),
+    "v_max": (1, 5, "cells/s"),
+    "duration_s": (1, 31 * 24 * 3600, "s"),
+    "seed": (0, 2**63 - 1, ""),
+    "setup_time_s": (0, 60, "s"),
+    "min_green_s": (1, 600, "s"),
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines one simulation run. Immutable; validated on construction.
+
+    Defaults are the paper's experiment (SPEC §1–§2): a 4 × 4 grid, 40-cell links, q = 540
+    veh/h at every entry, 20 % slow vehicles, 3 h.
+    """
+
+    grid: tuple[int, int] = (4, 4)          # (rows of west–east streets, columns of north–south streets)
+    link_cells: int = 40                     # cells per link, entry and exit links included
+    q: float = 540.0                         # demand per network entry, veh/h
+    slow_fraction: float = 0.2               # share f of slow vehicles
+    p_fast: float = 0.2                      # braking probability, fast class
+    p_slow: float = 0.8                      # braking probability, slow class
+    v_max: int = 2                           # cells/step, both classes
+    duration_s: int = 10800
+    seed: int = 1
+    controller: str = "fixed"
+    controller_params: Mapping[str, float] = field(default_factory=dict)
+    detection: str = "rvd"                   # "rvd" road-side detectors or "vsn" sensor network
+    setup_time_s: int = 5                    # intergreen τ, all red
+    min_green_s: int = 5
+    record_decisions: bool = False           # keep every decision record of every step
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "grid", _check_grid(self.grid))
+        for name in ("link_cells", "v_max", "duration_s", "seed", "setup_time_s", "min_green_s"):
+            set_(self, name, _check_number(name, getattr(self, name), integer=True))
+        for name in ("q", "slow_fraction", "p_fast", "p_slow"):
+            set_(self, name, _check_number(name, getattr(self, name), integer=False))
+        if not isinstance(self.detection, str) or self.detection not in DETECTIONS:
+            raise ConfigError("detection", f"must be one of {', '.join(DETECTIONS)} (got {self.detection!r})")
+        if not isinstance(self.record_decisions, bool):
+            raise ConfigError("record_decisions", f"must be true or false (got {self.record_decisions!r})")
+        from core.controllers import registry  # late import: controllers depend on this module
+
+        spec = registry.get(self.controller)  # raises ConfigError("controller", ...)
+        set_(self, "controller_params", _FrozenParams(spec.validate_params(self.controller_params, self)))
+
+    # ----------------------------------------------------------------------------------
+    @property
+    def rows(self) -> int:
+        return self.grid[0]
+
+    @property
+    def cols(self) -> int:
+        return self.grid[1]
+
+    @property
+    def n_intersections(self) -> int:
+        return self.grid[0] * self.grid[1]
+
+    @property
+    def n_entries(self) -> int:
+        return 2 * (self.grid[0] + self.grid[1])
+
+    def replace(self, **changes: Any) -> "Scenario":
+        """A new validated scenario with some fields changed."""
+        data = self.to_dict()
+        data.update(changes)
+        if "controller" in changes and "controller_params" not in changes:
+            data["controller_params"] = {}
+        return Scenario.from_dict(data)
+
+    def to_dict(self) -> dict:
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        data["grid"] = list(self.grid)
+        data["controller_params"] = dict(self.controller_params)
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Scenario":
+        """Build from a plain mapping (JSON); unknown keys are refused by name."""
+        if not isinstance(data, Mapping):
+            raise ConfigError("scenario", f"must be an object (got {type(data).__name__})")
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in data:
+            if key not in known:
+                raise ConfigError(str(key), f"unknown field; known fields: {', '.join(sorted(known))}")
+        return cls(**dict(data))
+
+
+class _FrozenParams(dict):
+    """A read-only dict, so that a frozen Scenario stays frozen."""
+
+    def _readonly(self, *args, **kwargs):
+        raise TypeError("scenario parameters are read-only; use Scenario.replace()")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _readonly  # type: ignore
+
+    def __hash__(self) -> int:  # type: ignore[override]
+        return hash(tuple(sorted(self.items())))
+
+
+def _check_number(name: str, value: Any, integer: bool) -> float | int:
+    lo, hi, unit = LIMITS[name]
+    kind = "an integer" if integer else "a number"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, f"must be {kind} (got {value!r})")
+    if integer and (isinstance(value, float) and not value.is_integer()):
+        raise ConfigError(name, f"must be an integer (got {value!r})")
+    if not math.isfinite(value) or not (lo <= value <= hi):
+        raise ConfigError(name, f"must be between {_fmt(lo)} and {_fmt(hi)}{' ' + unit if unit else ''} (got {value!r})")
+    return int(value) if integer else float(value)
+
+
+def _check_grid(value: Any) -> tuple[int, int]:
+    lo, hi, unit = LIMITS["grid"]
+    if isinstance(value, str):
+        parts = value.lower().split("x")
+        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+            raise ConfigError("grid", f"must look like ROWSxCOLS, e.g. 4x4 (got {value!r})")
+        value = (int(parts[0]), int(parts[1]))
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise ConfigError("grid", f"must be two integers [rows, cols] (got {value!r})")
+    out = []
+    for n in value:
+        if isinstance(n, bool) or not isinstance(n, int) or not (lo <= n <= hi):
+            raise ConfigError("grid", f"rows and cols must be integers between {lo} and {hi} {unit} (got {value!r})")
+        out.append(int(n))
+    return (out[0], out[1])

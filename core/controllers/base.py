@@ -1,0 +1,89 @@
+"""The controller interface.
+
+A controller is a strategy class (registered by name in :mod:`core.controllers.registry`)
+plus, in its own module, two jitted functions over plain arrays:
+
+* ``decide(w, s)`` — for every intersection ``i`` with ``w.sig.deciding[i]`` set, read the
+  observation of its incoming links, write the wanted action into ``w.sig.request[i]`` and a
+  decision record (:mod:`core.decisions`: candidate costs, T(α), chosen action, certainty).
+  It never touches the signal state itself: :mod:`core.signals` alone applies requests and
+  enforces setup time, minimum green and the decision cadence.
+* ``run_chunk(w, s, t_end)`` — the step loop, identical in every controller module::
+
+      while w.tr.clock[0] < t_end:
+          engine.begin_step(w)
+          decide(w, s)
+          engine.end_step(w)
+
+  It is written out in each module rather than shared with ``decide`` passed as an argument
+  because numba cannot cache a kernel that takes another kernel as an argument (it would be
+  recompiled in every process); three lines per controller buy cached, fully jitted runs.
+
+``s`` is the controller's own state: a namedtuple of arrays built by :meth:`make_state`.
+Parameters are declared as :class:`core.config.Param` (name, default, range, meaning) and
+validated when a :class:`core.config.Scenario` is built.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, ClassVar, Mapping
+
+import numpy as np
+
+from core.config import ConfigError, Param
+
+
+class Controller:
+    """Base class of all controllers; subclasses set the class attributes below."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    params: ClassVar[tuple[Param, ...]] = ()
+    uses_detection: ClassVar[bool] = False   # whether the scenario's detection matters
+    run_chunk: ClassVar[Callable]            # the module's jitted step loop
+
+    def __init__(self, scenario, network):
+        self.scenario = scenario
+        self.network = network
+        self.values = dict(scenario.controller_params)
+        self.state = self.make_state()
+
+    # -- to override ---------------------------------------------------------------------
+    def make_state(self):
+        """The namedtuple of arrays handed to ``decide`` as ``s``."""
+        raise NotImplementedError
+
+    def initial_actions(self) -> np.ndarray:
+        """Action green at t = 0 at each intersection (default: NS everywhere)."""
+        return np.zeros(self.network.n_intersections, np.int8)
+
+    @classmethod
+    def check_params(cls, values: dict, scenario) -> None:
+        """Cross-field checks beyond each parameter's own range; raise ConfigError."""
+
+    # -- shared --------------------------------------------------------------------------
+    def advance(self, world, t_end: int) -> None:
+        self.run_chunk(world, self.state, t_end)
+
+    @classmethod
+    def validate_params(cls, values: Mapping[str, Any], scenario) -> dict:
+        if not isinstance(values, Mapping):
+            raise ConfigError("controller_params", f"must be an object (got {type(values).__name__})")
+        known = {p.name: p for p in cls.params}
+        for key in values:
+            if key not in known:
+                allowed = ", ".join(sorted(known)) or "none"
+                raise ConfigError(f"controller_params.{key}",
+                                  f"unknown parameter of controller '{cls.name}' (parameters: {allowed})")
+        out = {p.name: p.validate(values.get(p.name, p.default)) for p in cls.params}
+        cls.check_params(out, scenario)
+        return out
+
+    @classmethod
+    def describe(cls) -> dict:
+        return {
+            "name": cls.name,
+            "description": cls.description,
+            "uses_detection": cls.uses_detection,
+            "params": [p.to_dict() for p in cls.params],
+        }

@@ -1,0 +1,34 @@
+"""Controller name → class. Controllers register themselves when their module is imported."""
+
+from __future__ import annotations
+
+from core.config import ConfigError
+
+_REGISTRY: dict = {}
+
+
+def register(cls):
+    """Class decorator: make ``cls`` available under ``cls.name``."""
+    if cls.name in _REGISTRY:
+        raise ValueError(f"controller name {cls.name!r} registered twice")
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def get(name):
+    """The controller class registered as ``name``; ConfigError naming the field otherwise."""
+    import core.controllers  # noqa: F401  (imports and so registers every controller)
+
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ConfigError("controller", f"unknown controller {name!r}; available: {', '.join(names())}")
+    return _REGISTRY[name]
+
+
+def names() -> list[str]:
+    import core.controllers  # noqa: F401
+
+    return list(_REGISTRY)
+
+
+def describe_all() -> list[dict]:
+    return [_REGISTRY[n].describe() for n in names()]

@@ -1,0 +1,55 @@
+"""One simulation step as a list of named stages (jitted), shared by every controller.
+
+A step ``t`` (one second) is::
+
+    begin_step(w)        arrivals join the entry queues; who may decide (not in setup time)
+    <controller>(w, s)   each deciding agent writes a request and a decision record
+    end_step(w)          signals apply the requests (safety rules), stop lines, entry,
+                         velocities, movement, timers, measures; the clock advances
+
+Each controller module provides ``run_chunk(w, s, t_end)``, a loop over exactly these three
+calls with its own ``decide`` in the middle (:func:`core.controllers.base` explains why the
+loop is spelled out per controller: numba cannot cache a kernel that takes a function as an
+argument). ``w`` is a :data:`World` of plain-array namedtuples.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+from numba import njit
+
+from core import ca, decisions, demand, metrics, signals
+
+World = namedtuple("World", ["net", "tr", "env", "sig", "dec", "met"])
+
+
+@njit(cache=True, inline="always")
+def begin_step(w):
+    """Stage 1: demand for this second, and the decision cadence (Algorithm 1, line 4)."""
+    t = w.tr.clock[0]
+    demand.generate_arrivals(t, w.env.keys, w.env.demand_prob, w.env.slow_fraction,
+                             w.tr.q_gen, w.tr.q_cls, w.tr.q_head, w.tr.q_count, w.met.generated)
+    signals.open_decisions(w.sig.setup_left, w.sig.deciding)
+    decisions.clear(w.dec.decided)
+
+
+@njit(cache=True, inline="always")
+def end_step(w):
+    """Stage 3: execute the decisions and advance the traffic by one second."""
+    t = w.tr.clock[0]
+    net, tr, env, sig, dec, met = w.net, w.tr, w.env, w.sig, w.dec, w.met
+    signals.apply_requests(sig.action, sig.setup_left, sig.green_time, sig.request, sig.switches,
+                           sig.deciding, sig.timing)
+    decisions.archive(dec.history, t, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain,
+                      dec.decided)
+    ca.stopline_open(net.int_box, net.int_appr, net.appr_axis, net.appr_lane, net.appr_stop,
+                     net.lane_cell, net.lane_axis, tr.occ, sig.action, sig.setup_left, tr.appr_open)
+    ca.insert_from_queues(t, tr, net.lane_cell, net.cell_link, env.cls_vmax)
+    n_veh = tr.n_veh[0]
+    speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net.lane_cell, net.lane_len, net.lane_stop,
+                                            net.lane_wrap, net.cell_link)
+    signals.advance_timers(sig.action, sig.setup_left, sig.green_time, sig.red_time)
+    metrics.record_step(t, n_veh, speed_sum, halted, met.minute_acc, met.series, met.veh_steps,
+                        met.generated, met.completed, tr.q_count, sig.switches)
+    tr.clock[0] = t + 1

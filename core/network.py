@@ -1,0 +1,214 @@
+"""Geometry of the road network (SPEC §1): lanes, cells, links, boxes and approaches.
+
+The network is a grid of ``rows`` west–east streets and ``cols`` north–south streets, each
+two-way with one lane per direction. Every directed lane runs straight through the grid:
+
+    entry link | box | link | box | ... | box | exit link        (links: ``link_cells`` each)
+
+An intersection is a 2 × 2 box of cells. Each box cell is the conflict point of one
+north–south lane and one west–east lane and is *shared* by both: both lanes' paths point at
+the same global cell, so one occupancy array serves every lane and a crossing conflict is an
+ordinary occupied cell. Right-hand traffic fixes which box cells each direction uses::
+
+        NW(0) NE(1)        southbound: NW -> SW     northbound: SE -> NE
+        SW(2) SE(3)        eastbound:  SW -> SE     westbound:  NE -> NW
+
+Everything the kernels need is in :class:`NetArrays` (plain arrays, no objects). Ids:
+
+* lane ``l`` = network entry ``l``: southbound of column c is ``c``, northbound ``cols + c``,
+  eastbound of row r ``2 cols + r``, westbound ``2 cols + rows + r``;
+* intersection ``i = r * cols + c`` (row 0 is the north edge, column 0 the west edge);
+* approach ``a = 4 i + d`` with ``d`` the travel direction of its lane (0 southbound, i.e.
+  the north approach; 1 northbound; 2 eastbound; 3 westbound); axis 0 is NS, 1 is WE;
+* global cell ids: the non-box cells lane by lane, then the 4 box cells of each intersection.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from dataclasses import dataclass
+
+import numpy as np
+
+SOUTHBOUND, NORTHBOUND, EASTBOUND, WESTBOUND = 0, 1, 2, 3
+DIRECTION_NAMES = ("southbound", "northbound", "eastbound", "westbound")
+APPROACH_NAMES = ("N", "S", "W", "E")  # where the vehicles of direction d come from
+AXIS_OF_DIRECTION = (0, 0, 1, 1)        # 0 = north–south (action NS), 1 = west–east (action WE)
+ACTION_NAMES = ("NS", "WE")
+# Box cells (index 2*row + col inside the box) crossed by each direction, in driving order.
+BOX_PATH = ((0, 2), (3, 1), (2, 3), (1, 0))
+
+NetArrays = namedtuple(
+    "NetArrays",
+    [
+        "lane_cell",      # [lane, k] global cell id of the k-th cell along the lane (-1 past its end)
+        "lane_len",       # [lane] number of cells
+        "lane_stop",      # [lane, k] approach id whose stop line lies before cell k, else -1
+        "lane_axis",      # [lane] 0 NS, 1 WE
+        "lane_wrap",      # [lane] True for a ring road (tests): positions wrap, nobody exits
+        "cell_link",      # [cell] link id, -1 for box cells
+        "link_lane",      # [link] lane the link belongs to
+        "link_entry",     # [link] entry id if the link is a network entry link, else -1
+        "appr_int",       # [approach] intersection
+        "appr_axis",      # [approach] 0 NS, 1 WE
+        "appr_lane",      # [approach] lane
+        "appr_stop",      # [approach] lane index of the first box cell (stop line just before it)
+        "appr_link_in",   # [approach] incoming link
+        "appr_link_out",  # [approach] link right after the box
+        "int_box",        # [intersection, 4] global ids of the box cells (NW, NE, SW, SE)
+        "int_appr",       # [intersection, 4] approach ids by direction
+    ],
+)
+
+
+@dataclass(frozen=True)
+class Network:
+    """A built road network: sizes plus the kernel arrays and drawing coordinates."""
+
+    rows: int
+    cols: int
+    link_cells: int
+    arrays: NetArrays
+    cell_xy: np.ndarray  # [cell, 2] drawing coordinates in cells (x east, y south)
+
+    @property
+    def n_lanes(self) -> int:
+        return int(self.arrays.lane_len.shape[0])
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.arrays.cell_link.shape[0])
+
+    @property
+    def n_intersections(self) -> int:
+        return int(self.arrays.int_box.shape[0])
+
+    @property
+    def n_links(self) -> int:
+        return int(self.arrays.link_lane.shape[0])
+
+    @property
+    def n_entries(self) -> int:
+        return self.n_lanes
+
+    def lane_length_cells(self, lane: int) -> int:
+        return int(self.arrays.lane_len[lane])
+
+    # ----------------------------------------------------------------------------------
+    @classmethod
+    def grid(cls, rows: int, cols: int, link_cells: int = 40) -> "Network":
+        """The paper's network: ``rows`` × ``cols`` intersections, two-way streets."""
+        pitch = link_cells + 2
+        width = (cols + 1) * link_cells + 2 * cols
+        height = (rows + 1) * link_cells + 2 * rows
+
+        # Directed lanes: (direction, street index, list of intersections in driving order).
+        lanes = []
+        for c in range(cols):
+            lanes.append((SOUTHBOUND, c, [r * cols + c for r in range(rows)]))
+        for c in range(cols):
+            lanes.append((NORTHBOUND, c, [r * cols + c for r in reversed(range(rows))]))
+        for r in range(rows):
+            lanes.append((EASTBOUND, r, [r * cols + c for c in range(cols)]))
+        for r in range(rows):
+            lanes.append((WESTBOUND, r, [r * cols + c for c in reversed(range(cols))]))
+
+        n_int = rows * cols
+        lane_lens = [link_cells * (len(ints) + 1) + 2 * len(ints) for _, _, ints in lanes]
+        n_lanes, max_len = len(lanes), max(lane_lens)
+        n_plain = sum(lane_lens) - 2 * sum(len(ints) for _, _, ints in lanes)
+        box_base = n_plain
+        n_cells = n_plain + 4 * n_int
+
+        lane_cell = np.full((n_lanes, max_len), -1, np.int32)
+        lane_stop = np.full((n_lanes, max_len), -1, np.int32)
+        lane_axis = np.array([AXIS_OF_DIRECTION[d] for d, _, _ in lanes], np.int8)
+        cell_link = np.full(n_cells, -1, np.int32)
+        cell_xy = np.zeros((n_cells, 2), np.float32)
+        link_lane, link_entry = [], []
+        appr = np.zeros((4 * n_int, 6), np.int32)  # int, axis, lane, stop, link_in, link_out
+        int_box = (box_base + 4 * np.arange(n_int)[:, None] + np.arange(4)[None, :]).astype(np.int32)
+        int_appr = (4 * np.arange(n_int)[:, None] + np.arange(4)[None, :]).astype(np.int32)
+
+        for i in range(n_int):
+            r, c = divmod(i, cols)
+            for j in range(4):
+                cell_xy[box_base + 4 * i + j] = (link_cells + c * pitch + j % 2, link_cells + r * pitch + j // 2)
+
+        next_cell = 0
+        for lane, (d, street, ints) in enumerate(lanes):
+            k = 0
+            for seg in range(len(ints) + 1):
+                link = len(link_lane)
+                link_lane.append(lane)
+                link_entry.append(lane if seg == 0 else -1)
+                for _ in range(link_cells):
+                    lane_cell[lane, k] = next_cell
+                    cell_link[next_cell] = link
+                    cell_xy[next_cell] = _lane_xy(d, street, k, pitch, link_cells, width, height)
+                    next_cell += 1
+                    k += 1
+                if seg < len(ints):
+                    i = ints[seg]
+                    a = 4 * i + d
+                    appr[a] = (i, AXIS_OF_DIRECTION[d], lane, k, link, link + 1)
+                    lane_stop[lane, k] = a
+                    for j in BOX_PATH[d]:
+                        lane_cell[lane, k] = box_base + 4 * i + j
+                        k += 1
+            assert k == lane_lens[lane]
+        assert next_cell == n_plain
+
+        arrays = NetArrays(
+            lane_cell=lane_cell,
+            lane_len=np.array(lane_lens, np.int32),
+            lane_stop=lane_stop,
+            lane_axis=lane_axis,
+            lane_wrap=np.zeros(n_lanes, np.bool_),
+            cell_link=cell_link,
+            link_lane=np.array(link_lane, np.int32),
+            link_entry=np.array(link_entry, np.int32),
+            appr_int=appr[:, 0].copy(),
+            appr_axis=appr[:, 1].astype(np.int8),
+            appr_lane=appr[:, 2].copy(),
+            appr_stop=appr[:, 3].copy(),
+            appr_link_in=appr[:, 4].copy(),
+            appr_link_out=appr[:, 5].copy(),
+            int_box=int_box,
+            int_appr=int_appr,
+        )
+        return cls(rows, cols, link_cells, arrays, cell_xy)
+
+    @classmethod
+    def ring(cls, length: int, lanes: int = 1) -> "Network":
+        """Independent periodic roads of ``length`` cells, no intersections (for CA tests)."""
+        n_cells = length * lanes
+        lane_cell = np.arange(n_cells, dtype=np.int32).reshape(lanes, length)
+        empty = np.zeros(0, np.int32)
+        arrays = NetArrays(
+            lane_cell=lane_cell,
+            lane_len=np.full(lanes, length, np.int32),
+            lane_stop=np.full((lanes, length), -1, np.int32),
+            lane_axis=np.zeros(lanes, np.int8),
+            lane_wrap=np.ones(lanes, np.bool_),
+            cell_link=np.repeat(np.arange(lanes, dtype=np.int32), length),
+            link_lane=np.arange(lanes, dtype=np.int32),
+            link_entry=np.full(lanes, -1, np.int32),
+            appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty,
+            appr_link_in=empty, appr_link_out=empty,
+            int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
+        )
+        xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
+        return cls(0, 0, length, arrays, xy.astype(np.float32))
+
+
+def _lane_xy(d: int, street: int, k: int, pitch: int, link_cells: int, width: int, height: int):
+    """Drawing position of the k-th cell of a lane (x east, y south, in cells)."""
+    x0 = link_cells + street * pitch  # west column / north row of the street's boxes
+    if d == SOUTHBOUND:
+        return (x0, k)
+    if d == NORTHBOUND:
+        return (x0 + 1, height - 1 - k)
+    if d == EASTBOUND:
+        return (k, x0 + 1)
+    return (width - 1 - k, x0)

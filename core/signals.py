@@ -1,0 +1,103 @@
+"""Traffic signals and their safety rules (SPEC §2, paper Algorithm 1 lines 4 and 14–15).
+
+Each intersection has two control actions, 0 = NS (north and south approaches green) and
+1 = WE. Controllers never change a signal themselves: they write a *request* (the action
+they want) and this module alone decides what happens, so no controller can break:
+
+* the decision cadence — decisions are taken every step (1 s) and skipped during setup time
+  (``deciding`` is false then, and controllers must not decide);
+* the setup time τ — a switch starts τ seconds of all red before the new action's green;
+* the minimum green — a green is never ended before it has lasted ``min_green`` seconds.
+
+State per intersection: ``action`` (the action being served, or being set up), ``setup_left``
+(seconds of all red still to come; 0 means ``action`` shows green), ``green_time`` (seconds
+the current green has lasted), ``red_time[i, α]`` (seconds since action α last showed green:
+r_α of the paper's eq. 13) and ``switches``.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+NS, WE = 0, 1
+N_ACTIONS = 2
+
+SignalArrays = namedtuple(
+    "SignalArrays",
+    ["action", "setup_left", "green_time", "red_time", "request", "switches", "deciding", "timing"],
+)
+# timing = [setup_time τ, minimum green] in seconds
+
+
+def make_signals(initial_actions: np.ndarray, setup_time: int, min_green: int) -> SignalArrays:
+    """Signals at t = 0: every intersection green for its initial action, as if that green had
+    already lasted the minimum green (so a controller may switch at once)."""
+    n = len(initial_actions)
+    action = np.asarray(initial_actions, np.int8).copy()
+    red_time = np.zeros((n, N_ACTIONS), np.int32)
+    for i in range(n):
+        red_time[i, 1 - action[i]] = min_green
+    return SignalArrays(
+        action=action,
+        setup_left=np.zeros(n, np.int32),
+        green_time=np.full(n, min_green, np.int32),
+        red_time=red_time,
+        request=action.copy(),
+        switches=np.zeros(n, np.int64),
+        deciding=np.ones(n, np.bool_),
+        timing=np.array([setup_time, min_green], np.int32),
+    )
+
+
+@njit(cache=True)
+def open_decisions(setup_left, deciding):
+    """Algorithm 1, line 4: an agent decides this step only if it is not in setup time."""
+    for i in range(setup_left.shape[0]):
+        deciding[i] = setup_left[i] == 0
+
+
+@njit(cache=True, inline="always")
+def may_switch(green_time, timing, i):
+    """True if intersection ``i``'s current green has lasted the minimum green."""
+    return green_time[i] >= timing[1]
+
+
+@njit(cache=True)
+def apply_requests(action, setup_left, green_time, request, switches, deciding, timing):
+    """Turn requests into signal changes; the only place a signal switches.
+
+    A request for another action is honoured only at a decision step and once the minimum
+    green is over; it starts τ seconds of all red, after which the new action is green.
+    A refused request is simply not executed (the current action continues).
+    """
+    for i in range(action.shape[0]):
+        if deciding[i] and request[i] != action[i] and may_switch(green_time, timing, i):
+            action[i] = request[i]
+            setup_left[i] = timing[0]
+            green_time[i] = 0
+            switches[i] += 1
+
+
+@njit(cache=True, inline="always")
+def is_green(action, setup_left, i, axis):
+    """True if the approaches of ``axis`` at intersection ``i`` show green this step."""
+    return setup_left[i] == 0 and action[i] == axis
+
+
+@njit(cache=True)
+def advance_timers(action, setup_left, green_time, red_time):
+    """End of a step: count down the setup time, count green and red durations."""
+    for i in range(action.shape[0]):
+        green = setup_left[i] == 0
+        for a in range(red_time.shape[1]):
+            if green and a == action[i]:
+                red_time[i, a] = 0
+            else:
+                red_time[i, a] += 1
+        if green:
+            green_time[i] += 1
+        else:
+            setup_left[i] -= 1

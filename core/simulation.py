@@ -1,0 +1,183 @@
+"""Simulation lifecycle: scenario → :class:`Simulation` → step / run → :class:`SimulationResult`.
+
+::
+
+    sim = Simulation(Scenario(controller="maxpressure", q=540, seed=1))
+    result = sim.run(progress=lambda done, total: ...)
+    result.to_dict()["avg_delay_s"]
+
+The Python layer only builds arrays, grows entry queues between chunks and reads results;
+every step runs inside the controller's jitted ``run_chunk``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+import core
+from core import rng
+from core.ca import Env, make_traffic, push_vehicle
+from core.config import Scenario
+from core.controllers import registry
+from core.decisions import HISTORY_FIELDS, make_decisions
+from core.demand import CLASS_NAMES, queue_room
+from core.engine import World
+from core.metrics import SERIES_COLUMNS, make_metrics, summarize
+from core.network import Network
+from core.signals import make_signals
+
+DEFAULT_CHUNK_S = 600
+
+
+@dataclass
+class SimulationResult:
+    """Measures of a finished (or stopped) run, stamped with scenario, seed and version."""
+
+    scenario: dict
+    measures: dict
+    timeseries: dict = field(default_factory=dict)
+    version: str = core.__version__
+
+    def to_dict(self, timeseries: bool = False) -> dict:
+        out = dict(self.measures)
+        out["scenario"] = self.scenario
+        out["seed"] = self.scenario["seed"]
+        out["version"] = self.version
+        if timeseries:
+            out["timeseries"] = self.timeseries
+        return out
+
+
+class Simulation:
+    """One run of one scenario on one network."""
+
+    def __init__(self, scenario: Scenario, network: Optional[Network] = None):
+        self.scenario = scenario
+        self.network = network if network is not None else Network.grid(*scenario.grid, scenario.link_cells)
+        net = self.network
+        self.controller = registry.get(scenario.controller)(scenario, net)
+        history = scenario.duration_s if scenario.record_decisions else 0
+        keys = np.array([rng.stream_key(scenario.seed, s)
+                         for s in (rng.STREAM_ARRIVAL, rng.STREAM_CLASS, rng.STREAM_BRAKE)], np.uint64)
+        cls_p = np.array([scenario.p_fast, scenario.p_slow])
+        env = Env(
+            keys=keys,
+            demand_prob=np.full(net.n_entries, scenario.q / 3600.0),
+            slow_fraction=np.array([scenario.slow_fraction]),
+            cls_vmax=np.full(2, scenario.v_max, np.int64),
+            cls_p=cls_p,
+            ff_speed=scenario.v_max - cls_p,
+        )
+        self.world = World(
+            net=net.arrays,
+            tr=make_traffic(net.n_cells, net.arrays.lane_len, net.n_entries, net.n_links,
+                            len(net.arrays.appr_int)),
+            env=env,
+            sig=make_signals(self.controller.initial_actions(), scenario.setup_time_s, scenario.min_green_s),
+            dec=make_decisions(net.n_intersections, history),
+            met=make_metrics(scenario.duration_s),
+        )
+        self._placed = 0
+
+    # ----------------------------------------------------------------------------------
+    @property
+    def t(self) -> int:
+        """Seconds simulated so far."""
+        return int(self.world.tr.clock[0])
+
+    @property
+    def finished(self) -> bool:
+        return self.t >= self.scenario.duration_s
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` seconds (never past the scenario's duration)."""
+        if n < 0:
+            raise ValueError(f"n: must be >= 0 (got {n})")
+        t_end = min(self.t + n, self.scenario.duration_s)
+        while self.t < t_end:
+            chunk_end = min(t_end, self.t + DEFAULT_CHUNK_S)
+            self._make_queue_room(chunk_end - self.t)
+            self.controller.advance(self.world, chunk_end)
+
+    def run(self, progress: Optional[Callable[[int, int], None]] = None,
+            chunk_s: int = DEFAULT_CHUNK_S) -> SimulationResult:
+        """Run to the end; ``progress(done_s, total_s)`` is called after every chunk."""
+        total = self.scenario.duration_s
+        while not self.finished:
+            self.step(min(chunk_s, total - self.t))
+            if progress is not None:
+                progress(self.t, total)
+        return self.result()
+
+    def result(self) -> SimulationResult:
+        w = self.world
+        measures = summarize(w.net, w.tr, w.env, w.met, w.sig, w.dec, self.t, self.network.n_intersections)
+        series = w.met.series[: self.t // 60]
+        timeseries = {name: [None if np.isnan(x) else float(x) for x in series[:, k]]
+                      for k, name in enumerate(SERIES_COLUMNS)}
+        return SimulationResult(scenario=self.scenario.to_dict(), measures=measures, timeseries=timeseries)
+
+    # -- inspection (tests, live views) ---------------------------------------------------
+    def vehicles(self) -> dict:
+        """Every vehicle in the network now, lane by lane, front to back: field → array."""
+        tr = self.world.tr
+        cap = tr.lv_pos.shape[1]
+        lanes, rings = [], []
+        for lane in range(len(tr.lane_count)):
+            rings.append((tr.lane_head[lane] + np.arange(tr.lane_count[lane])) % cap)
+            lanes.append(np.full(tr.lane_count[lane], lane, np.int64))
+        lane = np.concatenate(lanes) if lanes else np.zeros(0, np.int64)
+        ring = np.concatenate(rings) if rings else np.zeros(0, np.int64)
+        pos = tr.lv_pos[lane, ring]
+        return {
+            "lane": lane,
+            "pos": pos,
+            "cell": self.network.arrays.lane_cell[lane, pos].astype(np.int64),
+            "vel": tr.lv_vel[lane, ring],
+            "cls": tr.lv_cls[lane, ring],
+            "serial": tr.lv_serial[lane, ring],
+            "generated_s": tr.lv_gen[lane, ring],
+        }
+
+    def decision_history(self) -> dict:
+        """Per-step decision records (needs ``record_decisions``): field → [step, intersection]."""
+        h = self.world.dec.history[: self.t]
+        return {name: h[:, :, k] for k, name in enumerate(HISTORY_FIELDS)}
+
+    def place_vehicle(self, lane: int, pos: int, cls: int = 0, vel: Optional[int] = None) -> None:
+        """Put a vehicle directly in the network (tests, demonstrations).
+
+        Vehicles join the back of their lane's queue, so place each lane's vehicles from the
+        front (largest ``pos``) to the back.
+        """
+        net, tr = self.network.arrays, self.world.tr
+        if not (0 <= lane < len(net.lane_len)) or not (0 <= pos < net.lane_len[lane]):
+            raise ValueError(f"lane/pos: no cell {pos} on lane {lane}")
+        if cls not in (0, 1):
+            raise ValueError(f"cls: must be 0 ({CLASS_NAMES[0]}) or 1 ({CLASS_NAMES[1]})")
+        if tr.occ[net.lane_cell[lane, pos]] >= 0:
+            raise ValueError(f"lane/pos: cell {pos} of lane {lane} is occupied")
+        n = tr.lane_count[lane]
+        if n > 0 and pos >= tr.lv_pos[lane, (tr.lane_head[lane] + n - 1) % tr.lv_pos.shape[1]]:
+            raise ValueError("pos: place a lane's vehicles from the front (largest pos) to the back")
+        vmax = int(self.world.env.cls_vmax[cls])
+        self._placed += 1
+        serial = (1 << 48) + self._placed  # never collides with generated vehicles' serials
+        self.world.met.generated[cls] += 1
+        push_vehicle(tr, net.lane_cell, net.cell_link, lane, pos, cls, vmax if vel is None else vel,
+                     self.t, serial)
+
+    # ----------------------------------------------------------------------------------
+    def _make_queue_room(self, steps: int) -> None:
+        tr = self.world.tr
+        q_gen, q_cls, q_head = queue_room(tr.q_gen, tr.q_cls, tr.q_head, tr.q_count, steps)
+        if q_gen is not tr.q_gen:
+            self.world = self.world._replace(tr=tr._replace(q_gen=q_gen, q_cls=q_cls, q_head=q_head))
+
+
+def run_scenario(scenario: Scenario, progress: Optional[Callable[[int, int], None]] = None) -> SimulationResult:
+    """Build and run one scenario."""
+    return Simulation(scenario).run(progress=progress)
