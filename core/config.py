@@ -109,6 +109,10 @@ class Scenario:
             set_(self, name, _check_number(name, getattr(self, name), integer=False))
         if not isinstance(self.detection, str) or self.detection not in DETECTIONS:
             raise ConfigError("detection", f"must be one of {', '.join(DETECTIONS)} (got {self.detection!r})")
+        for name in ("p_fast", "p_slow"):
+            if getattr(self, name) >= self.v_max:
+                raise ConfigError(name, f"must be below v_max = {self.v_max}, or vehicles would never move "
+                                        f"(got {getattr(self, name)!r})")
         if not isinstance(self.record_decisions, bool):
             raise ConfigError("record_decisions", f"must be true or false (got {self.record_decisions!r})")
         from core.controllers import registry  # late import: controllers depend on this module

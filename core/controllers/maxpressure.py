@@ -72,7 +72,8 @@ class MaxPressure(Controller):
     description = ("Max-pressure (Varaiya 2013): every slot, serve the action with the largest "
                    "upstream-minus-downstream vehicle count; queues read directly.")
     params = (
-        Param("slot_s", 5, 1, 600, "time between two decisions of an intersection", integer=True, unit="s"),
+        Param("slot_s", 10, 1, 600, "time between two decisions of an intersection (default: setup time "
+              "+ minimum green, the shortest slot in which a switch completes and serves)", integer=True, unit="s"),
     )
     run_chunk = staticmethod(run_chunk)
 
