@@ -199,11 +199,12 @@ def insert_from_queues(t, tr, lane_cell, cell_link, cls_vmax):
 
 @njit(cache=True, inline="always")
 def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, serial, lane_stop,
-                 lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax, cls_p, exits):
+                 lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax, cls_p):
     """Update and move the ``n`` vehicles of one lane, back of the queue first.
 
-    ``pos`` … ``serial`` are the [lane, ring] buffers of :data:`Traffic`. A vehicle leaving the network is appended to ``exits`` as
-    (class, travel time, stopped time). Returns (velocity sum, halted count, departures).
+    ``pos`` … ``serial`` are the [lane, ring] buffers of :data:`Traffic`. Returns (velocity
+    sum, halted count, whether the front vehicle left, and if so its class, travel time and
+    stopped time).
     """
     cap = pos.shape[1]
     r = head + n - 1  # ring index of the back vehicle (no modulo in the loop: divisions are slow)
@@ -212,7 +213,8 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
     back_start = pos[lane, r]  # on a ring, the front vehicle's leader is the back vehicle
     speed_sum = 0
     halted = 0
-    departed = 0
+    departed = False
+    exit_cls, exit_travel, exit_stopped = 0, 0, 0
     for m in range(n - 1, -1, -1):
         x = pos[lane, r]
         if m > 0:
@@ -244,10 +246,8 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
         if new >= length:  # leaves the network; only the front vehicle can (m == 0)
             if old_link >= 0:
                 link_count[old_link] -= 1
-            exits[0] = c
-            exits[1] = t + 1 - gen[lane, r]
-            exits[2] = stopped[lane, r]
-            departed = 1
+            exit_cls, exit_travel, exit_stopped = c, t + 1 - gen[lane, r], stopped[lane, r]
+            departed = True
         else:
             pos[lane, r] = new
             new_cell = lane_cell[lane, new]
@@ -259,7 +259,7 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
                 if new_link >= 0:
                     link_count[new_link] += 1
         r = r - 1 if r > 0 else cap - 1
-    return speed_sum, halted, departed
+    return speed_sum, halted, departed, exit_cls, exit_travel, exit_stopped
 
 
 @njit(cache=True)
@@ -274,20 +274,19 @@ def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_wrap,
     lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped, lv_serial = (
         tr.lv_pos, tr.lv_vel, tr.lv_cls, tr.lv_gen, tr.lv_stopped, tr.lv_serial)
     cap = lv_pos.shape[1]
-    exits = np.zeros(3, np.int64)
     for lane in range(lane_len.shape[0]):
         n = lane_count[lane]
         if n == 0:
             continue
         length = lane_len[lane]
-        s, h, departed = advance_lane(
+        s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
             t, lane, length, lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen,
             lv_stopped, lv_serial, lane_stop, lane_cell, occ, appr_open, link_count, cell_link,
-            brake_key, cls_vmax, cls_p, exits)
+            brake_key, cls_vmax, cls_p)
         speed_sum += s
         halted += h
         if departed:
-            record_exit(met, ff_speed, exits[0], exits[1], exits[2], length)
+            record_exit(met, ff_speed, exit_cls, exit_travel, exit_stopped, length)
             lane_head[lane] = (lane_head[lane] + 1) % cap
             lane_count[lane] -= 1
             tr.n_veh[0] -= 1

@@ -73,13 +73,14 @@ def record_exit(met, ff_speed, cls, travel_s, stopped_s, route_cells):
 
 
 @njit(cache=True)
-def record_step(t, n_veh, speed_sum, halted, minute_acc, series, veh_steps, generated, completed,
-                q_count, switches):
-    """End of step ``t`` (``n_veh`` vehicles updated): count vehicle-steps; close a minute."""
-    veh_steps[0] += n_veh
+def record_step(t, n_updated, n_veh, speed_sum, halted, minute_acc, series, veh_steps, generated,
+                completed, q_count, switches):
+    """End of step ``t``: ``n_updated`` vehicles were updated, ``n_veh`` are in the network now.
+    Counts vehicle-steps; closes a minute of the series."""
+    veh_steps[0] += n_updated
     acc = minute_acc
     acc[0] += speed_sum
-    acc[1] += n_veh
+    acc[1] += n_updated
     acc[2] += halted
     if (t + 1) % 60 == 0 and (t + 1) // 60 <= series.shape[0]:
         row = series[(t + 1) // 60 - 1]

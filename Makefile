@@ -1,0 +1,34 @@
+# socsim — `make run` starts the main job, `make test` runs the whole suite, `make bench` the benchmarks.
+# Each target installs what it needs into .venv first (once; again when pyproject.toml changes).
+
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+
+.PHONY: run test bench clean
+
+$(VENV)/.installed: pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e .
+	touch $@
+
+$(VENV)/.installed-dev: $(VENV)/.installed
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $@
+
+$(VENV)/.installed-bench: $(VENV)/.installed
+	$(PY) -m pip install --quiet -e '.[bench]'
+	touch $@
+
+run: $(VENV)/.installed
+	$(VENV)/bin/socsim run --controller fixed --q 540 --slow-fraction 0.2 --hours 3 --seed 1 --grid 4x4
+
+test: $(VENV)/.installed-dev
+	$(PY) -m pytest -n auto -q
+
+bench: $(VENV)/.installed-bench
+	$(PY) bench/bench_sim.py
+
+clean:
+	rm -rf $(VENV) .numba_cache .pytest_cache .hypothesis

@@ -1,0 +1,53 @@
+"""The `socsim` command line: JSON contract, summary, decision dump, clear errors."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from app.cli import main
+
+REQUIRED = {"avg_delay_s", "avg_stopped_s", "avg_travel_time_s", "vehicles_generated", "vehicles_completed",
+            "vehicles_in_network", "vehicles_in_entry_queues", "throughput_veh_h",
+            "switches_per_intersection_h", "by_class", "scenario", "seed", "version"}
+
+
+def test_run_json_has_the_documented_fields(capsys):
+    assert main(["run", "--controller", "maxpressure", "--q", "300", "--hours", "0.25", "--seed", "3",
+                 "--grid", "2x3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert REQUIRED <= set(out)
+    assert out["seed"] == 3 and out["scenario"]["grid"] == [2, 3] and out["scenario"]["duration_s"] == 900
+    assert out["vehicles_generated"] == (out["vehicles_completed"] + out["vehicles_in_network"]
+                                         + out["vehicles_in_entry_queues"])
+    assert set(out["by_class"]) == {"fast", "slow"}
+
+
+def test_run_summary_and_decisions_csv(tmp_path, capsys):
+    path = tmp_path / "decisions.csv"
+    assert main(["run", "--hours", "0.05", "--grid", "1x2", "--decisions", str(path),
+                 "--param", "cycle_s=40"]) == 0
+    text = capsys.readouterr().out
+    assert "average delay" in text and "fixed on 1x2" in text
+    rows = list(csv.DictReader(path.open()))
+    # every second but the last 4 s of each 5 s setup (switches at 20, 40, …, 160 s)
+    assert len(rows) == 2 * (180 - 8 * 4)
+    assert {r["chosen"] for r in rows} == {"NS", "WE"}
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--q", "-5"], "q: must be between 0 and 3600"),
+    (["--slow-fraction", "2"], "slow_fraction: must be between 0 and 1"),
+    (["--grid", "0x4"], "grid:"),
+    (["--controller", "nope"], "controller: unknown controller"),
+    (["--hours", "0"], "hours: must be > 0"),
+    (["--param", "cycle_s=5"], "controller_params.cycle_s"),
+    (["--param", "colour=5"], "controller_params.colour: unknown parameter"),
+])
+def test_bad_input_exits_2_with_the_field_named(args, message):
+    proc = subprocess.run([sys.executable, "-m", "app", "run", *args], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert proc.stdout == ""
