@@ -44,6 +44,7 @@ NetArrays = namedtuple(
         "lane_cell",      # [lane, k] global cell id of the k-th cell along the lane (-1 past its end)
         "lane_len",       # [lane] number of cells
         "lane_stop",      # [lane, k] approach id whose stop line lies before cell k, else -1
+        "lane_appr",      # [lane, k] approach whose incoming link holds cell k, else -1
         "lane_axis",      # [lane] 0 NS, 1 WE
         "lane_wrap",      # [lane] True for a ring road (tests): positions wrap, nobody exits
         "cell_link",      # [cell] link id, -1 for box cells
@@ -53,6 +54,7 @@ NetArrays = namedtuple(
         "appr_axis",      # [approach] 0 NS, 1 WE
         "appr_lane",      # [approach] lane
         "appr_stop",      # [approach] lane index of the first box cell (stop line just before it)
+        "appr_first",     # [approach] lane index of the first cell of its incoming link
         "appr_link_in",   # [approach] incoming link
         "appr_link_out",  # [approach] link right after the box
         "int_box",        # [intersection, 4] global ids of the box cells (NW, NE, SW, SE)
@@ -122,6 +124,7 @@ class Network:
 
         lane_cell = np.full((n_lanes, max_len), -1, np.int32)
         lane_stop = np.full((n_lanes, max_len), -1, np.int32)
+        lane_appr = np.full((n_lanes, max_len), -1, np.int32)
         lane_axis = np.array([AXIS_OF_DIRECTION[d] for d, _, _ in lanes], np.int8)
         cell_link = np.full(n_cells, -1, np.int32)
         cell_xy = np.zeros((n_cells, 2), np.float32)
@@ -153,6 +156,7 @@ class Network:
                     a = 4 * i + d
                     appr[a] = (i, AXIS_OF_DIRECTION[d], lane, k, link, link + 1)
                     lane_stop[lane, k] = a
+                    lane_appr[lane, k - link_cells:k] = a
                     for j in BOX_PATH[d]:
                         lane_cell[lane, k] = box_base + 4 * i + j
                         k += 1
@@ -163,6 +167,7 @@ class Network:
             lane_cell=lane_cell,
             lane_len=np.array(lane_lens, np.int32),
             lane_stop=lane_stop,
+            lane_appr=lane_appr,
             lane_axis=lane_axis,
             lane_wrap=np.zeros(n_lanes, np.bool_),
             cell_link=cell_link,
@@ -172,6 +177,7 @@ class Network:
             appr_axis=appr[:, 1].astype(np.int8),
             appr_lane=appr[:, 2].copy(),
             appr_stop=appr[:, 3].copy(),
+            appr_first=appr[:, 3] - link_cells,
             appr_link_in=appr[:, 4].copy(),
             appr_link_out=appr[:, 5].copy(),
             int_box=int_box,
@@ -189,12 +195,13 @@ class Network:
             lane_cell=lane_cell,
             lane_len=np.full(lanes, length, np.int32),
             lane_stop=np.full((lanes, length), -1, np.int32),
+            lane_appr=np.full((lanes, length), -1, np.int32),
             lane_axis=np.zeros(lanes, np.int8),
             lane_wrap=np.ones(lanes, np.bool_),
             cell_link=np.repeat(np.arange(lanes, dtype=np.int32), length),
             link_lane=np.arange(lanes, dtype=np.int32),
             link_entry=np.full(lanes, -1, np.int32),
-            appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty,
+            appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty, appr_first=empty,
             appr_link_in=empty, appr_link_out=empty,
             int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
         )

@@ -1,0 +1,200 @@
+"""The interval microscopic model (paper §4.1–4.3; SPEC §4) and interval ordering.
+
+Each vehicle has a position interval [x⁻, x⁺] and a velocity pair (v⁻, v⁺). Each endpoint
+is advanced by the deterministic cellular-automaton rule of eqs. 1–2 with its own maximum
+velocity (v_max⁻ = 1, v_max⁺ = 2), its gap measured to the same endpoint of the vehicle
+ahead or to a closed stop line; there is no randomization. The two endpoints never mix, so
+one kernel (:func:`endpoint_step`) simulates one endpoint of every vehicle of a lane and is
+called once per endpoint.
+
+Conventions (SPEC §4, decoded from Fig. 1): positions are cells along the approach,
+``stop_cell`` is the first cell a vehicle may not enter while red (vehicles stop in
+``stop_cell − 1`` at most); a horizon of H steps counts the velocities computed for
+t = 0 … H (H + 1 updates); the road beyond the stop line is empty and vehicles that cross it
+stay in the model. Vehicle arrays are ordered front first.
+
+Cost (eqs. 3–6): S± = number of (vehicle, step) pairs with v± = 0 over the horizon;
+C = [min(S⁻, S⁺), max(S⁻, S⁺)].
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+from numba import njit
+
+VMAX_INTERVAL = (1, 2)
+_FAR = 1 << 30
+
+
+@njit(cache=True)
+def endpoint_step(x, v, n, vmax, stop_cell, red):
+    """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x``, ``v`` (front first).
+
+    v(t) = min(v(t−1) + 1, g(t), v_max); x(t+1) = x(t) + v(t). The gap g counts the free
+    cells up to the same endpoint of the vehicle ahead (its position at the start of the
+    step: parallel update) and, while ``red``, up to ``stop_cell``. Returns the number of
+    vehicles with v = 0 (eqs. 5–6).
+    """
+    zeros = 0
+    leader_old = _FAR
+    for k in range(n):
+        xo = x[k]
+        gap = leader_old - xo - 1
+        if red and xo < stop_cell:
+            gap = min(gap, stop_cell - xo - 1)
+        vk = min(v[k] + 1, gap, vmax)
+        leader_old = xo
+        x[k] = xo + vk
+        v[k] = vk
+        if vk == 0:
+            zeros += 1
+    return zeros
+
+
+@njit(cache=True)
+def endpoint_zeros(x0, v0, n, vmax, stop_cell, green_from, horizon, x, v):
+    """S for one endpoint: zero-velocity (vehicle, step) pairs over t = 0 … horizon.
+
+    The stop line is closed (red) for t < ``green_from`` and open afterwards; ``x``, ``v``
+    are scratch arrays of at least ``n`` entries. Initial velocities are clipped to vmax.
+    """
+    for k in range(n):
+        x[k] = x0[k]
+        v[k] = min(v0[k], vmax)
+    zeros = 0
+    for t in range(horizon + 1):
+        zeros += endpoint_step(x, v, n, vmax, stop_cell, t < green_from)
+    return zeros
+
+
+@njit(cache=True)
+def endpoint_zeros_plan(x0, v0, n, vmax, stop_cell, red_plan, x, v):
+    """As :func:`endpoint_zeros` with an explicit red flag per step t = 0 … len(red_plan) − 1."""
+    for k in range(n):
+        x[k] = x0[k]
+        v[k] = min(v0[k], vmax)
+    zeros = 0
+    for t in range(red_plan.shape[0]):
+        zeros += endpoint_step(x, v, n, vmax, stop_cell, red_plan[t])
+    return zeros
+
+
+@njit(cache=True)
+def endpoint_clear_time(x0, v0, n, vmax, stop_cell, green_from, max_steps, x, v):
+    """Green time an endpoint needs to let every vehicle cross the stop line.
+
+    Red until ``green_from``, then green. Returns the number of green steps until the last
+    vehicle has entered ``stop_cell`` (0 without vehicles), at most ``max_steps``.
+    """
+    if n == 0:
+        return 0
+    for k in range(n):
+        x[k] = x0[k]
+        v[k] = min(v0[k], vmax)
+    for t in range(green_from + max_steps):
+        if x[n - 1] >= stop_cell:
+            return max(0, t - green_from)
+        endpoint_step(x, v, n, vmax, stop_cell, t < green_from)
+    return max_steps
+
+
+@njit(cache=True)
+def endpoint_waiting(x0, v0, n, vmax, stop_cell, steps, x, v):
+    """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red."""
+    for k in range(n):
+        x[k] = x0[k]
+        v[k] = min(v0[k], vmax)
+    if n == 0:
+        return 0
+    stopped = 0
+    for _ in range(steps):
+        stopped = endpoint_step(x, v, n, vmax, stop_cell, True)
+        if stopped == n:
+            break  # everybody queued: nothing changes any more under red
+    return stopped
+
+
+def lane_cost(cells: Sequence[int], stop_cell: int, horizon: int, vmax: tuple[int, int] = VMAX_INTERVAL,
+              v0: Optional[Sequence[int]] = None, red=True) -> tuple[int, int]:
+    """Cost interval of one lane (eqs. 1–6); public interface (SPEC §4).
+
+    ``cells``: vehicle cells on the lane (any order); ``stop_cell``: first cell closed while
+    red; ``horizon``: H (velocities for t = 0 … H are counted); ``red``: True, False, or one
+    bool per step t = 0 … H; ``v0``: initial speeds of the vehicles in the order of ``cells``
+    (default ``vmax[1]``). Returns the integer interval (lo, hi).
+
+    >>> lane_cost([1, 3, 10], stop_cell=11, horizon=6)
+    (8, 14)
+    """
+    cells = np.asarray(cells, np.int64)
+    n = len(cells)
+    speeds = np.full(n, vmax[1], np.int64) if v0 is None else np.asarray(v0, np.int64)
+    if speeds.shape != cells.shape:
+        raise ValueError(f"v0: expected {n} speeds, got {speeds.shape[0]}")
+    if len(np.unique(cells)) != n:
+        raise ValueError("cells: two vehicles in one cell")
+    if isinstance(red, (bool, np.bool_)):
+        plan = np.full(horizon + 1, bool(red))
+    else:
+        plan = np.asarray(red, np.bool_)
+        if plan.shape != (horizon + 1,):
+            raise ValueError(f"red: expected {horizon + 1} flags (t = 0 … {horizon}), got {plan.shape[0]}")
+    order = np.argsort(-cells, kind="stable")  # front first
+    x0, s0 = cells[order], speeds[order]
+    x, v = np.empty(n, np.int64), np.empty(n, np.int64)
+    s_lo = endpoint_zeros_plan(x0, s0, n, vmax[0], stop_cell, plan, x, v)
+    s_hi = endpoint_zeros_plan(x0, s0, n, vmax[1], stop_cell, plan, x, v)
+    return (int(min(s_lo, s_hi)), int(max(s_lo, s_hi)))
+
+
+# -- interval ordering (eqs. 7–11) and Algorithm 2 -------------------------------------------
+
+@njit(cache=True, inline="always")
+def certainly_less(a_lo, a_hi, b_lo, b_hi):
+    """Moore (eq. 7): A < B iff a⁺ < b⁻."""
+    return a_hi < b_lo
+
+
+@njit(cache=True, inline="always")
+def interval_equal(a_lo, a_hi, b_lo, b_hi):
+    """Moore (eq. 8): A = B iff a⁻ = b⁻ and a⁺ = b⁺."""
+    return a_lo == b_lo and a_hi == b_hi
+
+
+@njit(cache=True, inline="always")
+def possibly_less(a_lo, a_hi, b_lo, b_hi):
+    """Ishibuchi–Tanaka (eqs. 9–10): A ≺ B iff a⁻ ≤ b⁻, a⁺ ≤ b⁺ and A ≠ B."""
+    return a_lo <= b_lo and a_hi <= b_hi and not interval_equal(a_lo, a_hi, b_lo, b_hi)
+
+
+@njit(cache=True)
+def algorithm2(cost_lo, cost_hi, current):
+    """Paper Algorithm 2: leave the current action only for one certainly cheaper; among
+    several such, pick by the uncertain order ≺. ``cost_lo/hi`` hold one row of intervals
+    (one per action, actions 0 … m−1). Returns the selected action."""
+    m = cost_lo.shape[0]
+    best = current
+    a = 0
+    while a < m and best == current:
+        if certainly_less(cost_lo[a], cost_hi[a], cost_lo[current], cost_hi[current]):
+            best = a
+        a += 1
+    while a < m:
+        if possibly_less(cost_lo[a], cost_hi[a], cost_lo[best], cost_hi[best]):
+            best = a
+        a += 1
+    return best
+
+
+@njit(cache=True)
+def choice_is_certain(cost_lo, cost_hi, chosen):
+    """A choice is certain if its cost is certainly below (or equal to) every other's."""
+    for a in range(cost_lo.shape[0]):
+        if a == chosen:
+            continue
+        if not (certainly_less(cost_lo[chosen], cost_hi[chosen], cost_lo[a], cost_hi[a])
+                or interval_equal(cost_lo[chosen], cost_hi[chosen], cost_lo[a], cost_hi[a])):
+            return False
+    return True
