@@ -90,7 +90,7 @@ def write_decisions(sim: Simulation, path: str) -> int:
     rows = 0
     with open(path, "w", newline="") as fh:
         out = csv.writer(fh)
-        out.writerow(["t_s", "intersection", "row", "col", "chosen", "certain",
+        out.writerow(["t_s", "intersection", "row", "col", "current", "chosen", "certain",
                       "cost_lo_NS", "cost_hi_NS", "cost_lo_WE", "cost_hi_WE", "window_NS", "window_WE"])
         steps, n_int = hist["decided"].shape
         for t in range(steps):
@@ -100,7 +100,8 @@ def write_decisions(sim: Simulation, path: str) -> int:
                 r, c = divmod(i, cols)
                 values = [hist[k][t, i] for k in ("cost_lo_NS", "cost_hi_NS", "cost_lo_WE", "cost_hi_WE",
                                                   "window_NS", "window_WE")]
-                out.writerow([t, i, r, c, ACTION_NAMES[int(hist["chosen"][t, i])], int(hist["certain"][t, i])]
+                out.writerow([t, i, r, c, ACTION_NAMES[int(hist["current"][t, i])],
+                              ACTION_NAMES[int(hist["chosen"][t, i])], int(hist["certain"][t, i])]
                              + ["" if v != v else f"{v:g}" for v in values])
                 rows += 1
     return rows

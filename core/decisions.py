@@ -25,7 +25,7 @@ DecisionArrays = namedtuple(
 )
 
 HISTORY_FIELDS = ("decided", "chosen", "certain", "cost_lo_NS", "cost_hi_NS", "cost_lo_WE", "cost_hi_WE",
-                  "window_NS", "window_WE")
+                  "window_NS", "window_WE", "current")
 
 
 def make_decisions(n_int: int, history_steps: int) -> DecisionArrays:
@@ -68,13 +68,15 @@ def record(chosen, certain, decided, n_decisions, n_uncertain, i, action, is_cer
 
 
 @njit(cache=True)
-def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided):
-    """Copy this step's records into the history, if one is kept."""
+def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided, current):
+    """Copy this step's records into the history, if one is kept (``current``: the action
+    served or being set up before the decisions take effect)."""
     if t >= history.shape[0]:
         return
     for i in range(chosen.shape[0]):
         row = history[t, i]
         row[0] = 1.0 if decided[i] else 0.0
+        row[9] = current[i]
         if decided[i]:
             row[1] = chosen[i]
             row[2] = 1.0 if certain[i] else 0.0
@@ -85,4 +87,4 @@ def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided):
             row[7] = window[i, 0]
             row[8] = window[i, 1]
         else:
-            row[1:] = np.nan
+            row[1:9] = np.nan

@@ -39,10 +39,10 @@ def end_step(w):
     """Stage 3: execute the decisions and advance the traffic by one second."""
     t = w.tr.clock[0]
     net, tr, env, sig, dec, met = w.net, w.tr, w.env, w.sig, w.dec, w.met
+    decisions.archive(dec.history, t, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain,
+                      dec.decided, sig.action)
     signals.apply_requests(sig.action, sig.setup_left, sig.green_time, sig.request, sig.switches,
                            sig.deciding, sig.timing)
-    decisions.archive(dec.history, t, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain,
-                      dec.decided)
     ca.stopline_open(net.int_box, net.int_appr, net.appr_axis, net.appr_lane, net.appr_stop,
                      net.lane_cell, net.lane_axis, tr.occ, sig.action, sig.setup_left, tr.appr_open)
     ca.insert_from_queues(t, tr, net.lane_cell, net.cell_link, env.cls_vmax)

@@ -2,6 +2,11 @@
 session keeps compile time out of the individual tests."""
 
 import pytest
+from hypothesis import settings
+
+# Kernels may compile (or load from the cache) inside the first example: no per-example deadline.
+settings.register_profile("socsim", deadline=None)
+settings.load_profile("socsim")
 
 from core.config import Scenario
 from core.controllers import registry

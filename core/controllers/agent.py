@@ -1,0 +1,365 @@
+"""Shared parts of the paper's predictive agents (SOC, SOC_2, SOC_M, SOC_2M).
+
+* :func:`observe` — the agent's view of its incoming links each step (VSN or RVD,
+  :mod:`core.detection`).
+* Algorithm 1, the decision frame: the signal skips decisions in setup time; for each action
+  the agent predicts C(α) and T(α); an action whose window T(α) ≥ T_crit is executed at once
+  (:func:`critical_action`), otherwise the agent's own selection rule picks (min of numbers,
+  min of interval centres, or Algorithm 2) and :func:`finish_decision` records it.
+* The two traffic models: the queue model of SOC (constant free-flow speed, constant
+  saturation flow: :func:`queue_green_time`, :func:`queue_arrivals`) and the interval
+  microscopic model (:func:`interval_costs`, eqs. 3–6 over the per-stream horizons of §4.2).
+
+Definitions the paper leaves open (docs/model.md, "Agents"): for action α with served streams
+S(α) and waiting streams W(α) (the other axis), τ_α = 0 for the current action and τ
+otherwise; G_α = green time needed until every detected vehicle of S(α) has crossed, at least
+one decision step (1 s); N_α = vehicles of W(α) expected to be waiting by the end of α's
+execution (τ_α + G_α); Δw_α = (vehicles detected on the current action's streams) × τ for a
+switch, 0 for the current action; T(α) = r_α + τ_α + G_α for another action with vehicles to
+serve, 0 otherwise (T(α^C) = 0 as in the paper).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from core import decisions
+from core.calibration import SOC_SATURATION_FLOW_VEH_S
+from core.config import ConfigError, Param
+from core.controllers.base import Controller
+from core.detection import make_observation, rvd_update, vsn_observe
+from core.interval import algorithm2, choice_is_certain, endpoint_clear_time, endpoint_waiting, endpoint_zeros
+from core.signals import N_ACTIONS
+
+VSN, RVD = 0, 1
+
+AgentState = namedtuple(
+    "AgentState",
+    [
+        "obs",        # core.detection.Observation
+        "mode",       # [2] detection (VSN/RVD), interval estimate (1) or point estimate (0)
+        "timing",     # [4] setup time τ, minimum green, T_crit, clearing cap (s)
+        "queue",      # [2] SOC queue model: free-flow speed (cells/s), saturation headway (s/veh)
+        "counters",   # [n_int, 2] SOTL's κ per action (unused by the predictive agents)
+        "prev_action",  # [n_int] SOTL: action at the previous step
+        "sotl",       # [5] SOTL: θ, μ, count cells, platoon cells, φ_min
+        "scratch_x",  # [link_cells] work arrays for the interval model
+        "scratch_v",
+        "scratch_f",  # [link_cells] float work array (interval centres)
+        "acc",        # [4] accumulators: S⁻ and S⁺ per action
+    ],
+)
+
+T_CRIT = Param("t_crit_s", 120, 10, 3600, "critical time window T_crit (Algorithm 1)", integer=True, unit="s")
+VMAX_LO = Param("vmax_lo", 1, 1, 5, "lower endpoint of the interval V_max", integer=True, unit="cells/s")
+VMAX_HI = Param("vmax_hi", 2, 1, 5, "upper endpoint of the interval V_max", integer=True, unit="cells/s")
+
+
+def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float = 1.5, headway: float = 0.0,
+                     sotl=(0, 0, 0, 0, 0)) -> AgentState:
+    scenario, net = controller.scenario, controller.network
+    n_appr = len(net.arrays.appr_int)
+    obs = make_observation(n_appr, net.link_cells, vmax=vmax, free_speed=free_speed)
+    t_crit = controller.values.get("t_crit_s", 0)
+    return AgentState(
+        obs=obs,
+        mode=np.array([VSN if scenario.detection == "vsn" else RVD, 1 if interval else 0], np.int64),
+        timing=np.array([scenario.setup_time_s, scenario.min_green_s, t_crit, max(t_crit, 1)], np.int64),
+        queue=np.array([free_speed, headway]),
+        counters=np.zeros((net.n_intersections, N_ACTIONS)),
+        prev_action=np.zeros(net.n_intersections, np.int64),
+        sotl=np.array(sotl, np.float64),
+        scratch_x=np.zeros(max(net.link_cells, 1), np.int64),
+        scratch_v=np.zeros(max(net.link_cells, 1), np.int64),
+        scratch_f=np.zeros(max(net.link_cells, 1)),
+        acc=np.zeros(2 * N_ACTIONS),
+    )
+
+
+@njit(cache=True)
+def observe(w, s):
+    """Refresh the agent's view of every incoming link for this step (VSN: the truth; RVD:
+    the estimate advanced by the last second and corrected by its detector events)."""
+    net, tr = w.net, w.tr
+    if s.mode[0] == VSN:
+        vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel,
+                    tr.lv_serial, s.obs)
+    else:
+        rvd_update(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel,
+                   tr.lv_serial, s.obs, s.mode[1] == 1)
+
+
+# -- Algorithm 1 --------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def critical_action(window, i, current, t_crit):
+    """Algorithm 1, lines 8–12: an action whose window reached T_crit, else -1."""
+    for a in range(N_ACTIONS):
+        if a != current and window[i, a] >= t_crit:
+            return a
+    return -1
+
+
+@njit(cache=True)
+def finish_decision(w, i, chosen, forced):
+    """Request ``chosen`` and record the decision (certain if forced or certainly best)."""
+    dec = w.dec
+    certain = forced or choice_is_certain(dec.cost_lo[i], dec.cost_hi[i], chosen)
+    w.sig.request[i] = chosen
+    decisions.record(dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, i, chosen, certain)
+
+
+@njit(cache=True)
+def argmin_keep(values, current):
+    """Index of the smallest value; ties keep ``current``."""
+    best = current
+    for a in range(values.shape[0]):
+        if values[a] < values[best]:
+            best = a
+    return best
+
+
+# -- the queue model (SOC) ----------------------------------------------------------------
+
+@njit(cache=True)
+def queue_green_time(xs, n, stop, free_speed, headway, green_from):
+    """Green needed to discharge ``n`` vehicles at ``xs`` (front first): vehicle k reaches the
+    stop line at (stop − x_k) / v_free and departs at max(arrival, previous departure +
+    headway); the green starts at ``green_from``. Returns last departure − green start."""
+    if n == 0:
+        return 0.0
+    dep = float(green_from)
+    for k in range(n):
+        dep = max((stop - xs[k]) / free_speed, dep + headway)
+    return dep - green_from
+
+
+@njit(cache=True)
+def queue_arrivals(xs, n, stop, free_speed, horizon):
+    """Vehicles that reach the stop line within ``horizon`` seconds at free-flow speed."""
+    count = 0
+    for k in range(n):
+        if (stop - xs[k]) / free_speed <= horizon:
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def queue_positions(s, a, use_centres):
+    """Positions the queue model uses for approach ``a``: SOC's point estimate, or the centres
+    of the interval estimate (for the interval agents' windows)."""
+    obs = s.obs
+    if not use_centres:
+        return obs.xp[a]
+    for k in range(obs.n[a]):
+        s.scratch_f[k] = 0.5 * (obs.xlo[a, k] + obs.xhi[a, k])
+    return s.scratch_f
+
+
+@njit(cache=True)
+def queue_windows(w, s, i, current, use_centres):
+    """T(α) (eq. 13) for every action, with G_α from the queue model: r_α + τ + G_α for
+    another action with vehicles to serve, else 0."""
+    net, obs = w.net, s.obs
+    stop = obs.params[0]
+    tau = s.timing[0]
+    for action in range(N_ACTIONS):
+        t_win = 0.0
+        if action != current:
+            g = 0.0
+            has = False
+            for d in range(4):
+                a = net.int_appr[i, d]
+                if net.appr_axis[a] == action and obs.n[a] > 0:
+                    has = True
+                    xs = queue_positions(s, a, use_centres)
+                    g = max(g, queue_green_time(xs, obs.n[a], stop, s.queue[0], s.queue[1], tau))
+            if has:
+                t_win = w.sig.red_time[i, action] + tau + max(g, 1.0)
+        w.dec.window[i, action] = t_win
+
+
+# -- the interval microscopic model (SOC_2, SOC_2M) --------------------------------------------
+
+@njit(cache=True)
+def interval_costs(w, s, i, current):
+    """C(α) for both actions by simulation in the interval model (paper §4.2, SPEC §4).
+
+    A stream green now is simulated for the minimum green, a stream red now for setup time +
+    minimum green; under α its streams get green (after the setup time if α switches), the
+    others stay red. S± sums the zero-velocity pairs of every vehicle on the four approaches;
+    C(α) = [min(S⁻, S⁺), max(S⁻, S⁺)] (eqs. 3–6).
+    """
+    net, obs = w.net, s.obs
+    stop = obs.params[0]
+    tau, min_green = s.timing[0], s.timing[1]
+    acc = s.acc  # S⁻ of each action, then S⁺ of each action
+    acc[:] = 0.0
+    for d in range(4):
+        a = net.int_appr[i, d]
+        n = obs.n[a]
+        if n == 0:
+            continue
+        green_now = net.appr_axis[a] == current
+        horizon = min_green if green_now else tau + min_green
+        for action in range(N_ACTIONS):
+            served = net.appr_axis[a] == action
+            if not served:
+                green_from = horizon + 1          # red throughout
+            elif green_now:
+                green_from = 0                    # stays green
+            else:
+                green_from = tau                  # setup time, then green
+            acc[action] += endpoint_zeros(obs.xlo[a], obs.vlo[a], n, obs.params[1], stop, green_from, horizon,
+                                          s.scratch_x, s.scratch_v)
+            acc[N_ACTIONS + action] += endpoint_zeros(obs.xhi[a], obs.vhi[a], n, obs.params[2], stop, green_from,
+                                                      horizon, s.scratch_x, s.scratch_v)
+    for action in range(N_ACTIONS):
+        lo, hi = acc[action], acc[N_ACTIONS + action]
+        decisions.set_cost(w.dec.cost_lo, w.dec.cost_hi, w.dec.window, i, action, min(lo, hi), max(lo, hi), 0.0)
+
+
+# -- eq. 12: C(α) = N_α (τ_α + G_α) + Δw_α ---------------------------------------------------
+
+@njit(cache=True)
+def _axis_count(net, obs, i, axis):
+    count = 0
+    for d in range(4):
+        a = net.int_appr[i, d]
+        if net.appr_axis[a] == axis:
+            count += obs.n[a]
+    return count
+
+
+@njit(cache=True)
+def queue_eq12_costs(w, s, i, current):
+    """SOC (§5.1.2): eq. 12 with N_α, G_α from the queue model (numbers), and T(α) (eq. 13)."""
+    net, obs = w.net, s.obs
+    stop = obs.params[0]
+    tau = s.timing[0]
+    for action in range(N_ACTIONS):
+        tau_a = 0 if action == current else tau
+        g = 0.0
+        for d in range(4):
+            a = net.int_appr[i, d]
+            if net.appr_axis[a] == action:
+                g = max(g, queue_green_time(obs.xp[a], obs.n[a], stop, s.queue[0], s.queue[1], tau_a))
+        g = max(g, 1.0)
+        waiting = 0
+        for d in range(4):
+            a = net.int_appr[i, d]
+            if net.appr_axis[a] != action:
+                waiting += queue_arrivals(obs.xp[a], obs.n[a], stop, s.queue[0], tau_a + g)
+        dw = 0.0 if action == current else _axis_count(net, obs, i, current) * tau
+        cost = waiting * (tau_a + g) + dw
+        t_win = 0.0
+        if action != current and _axis_count(net, obs, i, action) > 0:
+            t_win = w.sig.red_time[i, action] + tau_a + g
+        decisions.set_cost(w.dec.cost_lo, w.dec.cost_hi, w.dec.window, i, action, cost, cost, t_win)
+
+
+@njit(cache=True)
+def interval_eq12_costs(w, s, i, current):
+    """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
+
+    Per endpoint e (v_max⁻, v_max⁺): G^e = green until every vehicle of the served streams
+    has crossed (red during τ_α first), N^e = vehicles of the waiting streams standing after
+    τ_α + G^e seconds of red. G = [min G^e, max G^e], N likewise, and with all terms ≥ 0,
+    C = [N⁻_min (τ_α + G_min) + Δw, N_max (τ_α + G_max) + Δw]. T(α) uses G_max.
+    """
+    net, obs = w.net, s.obs
+    stop = obs.params[0]
+    tau, cap = s.timing[0], s.timing[3]
+    for action in range(N_ACTIONS):
+        tau_a = 0 if action == current else tau
+        g_e = s.acc[0:2]  # per endpoint: green needed, then vehicles waiting
+        n_e = s.acc[2:4]
+        for e in range(2):
+            vmax = obs.params[1 + e]
+            g = 0
+            for d in range(4):
+                a = net.int_appr[i, d]
+                if net.appr_axis[a] == action and obs.n[a] > 0:
+                    xs = obs.xlo[a] if e == 0 else obs.xhi[a]
+                    vs = obs.vlo[a] if e == 0 else obs.vhi[a]
+                    g = max(g, endpoint_clear_time(xs, vs, obs.n[a], vmax, stop, tau_a, cap,
+                                                   s.scratch_x, s.scratch_v))
+            g = max(g, 1)
+            waiting = 0
+            for d in range(4):
+                a = net.int_appr[i, d]
+                if net.appr_axis[a] != action and obs.n[a] > 0:
+                    xs = obs.xlo[a] if e == 0 else obs.xhi[a]
+                    vs = obs.vlo[a] if e == 0 else obs.vhi[a]
+                    waiting += endpoint_waiting(xs, vs, obs.n[a], vmax, stop, tau_a + g, s.scratch_x, s.scratch_v)
+            g_e[e] = g
+            n_e[e] = waiting
+        dw = 0.0 if action == current else _axis_count(net, obs, i, current) * tau
+        lo = min(n_e[0], n_e[1]) * (tau_a + min(g_e[0], g_e[1])) + dw
+        hi = max(n_e[0], n_e[1]) * (tau_a + max(g_e[0], g_e[1])) + dw
+        t_win = 0.0
+        if action != current and _axis_count(net, obs, i, action) > 0:
+            t_win = w.sig.red_time[i, action] + tau_a + max(g_e[0], g_e[1])
+        decisions.set_cost(w.dec.cost_lo, w.dec.cost_hi, w.dec.window, i, action, lo, hi, t_win)
+
+
+# -- the frame shared by the four predictive agents ------------------------------------------
+
+COST_QUEUE_EQ12, COST_INTERVAL_SIM, COST_INTERVAL_EQ12 = 0, 1, 2
+SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
+
+
+@njit(cache=True, inline="always")
+def decide_frame(w, s, cost_kind, select_kind):
+    """Algorithm 1 for every deciding intersection, with the agent's traffic model
+    (``cost_kind``) and selection rule (``select_kind``)."""
+    observe(w, s)
+    dec = w.dec
+    for i in range(w.sig.action.shape[0]):
+        if not w.sig.deciding[i]:
+            continue
+        current = w.sig.action[i]
+        if cost_kind == COST_QUEUE_EQ12:
+            queue_eq12_costs(w, s, i, current)
+        elif cost_kind == COST_INTERVAL_EQ12:
+            interval_eq12_costs(w, s, i, current)
+        else:
+            interval_costs(w, s, i, current)
+            queue_windows(w, s, i, current, True)
+        forced = critical_action(dec.window, i, current, s.timing[2])
+        if forced >= 0:
+            chosen = forced
+        elif select_kind == SELECT_ALGORITHM2:
+            chosen = algorithm2(dec.cost_lo[i], dec.cost_hi[i], current)
+        elif select_kind == SELECT_MIN_CENTRE:
+            centres = s.acc[0:N_ACTIONS]
+            for a in range(N_ACTIONS):
+                centres[a] = 0.5 * (dec.cost_lo[i, a] + dec.cost_hi[i, a])
+            chosen = argmin_keep(centres, current)
+        else:
+            chosen = argmin_keep(dec.cost_lo[i], current)
+        finish_decision(w, i, chosen, forced >= 0)
+
+
+class PredictiveAgent(Controller):
+    """Base of SOC, SOC_2, SOC_M and SOC_2M: Algorithm 1 with a traffic model and a rule."""
+
+    uses_detection = True
+    params = (T_CRIT, VMAX_LO, VMAX_HI)
+    interval_estimate = True  # RVD estimate kept by the interval model (else the point estimate)
+
+    @classmethod
+    def check_params(cls, values, scenario):
+        if "vmax_lo" in values and values["vmax_lo"] > values["vmax_hi"]:
+            raise ConfigError("controller_params.vmax_lo",
+                              f"must not exceed vmax_hi = {values['vmax_hi']} (got {values['vmax_lo']})")
+
+    def make_state(self):
+        v = self.values
+        return make_agent_state(self, interval=self.interval_estimate,
+                                vmax=(v.get("vmax_lo", 1), v.get("vmax_hi", 2)),
+                                free_speed=v.get("free_speed", 1.5),
+                                headway=1.0 / v.get("saturation_flow_veh_s", SOC_SATURATION_FLOW_VEH_S))

@@ -1,0 +1,57 @@
+"""The paper's agents: Algorithm 1's critical window, every controller under both detections."""
+
+import numpy as np
+import pytest
+
+from core.config import Scenario
+from core.controllers import registry
+from core.simulation import Simulation
+
+
+@pytest.mark.parametrize("controller", ["soc", "soc2", "socm", "soc2m"])
+def test_no_approach_with_vehicles_waits_longer_than_t_crit_plus_setup_plus_min_green(controller):
+    scenario = Scenario(grid=(3, 3), q=720, controller=controller, duration_s=1800, seed=4)
+    sim = Simulation(scenario)
+    net, sig, tr = sim.network.arrays, sim.world.sig, sim.world.tr
+    bound = 120 + scenario.setup_time_s + scenario.min_green_s
+    longest = 0
+    for _ in range(scenario.duration_s):
+        sim.step(1)
+        for i in range(net.int_box.shape[0]):
+            for axis in (0, 1):
+                approaches = net.int_appr[i][net.appr_axis[net.int_appr[i]] == axis]
+                waiting = sum(tr.link_count[net.appr_link_in[a]] for a in approaches)
+                if waiting:
+                    longest = max(longest, sig.red_time[i, axis])
+                    assert sig.red_time[i, axis] <= bound, f"intersection {i}, axis {axis}"
+    assert longest > 60  # the demand really made streams wait long
+
+
+@pytest.mark.parametrize("detection", ["rvd", "vsn"])
+@pytest.mark.parametrize("controller", registry.names())
+def test_every_controller_runs_3h_at_low_medium_high_demand_and_conserves_vehicles(controller, detection):
+    for q in (144, 540, 720):
+        sim = Simulation(Scenario(controller=controller, detection=detection, q=q, seed=1))
+        m = sim.run().measures
+        assert m["vehicles_generated"] == m["vehicles_completed"] + m["vehicles_in_network"] + \
+            m["vehicles_in_entry_queues"]
+        assert m["vehicles_completed"] > 0.5 * m["vehicles_generated"] or q > 144
+        assert m["decisions"] > 0
+        assert np.isfinite(m["avg_delay_s"])
+
+
+def test_decision_records_of_an_interval_agent():
+    scenario = Scenario(grid=(2, 2), q=500, controller="soc2m", duration_s=600, record_decisions=True, seed=3)
+    sim = Simulation(scenario)
+    sim.run()
+    h = sim.decision_history()
+    decided = h["decided"] == 1
+    assert decided.sum() > 1500
+    lo, hi = h["cost_lo_NS"][decided], h["cost_hi_NS"][decided]
+    assert np.all(lo <= hi)
+    uncertain = h["certain"][decided] == 0
+    assert uncertain.any() and not uncertain.all()
+    # an uncertain decision never leaves the current action (Algorithm 2); some certain ones do
+    current, chosen = h["current"][decided], h["chosen"][decided]
+    assert np.all(chosen[uncertain] == current[uncertain])
+    assert np.any(chosen[~uncertain] != current[~uncertain])
