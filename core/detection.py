@@ -114,10 +114,8 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv
 def _advance_estimate(obs, a, n, stop, interval):
     """One second of the agent's real-time model of approach ``a`` (stop line held closed)."""
     if interval:
-        for e in range(2):
-            xs = obs.xlo[a] if e == 0 else obs.xhi[a]
-            vs = obs.vlo[a] if e == 0 else obs.vhi[a]
-            endpoint_step(xs, vs, n, obs.params[1 + e], stop, True)
+        endpoint_step(obs.xlo, obs.vlo, a, n, obs.params[1], stop, True)
+        endpoint_step(obs.xhi, obs.vhi, a, n, obs.params[2], stop, True)
     else:
         limit = stop - 1.0
         for k in range(n):

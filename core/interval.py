@@ -29,8 +29,9 @@ _FAR = 1 << 30
 
 
 @njit(cache=True)
-def endpoint_step(x, v, n, vmax, stop_cell, red):
-    """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x``, ``v`` (front first).
+def endpoint_step(x, v, row, n, vmax, stop_cell, red):
+    """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x[row]``, ``v[row]``
+    (front first; 2-D arrays and a row index, so that callers need no array views).
 
     v(t) = min(v(t−1) + 1, g(t), v_max); x(t+1) = x(t) + v(t). The gap g counts the free
     cells up to the same endpoint of the vehicle ahead (its position at the start of the
@@ -40,49 +41,78 @@ def endpoint_step(x, v, n, vmax, stop_cell, red):
     zeros = 0
     leader_old = _FAR
     for k in range(n):
-        xo = x[k]
+        xo = x[row, k]
         gap = leader_old - xo - 1
         if red and xo < stop_cell:
             gap = min(gap, stop_cell - xo - 1)
-        vk = min(v[k] + 1, gap, vmax)
+        vk = min(v[row, k] + 1, gap, vmax)
         leader_old = xo
-        x[k] = xo + vk
-        v[k] = vk
+        x[row, k] = xo + vk
+        v[row, k] = vk
         if vk == 0:
             zeros += 1
     return zeros
 
 
+@njit(cache=True, inline="always")
+def _load(x0, v0, row, first, m, vmax, x, v):
+    """Copy vehicles first … first + m − 1 of ``row`` into the scratch row, speeds clipped."""
+    for k in range(m):
+        x[0, k] = x0[row, first + k]
+        v[0, k] = min(v0[row, first + k], vmax)
+
+
+@njit(cache=True, inline="always")
+def standing_queue(x0, row, n, stop_cell):
+    """Length of the bumper-to-bumper queue at the stop line (x = stop − 1, stop − 2, …)."""
+    q = 0
+    while q < n and x0[row, q] == stop_cell - 1 - q:
+        q += 1
+    return q
+
+
 @njit(cache=True)
-def endpoint_zeros(x0, v0, n, vmax, stop_cell, green_from, horizon, x, v):
+def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
     """S for one endpoint: zero-velocity (vehicle, step) pairs over t = 0 … horizon.
 
-    The stop line is closed (red) for t < ``green_from`` and open afterwards; ``x``, ``v``
-    are scratch arrays of at least ``n`` entries. Initial velocities are clipped to vmax.
+    Vehicles are ``x0[row, :n]``, ``v0[row, :n]``. The stop line is closed (red) for
+    t < ``green_from`` and open afterwards; ``x``, ``v`` are scratch arrays of shape
+    (1, ≥ n). Initial velocities are clipped to vmax.
     """
-    for k in range(n):
-        x[k] = x0[k]
-        v[k] = min(v0[k], vmax)
-    zeros = 0
-    for t in range(horizon + 1):
-        zeros += endpoint_step(x, v, n, vmax, stop_cell, t < green_from)
+    first, zeros = 0, 0
+    if green_from > horizon:
+        # red throughout: the standing queue at the stop line never moves, each of its
+        # vehicles has v = 0 at every step, and to those behind it its tail is the stop line
+        first = standing_queue(x0, row, n, stop_cell)
+        zeros = first * (horizon + 1)
+        stop_cell -= first
+    m = n - first
+    _load(x0, v0, row, first, m, vmax, x, v)
+    red_until = min(green_from, horizon + 1)
+    t = 0
+    while t <= horizon:
+        stopped = endpoint_step(x, v, 0, m, vmax, stop_cell, t < green_from)
+        zeros += stopped
+        t += 1
+        if stopped == m and t < red_until:
+            # everybody stands and the line stays red: nothing moves until the green
+            zeros += m * (red_until - t)
+            t = red_until
     return zeros
 
 
 @njit(cache=True)
 def endpoint_zeros_plan(x0, v0, n, vmax, stop_cell, red_plan, x, v):
-    """As :func:`endpoint_zeros` with an explicit red flag per step t = 0 … len(red_plan) − 1."""
-    for k in range(n):
-        x[k] = x0[k]
-        v[k] = min(v0[k], vmax)
+    """As :func:`endpoint_zeros` (row 0) with an explicit red flag per step t = 0 … len(red_plan) − 1."""
+    _load(x0, v0, 0, 0, n, vmax, x, v)
     zeros = 0
     for t in range(red_plan.shape[0]):
-        zeros += endpoint_step(x, v, n, vmax, stop_cell, red_plan[t])
+        zeros += endpoint_step(x, v, 0, n, vmax, stop_cell, red_plan[t])
     return zeros
 
 
 @njit(cache=True)
-def endpoint_clear_time(x0, v0, n, vmax, stop_cell, green_from, max_steps, x, v):
+def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, x, v):
     """Green time an endpoint needs to let every vehicle cross the stop line.
 
     Red until ``green_from``, then green. Returns the number of green steps until the last
@@ -90,30 +120,28 @@ def endpoint_clear_time(x0, v0, n, vmax, stop_cell, green_from, max_steps, x, v)
     """
     if n == 0:
         return 0
-    for k in range(n):
-        x[k] = x0[k]
-        v[k] = min(v0[k], vmax)
+    _load(x0, v0, row, 0, n, vmax, x, v)
     for t in range(green_from + max_steps):
-        if x[n - 1] >= stop_cell:
+        if x[0, n - 1] >= stop_cell:
             return max(0, t - green_from)
-        endpoint_step(x, v, n, vmax, stop_cell, t < green_from)
+        endpoint_step(x, v, 0, n, vmax, stop_cell, t < green_from)
     return max_steps
 
 
 @njit(cache=True)
-def endpoint_waiting(x0, v0, n, vmax, stop_cell, steps, x, v):
+def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
     """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red."""
-    for k in range(n):
-        x[k] = x0[k]
-        v[k] = min(v0[k], vmax)
-    if n == 0:
+    if n == 0 or steps <= 0:
         return 0
+    first = standing_queue(x0, row, n, stop_cell)  # stands all along (see endpoint_zeros)
+    m = n - first
+    _load(x0, v0, row, first, m, vmax, x, v)
     stopped = 0
     for _ in range(steps):
-        stopped = endpoint_step(x, v, n, vmax, stop_cell, True)
-        if stopped == n:
+        stopped = endpoint_step(x, v, 0, m, vmax, stop_cell - first, True)
+        if stopped == m:
             break  # everybody queued: nothing changes any more under red
-    return stopped
+    return first + stopped
 
 
 def lane_cost(cells: Sequence[int], stop_cell: int, horizon: int, vmax: tuple[int, int] = VMAX_INTERVAL,
@@ -142,8 +170,8 @@ def lane_cost(cells: Sequence[int], stop_cell: int, horizon: int, vmax: tuple[in
         if plan.shape != (horizon + 1,):
             raise ValueError(f"red: expected {horizon + 1} flags (t = 0 … {horizon}), got {plan.shape[0]}")
     order = np.argsort(-cells, kind="stable")  # front first
-    x0, s0 = cells[order], speeds[order]
-    x, v = np.empty(n, np.int64), np.empty(n, np.int64)
+    x0, s0 = cells[order][None, :], speeds[order][None, :]
+    x, v = np.empty((1, n), np.int64), np.empty((1, n), np.int64)
     s_lo = endpoint_zeros_plan(x0, s0, n, vmax[0], stop_cell, plan, x, v)
     s_hi = endpoint_zeros_plan(x0, s0, n, vmax[1], stop_cell, plan, x, v)
     return (int(min(s_lo, s_hi)), int(max(s_lo, s_hi)))

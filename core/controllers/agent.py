@@ -48,7 +48,6 @@ AgentState = namedtuple(
         "sotl",       # [5] SOTL: θ, μ, count cells, platoon cells, φ_min
         "scratch_x",  # [link_cells] work arrays for the interval model
         "scratch_v",
-        "scratch_f",  # [link_cells] float work array (interval centres)
         "acc",        # [4] accumulators: S⁻ and S⁺ per action
     ],
 )
@@ -72,9 +71,8 @@ def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float 
         counters=np.zeros((net.n_intersections, N_ACTIONS)),
         prev_action=np.zeros(net.n_intersections, np.int64),
         sotl=np.array(sotl, np.float64),
-        scratch_x=np.zeros(max(net.link_cells, 1), np.int64),
-        scratch_v=np.zeros(max(net.link_cells, 1), np.int64),
-        scratch_f=np.zeros(max(net.link_cells, 1)),
+        scratch_x=np.zeros((1, max(net.link_cells, 1)), np.int64),
+        scratch_v=np.zeros((1, max(net.link_cells, 1)), np.int64),
         acc=np.zeros(2 * N_ACTIONS),
     )
 
@@ -93,6 +91,9 @@ def observe(w, s):
 
 
 # -- Algorithm 1 --------------------------------------------------------------------------
+# The per-intersection kernels below take plain arrays: reading a field of a namedtuple inside
+# a loop costs a reference-count update of every array of that namedtuple, which here would
+# cost more than the prediction itself. decide_frame unpacks once per step.
 
 @njit(cache=True, inline="always")
 def critical_action(window, i, current, t_crit):
@@ -101,15 +102,6 @@ def critical_action(window, i, current, t_crit):
         if a != current and window[i, a] >= t_crit:
             return a
     return -1
-
-
-@njit(cache=True)
-def finish_decision(w, i, chosen, forced):
-    """Request ``chosen`` and record the decision (certain if forced or certainly best)."""
-    dec = w.dec
-    certain = forced or choice_is_certain(dec.cost_lo[i], dec.cost_hi[i], chosen)
-    w.sig.request[i] = chosen
-    decisions.record(dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, i, chosen, certain)
 
 
 @njit(cache=True)
@@ -122,70 +114,91 @@ def argmin_keep(values, current):
     return best
 
 
+@njit(cache=True, inline="always")
+def axis_count(i, axis, int_appr, appr_axis, obs_n):
+    """Vehicles the agent knows on the approaches of ``axis`` at intersection ``i``."""
+    count = 0
+    for d in range(4):
+        a = int_appr[i, d]
+        if appr_axis[a] == axis:
+            count += obs_n[a]
+    return count
+
+
 # -- the queue model (SOC) ----------------------------------------------------------------
 
 @njit(cache=True)
-def queue_green_time(xs, n, stop, free_speed, headway, green_from):
-    """Green needed to discharge ``n`` vehicles at ``xs`` (front first): vehicle k reaches the
-    stop line at (stop − x_k) / v_free and departs at max(arrival, previous departure +
-    headway); the green starts at ``green_from``. Returns last departure − green start."""
+def queue_green_time(xlo, xhi, row, n, stop, free_speed, headway, green_from):
+    """Green needed to discharge ``n`` vehicles (front first) at positions (xlo + xhi) / 2:
+    vehicle k reaches the stop line at (stop − x_k) / v_free and departs at max(arrival,
+    previous departure + headway); the green starts at ``green_from``. Returns last
+    departure − green start (0 without vehicles)."""
     if n == 0:
         return 0.0
+    pace = 1.0 / free_speed
     dep = float(green_from)
     for k in range(n):
-        dep = max((stop - xs[k]) / free_speed, dep + headway)
+        dep = max((stop - 0.5 * (xlo[row, k] + xhi[row, k])) * pace, dep + headway)
     return dep - green_from
 
 
 @njit(cache=True)
-def queue_arrivals(xs, n, stop, free_speed, horizon):
+def queue_arrivals(xs, row, n, stop, free_speed, horizon):
     """Vehicles that reach the stop line within ``horizon`` seconds at free-flow speed."""
     count = 0
     for k in range(n):
-        if (stop - xs[k]) / free_speed <= horizon:
+        if (stop - xs[row, k]) <= horizon * free_speed:
             count += 1
     return count
 
 
 @njit(cache=True)
-def queue_positions(s, a, use_centres):
-    """Positions the queue model uses for approach ``a``: SOC's point estimate, or the centres
-    of the interval estimate (for the interval agents' windows)."""
-    obs = s.obs
-    if not use_centres:
-        return obs.xp[a]
-    for k in range(obs.n[a]):
-        s.scratch_f[k] = 0.5 * (obs.xlo[a, k] + obs.xhi[a, k])
-    return s.scratch_f
-
-
-@njit(cache=True)
-def queue_windows(w, s, i, current, use_centres):
-    """T(α) (eq. 13) for every action, with G_α from the queue model: r_α + τ + G_α for
-    another action with vehicles to serve, else 0."""
-    net, obs = w.net, s.obs
-    stop = obs.params[0]
-    tau = s.timing[0]
+def queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, window, stop, tau, free_speed,
+                  headway):
+    """T(α) (eq. 13) for every action, with G_α from the queue model on the centres of the
+    position estimates: r_α + τ + G_α for another action with vehicles to serve, else 0."""
     for action in range(N_ACTIONS):
         t_win = 0.0
-        if action != current:
+        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
             g = 0.0
-            has = False
             for d in range(4):
-                a = net.int_appr[i, d]
-                if net.appr_axis[a] == action and obs.n[a] > 0:
-                    has = True
-                    xs = queue_positions(s, a, use_centres)
-                    g = max(g, queue_green_time(xs, obs.n[a], stop, s.queue[0], s.queue[1], tau))
-            if has:
-                t_win = w.sig.red_time[i, action] + tau + max(g, 1.0)
-        w.dec.window[i, action] = t_win
+                a = int_appr[i, d]
+                if appr_axis[a] == action:
+                    g = max(g, queue_green_time(xlo, xhi, a, obs_n[a], stop, free_speed, headway, tau))
+            t_win = red_time[i, action] + tau + max(g, 1.0)
+        window[i, action] = t_win
 
-
-# -- the interval microscopic model (SOC_2, SOC_2M) --------------------------------------------
 
 @njit(cache=True)
-def interval_costs(w, s, i, current):
+def queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_lo, cost_hi, window, stop, tau,
+                     free_speed, headway):
+    """SOC (§5.1.2): eq. 12 with N_α, G_α from the queue model (numbers), and T(α) (eq. 13)."""
+    for action in range(N_ACTIONS):
+        tau_a = 0 if action == current else tau
+        g = 0.0
+        for d in range(4):
+            a = int_appr[i, d]
+            if appr_axis[a] == action:
+                g = max(g, queue_green_time(xp, xp, a, obs_n[a], stop, free_speed, headway, tau_a))
+        g = max(g, 1.0)
+        waiting = 0
+        for d in range(4):
+            a = int_appr[i, d]
+            if appr_axis[a] != action:
+                waiting += queue_arrivals(xp, a, obs_n[a], stop, free_speed, tau_a + g)
+        dw = 0.0 if action == current else axis_count(i, current, int_appr, appr_axis, obs_n) * tau
+        cost = waiting * (tau_a + g) + dw
+        t_win = 0.0
+        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
+            t_win = red_time[i, action] + tau_a + g
+        decisions.set_cost(cost_lo, cost_hi, window, i, action, cost, cost, t_win)
+
+
+# -- the interval microscopic model (SOC_2, SOC_M, SOC_2M) ------------------------------------
+
+@njit(cache=True)
+def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
+                   min_green, cost_lo, cost_hi, window, sx, sv, acc):
     """C(α) for both actions by simulation in the interval model (paper §4.2, SPEC §4).
 
     A stream green now is simulated for the minimum green, a stream red now for setup time +
@@ -193,117 +206,64 @@ def interval_costs(w, s, i, current):
     others stay red. S± sums the zero-velocity pairs of every vehicle on the four approaches;
     C(α) = [min(S⁻, S⁺), max(S⁻, S⁺)] (eqs. 3–6).
     """
-    net, obs = w.net, s.obs
-    stop = obs.params[0]
-    tau, min_green = s.timing[0], s.timing[1]
-    acc = s.acc  # S⁻ of each action, then S⁺ of each action
-    acc[:] = 0.0
+    acc[:] = 0.0  # S⁻ of each action, then S⁺ of each action
     for d in range(4):
-        a = net.int_appr[i, d]
-        n = obs.n[a]
+        a = int_appr[i, d]
+        n = obs_n[a]
         if n == 0:
             continue
-        green_now = net.appr_axis[a] == current
+        green_now = appr_axis[a] == current
         horizon = min_green if green_now else tau + min_green
         for action in range(N_ACTIONS):
-            served = net.appr_axis[a] == action
-            if not served:
+            if appr_axis[a] != action:
                 green_from = horizon + 1          # red throughout
             elif green_now:
                 green_from = 0                    # stays green
             else:
                 green_from = tau                  # setup time, then green
-            acc[action] += endpoint_zeros(obs.xlo[a], obs.vlo[a], n, obs.params[1], stop, green_from, horizon,
-                                          s.scratch_x, s.scratch_v)
-            acc[N_ACTIONS + action] += endpoint_zeros(obs.xhi[a], obs.vhi[a], n, obs.params[2], stop, green_from,
-                                                      horizon, s.scratch_x, s.scratch_v)
+            acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv)
+            acc[N_ACTIONS + action] += endpoint_zeros(xhi, vhi, a, n, vmax_hi, stop, green_from, horizon, sx, sv)
     for action in range(N_ACTIONS):
         lo, hi = acc[action], acc[N_ACTIONS + action]
-        decisions.set_cost(w.dec.cost_lo, w.dec.cost_hi, w.dec.window, i, action, min(lo, hi), max(lo, hi), 0.0)
-
-
-# -- eq. 12: C(α) = N_α (τ_α + G_α) + Δw_α ---------------------------------------------------
-
-@njit(cache=True)
-def _axis_count(net, obs, i, axis):
-    count = 0
-    for d in range(4):
-        a = net.int_appr[i, d]
-        if net.appr_axis[a] == axis:
-            count += obs.n[a]
-    return count
+        decisions.set_cost(cost_lo, cost_hi, window, i, action, min(lo, hi), max(lo, hi), 0.0)
 
 
 @njit(cache=True)
-def queue_eq12_costs(w, s, i, current):
-    """SOC (§5.1.2): eq. 12 with N_α, G_α from the queue model (numbers), and T(α) (eq. 13)."""
-    net, obs = w.net, s.obs
-    stop = obs.params[0]
-    tau = s.timing[0]
-    for action in range(N_ACTIONS):
-        tau_a = 0 if action == current else tau
-        g = 0.0
-        for d in range(4):
-            a = net.int_appr[i, d]
-            if net.appr_axis[a] == action:
-                g = max(g, queue_green_time(obs.xp[a], obs.n[a], stop, s.queue[0], s.queue[1], tau_a))
-        g = max(g, 1.0)
-        waiting = 0
-        for d in range(4):
-            a = net.int_appr[i, d]
-            if net.appr_axis[a] != action:
-                waiting += queue_arrivals(obs.xp[a], obs.n[a], stop, s.queue[0], tau_a + g)
-        dw = 0.0 if action == current else _axis_count(net, obs, i, current) * tau
-        cost = waiting * (tau_a + g) + dw
-        t_win = 0.0
-        if action != current and _axis_count(net, obs, i, action) > 0:
-            t_win = w.sig.red_time[i, action] + tau_a + g
-        decisions.set_cost(w.dec.cost_lo, w.dec.cost_hi, w.dec.window, i, action, cost, cost, t_win)
-
-
-@njit(cache=True)
-def interval_eq12_costs(w, s, i, current):
+def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo, cost_hi,
+                        window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
 
     Per endpoint e (v_max⁻, v_max⁺): G^e = green until every vehicle of the served streams
     has crossed (red during τ_α first), N^e = vehicles of the waiting streams standing after
     τ_α + G^e seconds of red. G = [min G^e, max G^e], N likewise, and with all terms ≥ 0,
-    C = [N⁻_min (τ_α + G_min) + Δw, N_max (τ_α + G_max) + Δw]. T(α) uses G_max.
+    C = [N_min (τ_α + G_min) + Δw, N_max (τ_α + G_max) + Δw]. T(α) uses G_max.
     """
-    net, obs = w.net, s.obs
-    stop = obs.params[0]
-    tau, cap = s.timing[0], s.timing[3]
     for action in range(N_ACTIONS):
         tau_a = 0 if action == current else tau
-        g_e = s.acc[0:2]  # per endpoint: green needed, then vehicles waiting
-        n_e = s.acc[2:4]
         for e in range(2):
-            vmax = obs.params[1 + e]
+            xs = xlo if e == 0 else xhi
+            vs = vlo if e == 0 else vhi
+            vmax = vmax_lo if e == 0 else vmax_hi
             g = 0
             for d in range(4):
-                a = net.int_appr[i, d]
-                if net.appr_axis[a] == action and obs.n[a] > 0:
-                    xs = obs.xlo[a] if e == 0 else obs.xhi[a]
-                    vs = obs.vlo[a] if e == 0 else obs.vhi[a]
-                    g = max(g, endpoint_clear_time(xs, vs, obs.n[a], vmax, stop, tau_a, cap,
-                                                   s.scratch_x, s.scratch_v))
+                a = int_appr[i, d]
+                if appr_axis[a] == action and obs_n[a] > 0:
+                    g = max(g, endpoint_clear_time(xs, vs, a, obs_n[a], vmax, stop, tau_a, cap, sx, sv))
             g = max(g, 1)
             waiting = 0
             for d in range(4):
-                a = net.int_appr[i, d]
-                if net.appr_axis[a] != action and obs.n[a] > 0:
-                    xs = obs.xlo[a] if e == 0 else obs.xhi[a]
-                    vs = obs.vlo[a] if e == 0 else obs.vhi[a]
-                    waiting += endpoint_waiting(xs, vs, obs.n[a], vmax, stop, tau_a + g, s.scratch_x, s.scratch_v)
-            g_e[e] = g
-            n_e[e] = waiting
-        dw = 0.0 if action == current else _axis_count(net, obs, i, current) * tau
-        lo = min(n_e[0], n_e[1]) * (tau_a + min(g_e[0], g_e[1])) + dw
-        hi = max(n_e[0], n_e[1]) * (tau_a + max(g_e[0], g_e[1])) + dw
+                a = int_appr[i, d]
+                if appr_axis[a] != action and obs_n[a] > 0:
+                    waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
+            acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
+            acc[2 + e] = waiting
+        dw = 0.0 if action == current else axis_count(i, current, int_appr, appr_axis, obs_n) * tau
+        lo = min(acc[2], acc[3]) * (tau_a + min(acc[0], acc[1])) + dw
+        hi = max(acc[2], acc[3]) * (tau_a + max(acc[0], acc[1])) + dw
         t_win = 0.0
-        if action != current and _axis_count(net, obs, i, action) > 0:
-            t_win = w.sig.red_time[i, action] + tau_a + max(g_e[0], g_e[1])
-        decisions.set_cost(w.dec.cost_lo, w.dec.cost_hi, w.dec.window, i, action, lo, hi, t_win)
+        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
+            t_win = red_time[i, action] + tau_a + max(acc[0], acc[1])
+        decisions.set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_win)
 
 
 # -- the frame shared by the four predictive agents ------------------------------------------
@@ -315,33 +275,49 @@ SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
 @njit(cache=True, inline="always")
 def decide_frame(w, s, cost_kind, select_kind):
     """Algorithm 1 for every deciding intersection, with the agent's traffic model
-    (``cost_kind``) and selection rule (``select_kind``)."""
+    (``cost_kind``) and selection rule (``select_kind``); each decision is recorded (certain
+    if forced by T_crit or if the chosen cost is certainly lowest)."""
     observe(w, s)
-    dec = w.dec
-    for i in range(w.sig.action.shape[0]):
-        if not w.sig.deciding[i]:
+    int_appr, appr_axis = w.net.int_appr, w.net.appr_axis
+    obs = s.obs
+    obs_n, xlo, xhi, vlo, vhi, xp = obs.n, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp
+    stop, vmax_lo, vmax_hi = obs.params[0], obs.params[1], obs.params[2]
+    action, deciding, request, red_time = w.sig.action, w.sig.deciding, w.sig.request, w.sig.red_time
+    cost_lo, cost_hi, window = w.dec.cost_lo, w.dec.cost_hi, w.dec.window
+    chosen_rec, certain_rec, decided = w.dec.chosen, w.dec.certain, w.dec.decided
+    n_decisions, n_uncertain = w.dec.n_decisions, w.dec.n_uncertain
+    tau, min_green, t_crit, cap = s.timing[0], s.timing[1], s.timing[2], s.timing[3]
+    free_speed, headway = s.queue[0], s.queue[1]
+    sx, sv, acc = s.scratch_x, s.scratch_v, s.acc
+    for i in range(action.shape[0]):
+        if not deciding[i]:
             continue
-        current = w.sig.action[i]
+        current = action[i]
         if cost_kind == COST_QUEUE_EQ12:
-            queue_eq12_costs(w, s, i, current)
+            queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_lo, cost_hi, window, stop,
+                             tau, free_speed, headway)
         elif cost_kind == COST_INTERVAL_EQ12:
-            interval_eq12_costs(w, s, i, current)
+            interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo,
+                                cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc)
         else:
-            interval_costs(w, s, i, current)
-            queue_windows(w, s, i, current, True)
-        forced = critical_action(dec.window, i, current, s.timing[2])
+            interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
+                           min_green, cost_lo, cost_hi, window, sx, sv, acc)
+            queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, window, stop, tau,
+                          free_speed, headway)
+        forced = critical_action(window, i, current, t_crit)
         if forced >= 0:
             chosen = forced
         elif select_kind == SELECT_ALGORITHM2:
-            chosen = algorithm2(dec.cost_lo[i], dec.cost_hi[i], current)
+            chosen = algorithm2(cost_lo[i], cost_hi[i], current)
         elif select_kind == SELECT_MIN_CENTRE:
-            centres = s.acc[0:N_ACTIONS]
             for a in range(N_ACTIONS):
-                centres[a] = 0.5 * (dec.cost_lo[i, a] + dec.cost_hi[i, a])
-            chosen = argmin_keep(centres, current)
+                acc[a] = 0.5 * (cost_lo[i, a] + cost_hi[i, a])
+            chosen = argmin_keep(acc[0:N_ACTIONS], current)
         else:
-            chosen = argmin_keep(dec.cost_lo[i], current)
-        finish_decision(w, i, chosen, forced >= 0)
+            chosen = argmin_keep(cost_lo[i], current)
+        certain = forced >= 0 or choice_is_certain(cost_lo[i], cost_hi[i], chosen)
+        request[i] = chosen
+        decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, certain)
 
 
 class PredictiveAgent(Controller):

@@ -25,37 +25,45 @@ MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision"])
 
 
 @njit(cache=True, inline="always")
-def approach_pressure(net, tr, a):
+def approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_count):
     """Upstream minus downstream vehicles of approach ``a``."""
-    link_in = net.appr_link_in[a]
-    upstream = tr.link_count[link_in]
-    entry = net.link_entry[link_in]
+    link_in = appr_link_in[a]
+    upstream = link_count[link_in]
+    entry = link_entry[link_in]
     if entry >= 0:
-        upstream += tr.q_count[entry]
-    return upstream - tr.link_count[net.appr_link_out[a]]
+        upstream += q_count[entry]
+    return upstream - link_count[appr_link_out[a]]
 
 
 @njit(cache=True, inline="always")
 def decide(w, s):
     t = w.tr.clock[0]
-    net, dec = w.net, w.dec
-    for i in range(s.next_decision.shape[0]):
-        if not w.sig.deciding[i] or t < s.next_decision[i]:
+    int_appr, appr_axis = w.net.int_appr, w.net.appr_axis
+    appr_link_in, appr_link_out, link_entry = w.net.appr_link_in, w.net.appr_link_out, w.net.link_entry
+    link_count, q_count = w.tr.link_count, w.tr.q_count
+    action, deciding, request = w.sig.action, w.sig.deciding, w.sig.request
+    dec = w.dec
+    cost_lo, cost_hi, window = dec.cost_lo, dec.cost_hi, dec.window
+    chosen_rec, certain_rec, decided, n_decisions, n_uncertain = (dec.chosen, dec.certain, dec.decided,
+                                                                  dec.n_decisions, dec.n_uncertain)
+    next_decision, slot = s.next_decision, s.slot[0]
+    for i in range(next_decision.shape[0]):
+        if not deciding[i] or t < next_decision[i]:
             continue
-        s.next_decision[i] = t + s.slot[0]
-        current = w.sig.action[i]
+        next_decision[i] = t + slot
+        current = action[i]
         best, best_p = current, -1 << 62
-        for action in range(N_ACTIONS):
+        for act in range(N_ACTIONS):
             p = 0
             for d in range(4):
-                a = net.int_appr[i, d]
-                if net.appr_axis[a] == action:
-                    p += approach_pressure(net, w.tr, a)
-            decisions.set_cost(dec.cost_lo, dec.cost_hi, dec.window, i, action, -p, -p, np.nan)
-            if p > best_p or (p == best_p and action == current):
-                best, best_p = action, p
-        w.sig.request[i] = best
-        decisions.record(dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, i, best, True)
+                a = int_appr[i, d]
+                if appr_axis[a] == act:
+                    p += approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_count)
+            decisions.set_cost(cost_lo, cost_hi, window, i, act, -p, -p, np.nan)
+            if p > best_p or (p == best_p and act == current):
+                best, best_p = act, p
+        request[i] = best
+        decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, best, True)
 
 
 @njit(cache=True)

@@ -22,17 +22,15 @@ from core.signals import N_ACTIONS
 
 
 @njit(cache=True)
-def _approaching(w, s, i, axis, cells):
+def approaching(i, axis, cells, int_appr, appr_axis, obs_n, xp, stop):
     """Vehicles within ``cells`` of the stop line on the approaches of ``axis``."""
-    net, obs = w.net, s.obs
-    stop = obs.params[0]
     count = 0
     for d in range(4):
-        a = net.int_appr[i, d]
-        if net.appr_axis[a] != axis:
+        a = int_appr[i, d]
+        if appr_axis[a] != axis:
             continue
-        for k in range(obs.n[a]):
-            if obs.xp[a, k] >= stop - cells:
+        for k in range(obs_n[a]):
+            if xp[a, k] >= stop - cells:
                 count += 1
             else:
                 break  # front first: the rest are farther away
@@ -43,24 +41,30 @@ def _approaching(w, s, i, axis, cells):
 def decide(w, s):
     observe(w, s)
     theta, mu, count_cells, platoon_cells, phi_min = s.sotl[0], s.sotl[1], s.sotl[2], s.sotl[3], s.sotl[4]
-    sig, dec = w.sig, w.dec
-    for i in range(sig.action.shape[0]):
-        green = sig.action[i]
-        if green != s.prev_action[i]:
-            s.counters[i, s.prev_action[i]] = 0.0  # that signal just turned red
-            s.prev_action[i] = green
+    int_appr, appr_axis = w.net.int_appr, w.net.appr_axis
+    obs_n, xp, stop = s.obs.n, s.obs.xp, s.obs.params[0]
+    counters, prev_action = s.counters, s.prev_action
+    action, deciding, request, green_time = w.sig.action, w.sig.deciding, w.sig.request, w.sig.green_time
+    dec = w.dec
+    cost_lo, cost_hi, window = dec.cost_lo, dec.cost_hi, dec.window
+    chosen_rec, certain_rec, decided, n_decisions, n_uncertain = (dec.chosen, dec.certain, dec.decided,
+                                                                  dec.n_decisions, dec.n_uncertain)
+    for i in range(action.shape[0]):
+        green = action[i]
+        if green != prev_action[i]:
+            counters[i, prev_action[i]] = 0.0  # that signal just turned red
+            prev_action[i] = green
         red = 1 - green
-        s.counters[i, red] += _approaching(w, s, i, red, count_cells)
-        if not sig.deciding[i]:
+        counters[i, red] += approaching(i, red, count_cells, int_appr, appr_axis, obs_n, xp, stop)
+        if not deciding[i]:
             continue
-        platoon = _approaching(w, s, i, green, platoon_cells)
-        switch = (sig.green_time[i] >= phi_min and not (1 <= platoon <= mu) and s.counters[i, red] >= theta)
+        platoon = approaching(i, green, platoon_cells, int_appr, appr_axis, obs_n, xp, stop)
+        switch = green_time[i] >= phi_min and not (1 <= platoon <= mu) and counters[i, red] >= theta
         chosen = red if switch else green
         for a in range(N_ACTIONS):
-            decisions.set_cost(dec.cost_lo, dec.cost_hi, dec.window, i, a, -s.counters[i, a], -s.counters[i, a],
-                               0.0)
-        sig.request[i] = chosen
-        decisions.record(dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, i, chosen, True)
+            decisions.set_cost(cost_lo, cost_hi, window, i, a, -counters[i, a], -counters[i, a], 0.0)
+        request[i] = chosen
+        decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, True)
 
 
 @njit(cache=True)
