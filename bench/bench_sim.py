@@ -83,8 +83,16 @@ def main(argv=None) -> int:
             print(f"SUMO {sumo['sumo_version']} actuated  {sumo['wall_s']:7.3f} s   "
                   f"{sumo['vehicles_inserted']} inserted, {sumo['vehicles_arrived']} arrived", flush=True)
             report["ratio_sumo_over_socsim"] = {n: sumo["wall_s"] / r["wall_s"] for n, r in report["socsim"].items()}
+            # SUMO's work: vehicle-seconds of the trips that arrived (those still driving at the
+            # end add more, so this is a lower bound and the per-update ratio an upper bound)
+            sumo_updates = sumo["vehicles_arrived"] * sumo["avg_trip_duration_s"]
+            report["sumo_vehicle_seconds_arrived"] = sumo_updates
             for n, ratio in report["ratio_sumo_over_socsim"].items():
-                print(f"ratio SUMO wall / socsim wall, {n:12s} {ratio:6.1f}x")
+                r = report["socsim"][n]
+                per_update = r["vehicle_updates_per_s"] / (sumo_updates / sumo["wall_s"])
+                print(f"ratio SUMO wall / socsim wall, {n:12s} {ratio:6.1f}x   "
+                      f"(socsim does {r['vehicle_updates'] / sumo_updates:.1f}x SUMO's vehicle-seconds; "
+                      f"per vehicle update ≤ {per_update:.0f}x)")
         else:
             print("SUMO not found (install the bench extra: pip install -e '.[bench]'); ratio not measured")
 

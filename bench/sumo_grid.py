@@ -347,6 +347,7 @@ def run_sumo(workdir: Path, duration_s: int = 10800, seed: int = 1) -> dict:
         "vehicles_waiting_at_end": int(vehicles.get("waiting")),
         "teleports": int(teleports.get("total")),
         "avg_time_loss_s": float(trips.get("timeLoss")),
+        "avg_trip_duration_s": float(trips.get("duration")),
         "avg_depart_delay_s": float(trips.get("departDelay")),
         "sumo_version": _sumo_version(sumo_bin),
         "traffic_lights": sum(1 for _ in net_root.iter("tlLogic")),

@@ -1,8 +1,11 @@
 """Paper Fig. 1: a 12-cell lane, stop line in cell 11, red throughout, H = 6, V_max = [1, 2]."""
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from core.interval import lane_cost
+from core.interval import endpoint_zeros, endpoint_zeros_plan, lane_cost
 
 
 def test_fig1a_cells_1_3_10_cost_8_14():
@@ -33,3 +36,18 @@ def test_bad_input_is_refused():
         lane_cost([1, 2], 11, 6, red=[True, False])
     with pytest.raises(ValueError, match="cells"):
         lane_cost([1, 1], 11, 6)
+
+
+@settings(max_examples=300)
+@given(st.sets(st.integers(0, 39), max_size=25), st.integers(0, 12), st.integers(0, 12), st.integers(1, 2),
+       st.data())
+def test_fast_path_equals_plain_simulation(cells, green_from, horizon, vmax, data):
+    """endpoint_zeros' exact shortcuts (standing queue, all-stopped red stretch) change nothing."""
+    x0 = np.array(sorted(cells, reverse=True), np.int64)[None, :]
+    n = x0.shape[1]
+    v0 = np.array([data.draw(st.integers(0, 2)) for _ in range(n)], np.int64)[None, :]
+    x = np.zeros((1, max(n, 1)), np.int64)
+    v = np.zeros((1, max(n, 1)), np.int64)
+    plan = np.arange(horizon + 1) < green_from
+    expected = endpoint_zeros_plan(x0, v0, n, vmax, 40, plan, x, v)
+    assert endpoint_zeros(x0, v0, 0, n, vmax, 40, green_from, horizon, x, v) == expected
