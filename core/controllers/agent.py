@@ -26,7 +26,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from core import decisions
+from core import decisions, engine
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
 from core.config import ConfigError, Param
 from core.controllers.base import Controller
@@ -320,12 +320,27 @@ def decide_frame(w, s, cost_kind, select_kind):
         decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, certain)
 
 
+@njit(cache=True)
+def run_chunk(w, s, t_end, cost_kind, select_kind):
+    """The step loop of every predictive agent (see core.controllers.base); the agent's model
+    and rule are run-time arguments, so the four agents share one cached kernel."""
+    while w.tr.clock[0] < t_end:
+        engine.begin_step(w)
+        decide_frame(w, s, cost_kind, select_kind)
+        engine.end_step(w)
+
+
 class PredictiveAgent(Controller):
     """Base of SOC, SOC_2, SOC_M and SOC_2M: Algorithm 1 with a traffic model and a rule."""
 
     uses_detection = True
     params = (T_CRIT, VMAX_LO, VMAX_HI)
     interval_estimate = True  # RVD estimate kept by the interval model (else the point estimate)
+    cost_kind: int            # COST_* above
+    select_kind: int          # SELECT_* above
+
+    def advance(self, world, t_end: int) -> None:
+        run_chunk(world, self.state, t_end, self.cost_kind, self.select_kind)
 
     @classmethod
     def check_params(cls, values, scenario):

@@ -18,6 +18,9 @@ plus, in its own module, two jitted functions over plain arrays:
   It is written out in each module rather than shared with ``decide`` passed as an argument
   because numba cannot cache a kernel that takes another kernel as an argument (it would be
   recompiled in every process); three lines per controller buy cached, fully jitted runs.
+  (The four predictive agents share one loop, :func:`core.controllers.agent.run_chunk`, their
+  model and rule being run-time arguments.) ``decide`` is ``inline="always"``: it is called
+  every step with the whole world.
 
 ``s`` is the controller's own state: a namedtuple of arrays built by :meth:`make_state`.
 Parameters are declared as :class:`core.config.Param` (name, default, range, meaning) and
@@ -40,7 +43,7 @@ class Controller:
     description: ClassVar[str]
     params: ClassVar[tuple[Param, ...]] = ()
     uses_detection: ClassVar[bool] = False   # whether the scenario's detection matters
-    run_chunk: ClassVar[Callable]            # the module's jitted step loop
+    run_chunk: ClassVar[Callable]            # the module's jitted step loop (see advance)
 
     def __init__(self, scenario, network):
         self.scenario = scenario

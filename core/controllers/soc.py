@@ -7,26 +7,10 @@ Algorithm 1 frame and the queue model: :mod:`core.controllers.agent`.
 
 from __future__ import annotations
 
-from numba import njit
-
-from core import engine
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
 from core.config import Param
-from core.controllers.agent import COST_QUEUE_EQ12, SELECT_MIN, T_CRIT, PredictiveAgent, decide_frame
+from core.controllers.agent import COST_QUEUE_EQ12, SELECT_MIN, T_CRIT, PredictiveAgent
 from core.controllers.registry import register
-
-
-@njit(cache=True, inline="always")
-def decide(w, s):
-    decide_frame(w, s, COST_QUEUE_EQ12, SELECT_MIN)
-
-
-@njit(cache=True)
-def run_chunk(w, s, t_end):
-    while w.tr.clock[0] < t_end:
-        engine.begin_step(w)
-        decide(w, s)
-        engine.end_step(w)
 
 
 @register
@@ -42,4 +26,5 @@ class Soc(PredictiveAgent):
               "saturation flow of the queue model, measured from the CA (core/calibration.py)", unit="veh/s"),
     )
     interval_estimate = False
-    run_chunk = staticmethod(run_chunk)
+    cost_kind = COST_QUEUE_EQ12
+    select_kind = SELECT_MIN

@@ -51,3 +51,13 @@ def test_bad_input_exits_2_with_the_field_named(args, message):
     assert proc.returncode == 2
     assert message in proc.stderr
     assert proc.stdout == ""
+
+
+@pytest.mark.parametrize("controller", ["fixed", "maxpressure", "sotl", "soc", "soc2", "socm", "soc2m"])
+def test_every_controller_and_detection_from_the_command_line(controller, capsys):
+    for detection in ("rvd", "vsn"):
+        assert main(["run", "--controller", controller, "--detection", detection, "--hours", "0.1", "--grid", "2x2",
+                     "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["scenario"]["controller"] == controller and out["scenario"]["detection"] == detection
+        assert out["decisions"] > 0

@@ -8,7 +8,7 @@ from core.simulation import Simulation
 
 def test_registry_lists_controllers_with_parameters():
     specs = {s["name"]: s for s in registry.describe_all()}
-    assert {"fixed", "maxpressure"} <= set(specs)
+    assert set(specs) == {"fixed", "maxpressure", "sotl", "soc", "soc2", "socm", "soc2m"}
     assert {p["name"] for p in specs["fixed"]["params"]} == {"cycle_s", "offset_we_s", "offset_ns_s"}
     assert all(p["minimum"] <= p["default"] <= p["maximum"] for s in specs.values() for p in s["params"])
 
