@@ -62,15 +62,6 @@ def _load(x0, v0, row, first, m, vmax, x, v):
         v[0, k] = min(v0[row, first + k], vmax)
 
 
-@njit(cache=True, inline="always")
-def standing_queue(x0, row, n, stop_cell):
-    """Length of the bumper-to-bumper queue at the stop line (x = stop − 1, stop − 2, …)."""
-    q = 0
-    while q < n and x0[row, q] == stop_cell - 1 - q:
-        q += 1
-    return q
-
-
 @njit(cache=True)
 def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
     """S for one endpoint: zero-velocity (vehicle, step) pairs over t = 0 … horizon.
@@ -79,25 +70,10 @@ def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
     t < ``green_from`` and open afterwards; ``x``, ``v`` are scratch arrays of shape
     (1, ≥ n). Initial velocities are clipped to vmax.
     """
-    first, zeros = 0, 0
-    if green_from > horizon:
-        # red throughout: the standing queue at the stop line never moves, each of its
-        # vehicles has v = 0 at every step, and to those behind it its tail is the stop line
-        first = standing_queue(x0, row, n, stop_cell)
-        zeros = first * (horizon + 1)
-        stop_cell -= first
-    m = n - first
-    _load(x0, v0, row, first, m, vmax, x, v)
-    red_until = min(green_from, horizon + 1)
-    t = 0
-    while t <= horizon:
-        stopped = endpoint_step(x, v, 0, m, vmax, stop_cell, t < green_from)
-        zeros += stopped
-        t += 1
-        if stopped == m and t < red_until:
-            # everybody stands and the line stays red: nothing moves until the green
-            zeros += m * (red_until - t)
-            t = red_until
+    _load(x0, v0, row, 0, n, vmax, x, v)
+    zeros = 0
+    for t in range(horizon + 1):
+        zeros += endpoint_step(x, v, 0, n, vmax, stop_cell, t < green_from)
     return zeros
 
 
@@ -133,15 +109,13 @@ def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
     """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red."""
     if n == 0 or steps <= 0:
         return 0
-    first = standing_queue(x0, row, n, stop_cell)  # stands all along (see endpoint_zeros)
-    m = n - first
-    _load(x0, v0, row, first, m, vmax, x, v)
+    _load(x0, v0, row, 0, n, vmax, x, v)
     stopped = 0
     for _ in range(steps):
-        stopped = endpoint_step(x, v, 0, m, vmax, stop_cell - first, True)
-        if stopped == m:
+        stopped = endpoint_step(x, v, 0, n, vmax, stop_cell, True)
+        if stopped == n:
             break  # everybody queued: nothing changes any more under red
-    return first + stopped
+    return stopped
 
 
 def lane_cost(cells: Sequence[int], stop_cell: int, horizon: int, vmax: tuple[int, int] = VMAX_INTERVAL,

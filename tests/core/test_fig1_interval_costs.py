@@ -41,8 +41,8 @@ def test_bad_input_is_refused():
 @settings(max_examples=300)
 @given(st.sets(st.integers(0, 39), max_size=25), st.integers(0, 12), st.integers(0, 12), st.integers(1, 2),
        st.data())
-def test_fast_path_equals_plain_simulation(cells, green_from, horizon, vmax, data):
-    """endpoint_zeros' exact shortcuts (standing queue, all-stopped red stretch) change nothing."""
+def test_plan_kernels_agree(cells, green_from, horizon, vmax, data):
+    """The agents' kernel (red until green_from) and the explicit-plan kernel agree."""
     x0 = np.array(sorted(cells, reverse=True), np.int64)[None, :]
     n = x0.shape[1]
     v0 = np.array([data.draw(st.integers(0, 2)) for _ in range(n)], np.int64)[None, :]
