@@ -28,7 +28,7 @@ VMAX_INTERVAL = (1, 2)
 _FAR = 1 << 30
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def endpoint_step(x, v, row, n, vmax, stop_cell, red):
     """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x[row]``, ``v[row]``
     (front first; 2-D arrays and a row index, so that callers need no array views).
@@ -62,7 +62,7 @@ def _load(x0, v0, row, first, m, vmax, x, v):
         v[0, k] = min(v0[row, first + k], vmax)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
     """S for one endpoint: zero-velocity (vehicle, step) pairs over t = 0 … horizon.
 
@@ -87,7 +87,7 @@ def endpoint_zeros_plan(x0, v0, n, vmax, stop_cell, red_plan, x, v):
     return zeros
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, x, v):
     """Green time an endpoint needs to let every vehicle cross the stop line.
 
@@ -104,7 +104,7 @@ def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, 
     return max_steps
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
     """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red."""
     if n == 0 or steps <= 0:
