@@ -77,6 +77,25 @@ def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
     return zeros
 
 
+@njit(cache=True, inline="always")
+def endpoint_zeros_red_or_switch(x0, v0, row, n, vmax, stop_cell, switch_at, horizon, x, v):
+    """S for one endpoint under two plans that share their first ``switch_at`` red steps:
+    red throughout, and red until ``switch_at`` then green. Returns (S_red, S_switch).
+    The shared steps are simulated once (``x``, ``v``: scratch of shape (2, ≥ n))."""
+    _load(x0, v0, row, 0, n, vmax, x, v)
+    shared = 0
+    for t in range(min(switch_at, horizon + 1)):
+        shared += endpoint_step(x, v, 0, n, vmax, stop_cell, True)
+    for k in range(n):
+        x[1, k] = x[0, k]
+        v[1, k] = v[0, k]
+    s_red, s_switch = shared, shared
+    for t in range(switch_at, horizon + 1):
+        s_red += endpoint_step(x, v, 0, n, vmax, stop_cell, True)
+        s_switch += endpoint_step(x, v, 1, n, vmax, stop_cell, False)
+    return s_red, s_switch
+
+
 @njit(cache=True)
 def endpoint_zeros_plan(x0, v0, n, vmax, stop_cell, red_plan, x, v):
     """As :func:`endpoint_zeros` (row 0) with an explicit red flag per step t = 0 … len(red_plan) − 1."""

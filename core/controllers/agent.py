@@ -31,7 +31,8 @@ from core.calibration import SOC_SATURATION_FLOW_VEH_S
 from core.config import ConfigError, Param
 from core.controllers.base import Controller
 from core.detection import make_observation, rvd_update, vsn_observe
-from core.interval import algorithm2, choice_is_certain, endpoint_clear_time, endpoint_waiting, endpoint_zeros
+from core.interval import (algorithm2, choice_is_certain, endpoint_clear_time, endpoint_waiting, endpoint_zeros,
+                           endpoint_zeros_red_or_switch)
 from core.signals import N_ACTIONS
 
 VSN, RVD = 0, 1
@@ -71,8 +72,8 @@ def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float 
         counters=np.zeros((net.n_intersections, N_ACTIONS)),
         prev_action=np.zeros(net.n_intersections, np.int64),
         sotl=np.array(sotl, np.float64),
-        scratch_x=np.zeros((1, max(net.link_cells, 1)), np.int64),
-        scratch_v=np.zeros((1, max(net.link_cells, 1)), np.int64),
+        scratch_x=np.zeros((2, max(net.link_cells, 1)), np.int64),
+        scratch_v=np.zeros((2, max(net.link_cells, 1)), np.int64),
         acc=np.zeros(2 * N_ACTIONS),
     )
 
@@ -212,17 +213,25 @@ def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, s
         n = obs_n[a]
         if n == 0:
             continue
-        green_now = appr_axis[a] == current
-        horizon = min_green if green_now else tau + min_green
-        for action in range(N_ACTIONS):
-            if appr_axis[a] != action:
-                green_from = horizon + 1          # red throughout
-            elif green_now:
-                green_from = 0                    # stays green
-            else:
-                green_from = tau                  # setup time, then green
-            acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv)
-            acc[N_ACTIONS + action] += endpoint_zeros(xhi, vhi, a, n, vmax_hi, stop, green_from, horizon, sx, sv)
+        other = 1 - current
+        if appr_axis[a] == current:
+            # green now, horizon = minimum green: stays green if kept, red if the agent switches
+            horizon = min_green
+            for action in range(N_ACTIONS):
+                green_from = 0 if action == current else horizon + 1
+                acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv)
+                acc[N_ACTIONS + action] += endpoint_zeros(xhi, vhi, a, n, vmax_hi, stop, green_from, horizon,
+                                                          sx, sv)
+        else:
+            # red now, horizon = setup + minimum green: stays red if kept, green after the setup
+            # time if the agent switches (both plans share their first τ red steps)
+            horizon = tau + min_green
+            red, switch = endpoint_zeros_red_or_switch(xlo, vlo, a, n, vmax_lo, stop, tau, horizon, sx, sv)
+            acc[current] += red
+            acc[other] += switch
+            red, switch = endpoint_zeros_red_or_switch(xhi, vhi, a, n, vmax_hi, stop, tau, horizon, sx, sv)
+            acc[N_ACTIONS + current] += red
+            acc[N_ACTIONS + other] += switch
     for action in range(N_ACTIONS):
         lo, hi = acc[action], acc[N_ACTIONS + action]
         decisions.set_cost(cost_lo, cost_hi, window, i, action, min(lo, hi), max(lo, hi), 0.0)

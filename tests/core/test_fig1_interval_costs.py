@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.interval import endpoint_zeros, endpoint_zeros_plan, lane_cost
+from core.interval import endpoint_zeros, endpoint_zeros_plan, endpoint_zeros_red_or_switch, lane_cost
 
 
 def test_fig1a_cells_1_3_10_cost_8_14():
@@ -51,3 +51,16 @@ def test_plan_kernels_agree(cells, green_from, horizon, vmax, data):
     plan = np.arange(horizon + 1) < green_from
     expected = endpoint_zeros_plan(x0, v0, n, vmax, 40, plan, x, v)
     assert endpoint_zeros(x0, v0, 0, n, vmax, 40, green_from, horizon, x, v) == expected
+
+
+@settings(max_examples=200)
+@given(st.sets(st.integers(0, 39), max_size=25), st.integers(0, 11), st.integers(0, 12), st.integers(1, 2),
+       st.data())
+def test_shared_prefix_kernel_equals_two_separate_runs(cells, switch_at, horizon, vmax, data):
+    x0 = np.array(sorted(cells, reverse=True), np.int64)[None, :]
+    n = x0.shape[1]
+    v0 = np.array([data.draw(st.integers(0, 2)) for _ in range(n)], np.int64)[None, :]
+    x, v = np.zeros((2, max(n, 1)), np.int64), np.zeros((2, max(n, 1)), np.int64)
+    red = endpoint_zeros(x0, v0, 0, n, vmax, 40, horizon + 1, horizon, x, v)
+    switch = endpoint_zeros(x0, v0, 0, n, vmax, 40, switch_at, horizon, x, v)
+    assert endpoint_zeros_red_or_switch(x0, v0, 0, n, vmax, 40, switch_at, horizon, x, v) == (red, switch)
