@@ -26,7 +26,7 @@ agents and a point position ``xp`` for SOC and SOTL.
 
 The events themselves are derived from the simulation state, which is how a detector sees
 it: per step, how many vehicles are on each incoming link and which vehicle is the newest on
-it (vehicle serials grow with generation time along a lane).
+it (:func:`count_links`; vehicle serials grow with generation time along a lane).
 """
 
 from __future__ import annotations
@@ -78,8 +78,10 @@ def scan_links(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_
     link: their number and the newest (back-most) one. With ``fill``, also copy them into the
     observation (VSN)."""
     vmax_lo, vmax_hi = obs.params[1], obs.params[2]
-    obs.seen_n[:] = 0
-    obs.seen_serial[:] = -1
+    xlo, xhi, vlo, vhi, xp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp
+    seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
+    seen_n[:] = 0
+    seen_serial[:] = -1
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
         r = lane_head[lane]
@@ -87,19 +89,19 @@ def scan_links(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_
             x = lv_pos[lane, r]
             a = lane_appr[lane, x]
             if a >= 0:
-                k = obs.seen_n[a]
+                k = seen_n[a]
                 cell = x - appr_first[a]
                 v = lv_vel[lane, r]
                 if fill:
-                    obs.xlo[a, k] = cell
-                    obs.xhi[a, k] = cell
-                    obs.vlo[a, k] = min(v, vmax_lo)
-                    obs.vhi[a, k] = min(v, vmax_hi)
-                    obs.xp[a, k] = cell
-                obs.seen_n[a] = k + 1
-                obs.seen_serial[a] = lv_serial[lane, r]
-                obs.seen_cell[a] = cell
-                obs.seen_speed[a] = v
+                    xlo[a, k] = cell
+                    xhi[a, k] = cell
+                    vlo[a, k] = min(v, vmax_lo)
+                    vhi[a, k] = min(v, vmax_hi)
+                    xp[a, k] = cell
+                seen_n[a] = k + 1
+                seen_serial[a] = lv_serial[lane, r]
+                seen_cell[a] = cell
+                seen_speed[a] = v
             r = r + 1 if r + 1 < cap else 0
 
 
@@ -110,67 +112,102 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv
     obs.n[:] = obs.seen_n
 
 
-@njit(cache=True)
-def _advance_estimate(obs, a, n, stop, interval):
+@njit(cache=True, inline="always")
+def _advance_estimate(xlo, xhi, vlo, vhi, xp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval):
     """One second of the agent's real-time model of approach ``a`` (stop line held closed)."""
     if interval:
-        endpoint_step(obs.xlo, obs.vlo, a, n, obs.params[1], stop, True)
-        endpoint_step(obs.xhi, obs.vhi, a, n, obs.params[2], stop, True)
+        endpoint_step(xlo, vlo, a, n, vmax_lo, stop, True)
+        endpoint_step(xhi, vhi, a, n, vmax_hi, stop, True)
     else:
         limit = stop - 1.0
         for k in range(n):
-            x = min(obs.xp[a, k] + obs.free_speed[0], limit)
-            obs.xp[a, k] = x
+            x = min(xp[a, k] + free_speed, limit)
+            xp[a, k] = x
             limit = x - 1.0
 
 
-@njit(cache=True)
-def _drop_front(obs, a, n, count):
+@njit(cache=True, inline="always")
+def _drop_front(xlo, xhi, vlo, vhi, xp, a, n, count):
     """``count`` vehicles crossed the stop line: the front ones leave the estimate."""
     count = min(count, n)
-    if count == 0:
+    if count <= 0:
         return n
     for k in range(n - count):
-        obs.xlo[a, k] = obs.xlo[a, k + count]
-        obs.xhi[a, k] = obs.xhi[a, k + count]
-        obs.vlo[a, k] = obs.vlo[a, k + count]
-        obs.vhi[a, k] = obs.vhi[a, k + count]
-        obs.xp[a, k] = obs.xp[a, k + count]
+        xlo[a, k] = xlo[a, k + count]
+        xhi[a, k] = xhi[a, k + count]
+        vlo[a, k] = vlo[a, k + count]
+        vhi[a, k] = vhi[a, k + count]
+        xp[a, k] = xp[a, k + count]
     return n - count
 
 
-@njit(cache=True)
-def _append(obs, a, n, cell, speed):
+@njit(cache=True, inline="always")
+def _append(xlo, xhi, vlo, vhi, xp, a, n, cell, speed, vmax_lo, vmax_hi):
     """An entry event: a vehicle at ``cell`` with ``speed`` joins the back of the estimate;
     vehicles ahead are moved up if the estimate had them behind it."""
-    if n >= obs.xlo.shape[1]:
+    if n >= xlo.shape[1]:
         return n
-    obs.xlo[a, n] = cell
-    obs.xhi[a, n] = cell
-    obs.vlo[a, n] = min(speed, obs.params[1])
-    obs.vhi[a, n] = min(speed, obs.params[2])
-    obs.xp[a, n] = cell
+    xlo[a, n] = cell
+    xhi[a, n] = cell
+    vlo[a, n] = min(speed, vmax_lo)
+    vhi[a, n] = min(speed, vmax_hi)
+    xp[a, n] = cell
     for k in range(n - 1, -1, -1):
-        obs.xlo[a, k] = max(obs.xlo[a, k], obs.xlo[a, k + 1] + 1)
-        obs.xhi[a, k] = max(obs.xhi[a, k], obs.xhi[a, k + 1] + 1)
-        obs.xp[a, k] = max(obs.xp[a, k], obs.xp[a, k + 1] + 1.0)
+        xlo[a, k] = max(xlo[a, k], xlo[a, k + 1] + 1)
+        xhi[a, k] = max(xhi[a, k], xhi[a, k + 1] + 1)
+        xp[a, k] = max(xp[a, k], xp[a, k + 1] + 1.0)
     return n + 1
 
 
 @njit(cache=True)
-def rvd_update(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_serial, obs, interval):
+def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head,
+                lane_count, lv_pos, lv_vel, lv_serial, obs):
+    """What the road-side detectors see, per approach: the vehicles on its incoming link and
+    the newest of them, without walking every vehicle. A lane's queue holds, from its back,
+    the vehicles of its first link, of its first box, of its second link, …; the link counts
+    and the box cells' occupancy give where each link's newest vehicle sits."""
+    cap = lv_pos.shape[1]
+    for lane in range(lane_count.shape[0]):
+        behind = 0  # vehicles of the lane upstream of the link being looked at
+        n = lane_count[lane]
+        for j in range(lane_apprs.shape[1]):
+            a = lane_apprs[lane, j]
+            if a < 0:
+                break
+            c = link_count[appr_link_in[a]]
+            obs.seen_n[a] = c
+            if c > 0:
+                r = lane_head[lane] + n - 1 - behind
+                if r >= cap:
+                    r -= cap
+                obs.seen_serial[a] = lv_serial[lane, r]
+                obs.seen_cell[a] = lv_pos[lane, r] - appr_first[a]
+                obs.seen_speed[a] = lv_vel[lane, r]
+            behind += c
+            for b in range(2):
+                if occ[lane_cell[lane, appr_stop[a] + b]] == lane:
+                    behind += 1
+
+
+@njit(cache=True)
+def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
+               lv_pos, lv_vel, lv_serial, obs, interval):
     """RVD: advance the estimate by the second just simulated, then apply its events."""
-    scan_links(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_serial, obs, False)
-    stop = obs.params[0]
-    for a in range(obs.n.shape[0]):
-        n = obs.n[a]
+    count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
+                lv_pos, lv_vel, lv_serial, obs)
+    xlo, xhi, vlo, vhi, xp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp
+    est_n, last_n, last_serial = obs.n, obs.last_n, obs.last_serial
+    seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
+    stop, vmax_lo, vmax_hi, free_speed = obs.params[0], obs.params[1], obs.params[2], obs.free_speed[0]
+    for a in range(est_n.shape[0]):
+        n = est_n[a]
         if n > 0:
-            _advance_estimate(obs, a, n, stop, interval)
-        entered = obs.seen_n[a] > 0 and obs.seen_serial[a] > obs.last_serial[a]
-        crossed = obs.last_n[a] + (1 if entered else 0) - obs.seen_n[a]
-        n = _drop_front(obs, a, n, crossed)
+            _advance_estimate(xlo, xhi, vlo, vhi, xp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
+        entered = seen_n[a] > 0 and seen_serial[a] > last_serial[a]
+        crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
+        n = _drop_front(xlo, xhi, vlo, vhi, xp, a, n, crossed)
         if entered:
-            n = _append(obs, a, n, obs.seen_cell[a], obs.seen_speed[a])
-            obs.last_serial[a] = obs.seen_serial[a]
-        obs.n[a] = n
-        obs.last_n[a] = obs.seen_n[a]
+            n = _append(xlo, xhi, vlo, vhi, xp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
+            last_serial[a] = seen_serial[a]
+        est_n[a] = n
+        last_n[a] = seen_n[a]

@@ -45,6 +45,7 @@ NetArrays = namedtuple(
         "lane_len",       # [lane] number of cells
         "lane_stop",      # [lane, k] approach id whose stop line lies before cell k, else -1
         "lane_appr",      # [lane, k] approach whose incoming link holds cell k, else -1
+        "lane_apprs",     # [lane, j] the approaches along the lane in driving order, -1 padded
         "lane_axis",      # [lane] 0 NS, 1 WE
         "lane_wrap",      # [lane] True for a ring road (tests): positions wrap, nobody exits
         "cell_link",      # [cell] link id, -1 for box cells
@@ -125,6 +126,7 @@ class Network:
         lane_cell = np.full((n_lanes, max_len), -1, np.int32)
         lane_stop = np.full((n_lanes, max_len), -1, np.int32)
         lane_appr = np.full((n_lanes, max_len), -1, np.int32)
+        lane_apprs = np.full((n_lanes, max(rows, cols)), -1, np.int32)
         lane_axis = np.array([AXIS_OF_DIRECTION[d] for d, _, _ in lanes], np.int8)
         cell_link = np.full(n_cells, -1, np.int32)
         cell_xy = np.zeros((n_cells, 2), np.float32)
@@ -157,6 +159,7 @@ class Network:
                     appr[a] = (i, AXIS_OF_DIRECTION[d], lane, k, link, link + 1)
                     lane_stop[lane, k] = a
                     lane_appr[lane, k - link_cells:k] = a
+                    lane_apprs[lane, seg] = a
                     for j in BOX_PATH[d]:
                         lane_cell[lane, k] = box_base + 4 * i + j
                         k += 1
@@ -168,6 +171,7 @@ class Network:
             lane_len=np.array(lane_lens, np.int32),
             lane_stop=lane_stop,
             lane_appr=lane_appr,
+            lane_apprs=lane_apprs,
             lane_axis=lane_axis,
             lane_wrap=np.zeros(n_lanes, np.bool_),
             cell_link=cell_link,
@@ -196,6 +200,7 @@ class Network:
             lane_len=np.full(lanes, length, np.int32),
             lane_stop=np.full((lanes, length), -1, np.int32),
             lane_appr=np.full((lanes, length), -1, np.int32),
+            lane_apprs=np.full((lanes, 1), -1, np.int32),
             lane_axis=np.zeros(lanes, np.int8),
             lane_wrap=np.ones(lanes, np.bool_),
             cell_link=np.repeat(np.arange(lanes, dtype=np.int32), length),

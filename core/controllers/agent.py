@@ -87,8 +87,8 @@ def observe(w, s):
         vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel,
                     tr.lv_serial, s.obs)
     else:
-        rvd_update(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel,
-                   tr.lv_serial, s.obs, s.mode[1] == 1)
+        rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
+                   tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_serial, s.obs, s.mode[1] == 1)
 
 
 # -- Algorithm 1 --------------------------------------------------------------------------
