@@ -73,15 +73,12 @@ def make_observation(n_approaches: int, link_cells: int, vmax=(1, 2), free_speed
 
 
 @njit(cache=True)
-def scan_links(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_serial, obs, fill):
-    """Walk every lane front to back and find, per approach, the vehicles on its incoming
-    link: their number and the newest (back-most) one. With ``fill``, also copy them into the
-    observation (VSN)."""
+def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, obs):
+    """VSN: the exact state of every incoming link. Walks every lane front to back and copies
+    the vehicles on incoming links into the observation (front first per approach)."""
     vmax_lo, vmax_hi = obs.params[1], obs.params[2]
-    xlo, xhi, vlo, vhi, xp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp
-    seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
-    seen_n[:] = 0
-    seen_serial[:] = -1
+    xlo, xhi, vlo, vhi, xp, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.n
+    count[:] = 0
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
         r = lane_head[lane]
@@ -89,27 +86,16 @@ def scan_links(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_
             x = lv_pos[lane, r]
             a = lane_appr[lane, x]
             if a >= 0:
-                k = seen_n[a]
+                k = count[a]
                 cell = x - appr_first[a]
                 v = lv_vel[lane, r]
-                if fill:
-                    xlo[a, k] = cell
-                    xhi[a, k] = cell
-                    vlo[a, k] = min(v, vmax_lo)
-                    vhi[a, k] = min(v, vmax_hi)
-                    xp[a, k] = cell
-                seen_n[a] = k + 1
-                seen_serial[a] = lv_serial[lane, r]
-                seen_cell[a] = cell
-                seen_speed[a] = v
+                xlo[a, k] = cell
+                xhi[a, k] = cell
+                vlo[a, k] = min(v, vmax_lo)
+                vhi[a, k] = min(v, vmax_hi)
+                xp[a, k] = cell
+                count[a] = k + 1
             r = r + 1 if r + 1 < cap else 0
-
-
-@njit(cache=True)
-def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_serial, obs):
-    """VSN: the exact state of every incoming link."""
-    scan_links(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_serial, obs, True)
-    obs.n[:] = obs.seen_n
 
 
 @njit(cache=True, inline="always")
@@ -167,6 +153,7 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
     the vehicles of its first link, of its first box, of its second link, …; the link counts
     and the box cells' occupancy give where each link's newest vehicle sits."""
     cap = lv_pos.shape[1]
+    seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
     for lane in range(lane_count.shape[0]):
         behind = 0  # vehicles of the lane upstream of the link being looked at
         n = lane_count[lane]
@@ -175,14 +162,14 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
             if a < 0:
                 break
             c = link_count[appr_link_in[a]]
-            obs.seen_n[a] = c
+            seen_n[a] = c
             if c > 0:
                 r = lane_head[lane] + n - 1 - behind
                 if r >= cap:
                     r -= cap
-                obs.seen_serial[a] = lv_serial[lane, r]
-                obs.seen_cell[a] = lv_pos[lane, r] - appr_first[a]
-                obs.seen_speed[a] = lv_vel[lane, r]
+                seen_serial[a] = lv_serial[lane, r]
+                seen_cell[a] = lv_pos[lane, r] - appr_first[a]
+                seen_speed[a] = lv_vel[lane, r]
             behind += c
             for b in range(2):
                 if occ[lane_cell[lane, appr_stop[a] + b]] == lane:

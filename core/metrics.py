@@ -19,6 +19,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from core.demand import CLASS_NAMES
+
 SERIES_COLUMNS = (
     "t_s",                    # end of the minute
     "vehicles_in_network",
@@ -109,8 +111,6 @@ def _mean(total: float, n: int):
 
 def summarize(net, tr, env, met, sig, dec, t_now: int, n_intersections: int) -> dict:
     """The measures of SPEC §6 at time ``t_now``, overall and per class."""
-    from core.demand import CLASS_NAMES
-
     n = int(tr.n_veh[0])
     in_net = lane_queue_mask(tr.lane_head, tr.lane_count, tr.lv_pos.shape[1])
     cls_net = tr.lv_cls[in_net].astype(np.int64)

@@ -84,8 +84,7 @@ def observe(w, s):
     the estimate advanced by the last second and corrected by its detector events)."""
     net, tr = w.net, w.tr
     if s.mode[0] == VSN:
-        vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel,
-                    tr.lv_serial, s.obs)
+        vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, s.obs)
     else:
         rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_serial, s.obs, s.mode[1] == 1)
