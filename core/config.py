@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 DETECTIONS = ("rvd", "vsn")
+MAX_DECISION_HISTORY = 5_000_000  # intersection-steps kept by record_decisions (40 bytes each)
 
 
 class ConfigError(ValueError):
@@ -44,7 +45,7 @@ class Param:
         name = f"{prefix}.{self.name}"
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(name, f"must be a number (got {value!r})")
-        if self.integer and float(value) != int(value):
+        if self.integer and math.isfinite(value) and float(value) != int(value):
             raise ConfigError(name, f"must be an integer (got {value!r})")
         if not math.isfinite(value) or not (self.minimum <= value <= self.maximum):
             raise ConfigError(
@@ -115,6 +116,11 @@ class Scenario:
                                         f"(got {getattr(self, name)!r})")
         if not isinstance(self.record_decisions, bool):
             raise ConfigError("record_decisions", f"must be true or false (got {self.record_decisions!r})")
+        if self.record_decisions and self.duration_s * self.n_intersections > MAX_DECISION_HISTORY:
+            raise ConfigError("record_decisions",
+                              f"the history of {self.duration_s} s × {self.n_intersections} intersections exceeds "
+                              f"{MAX_DECISION_HISTORY:,} intersection-steps (about "
+                              f"{MAX_DECISION_HISTORY * 40 // 2**20} MiB); shorten the run or use a smaller grid")
         from core.controllers import registry  # late import: controllers depend on this module
 
         spec = registry.get(self.controller)  # raises ConfigError("controller", ...)

@@ -34,6 +34,9 @@ from core.config import ConfigError, Scenario
          "between 1 and 600"),
         ({"record_decisions": "yes"}, "record_decisions", "true or false"),
         ({"v_max": 1, "p_slow": 1.0}, "p_slow", "never move"),
+        ({"controller_params": {"cycle_s": float("inf")}}, "controller_params.cycle_s", "between 4 and 600"),
+        ({"controller_params": {"cycle_s": 30.5}}, "controller_params.cycle_s", "integer"),
+        ({"record_decisions": True, "grid": (32, 32)}, "record_decisions", "exceeds"),
     ],
 )
 def test_bad_value_is_refused_naming_field(fields, field, words):
