@@ -31,8 +31,6 @@ from dataclasses import dataclass
 import numpy as np
 
 SOUTHBOUND, NORTHBOUND, EASTBOUND, WESTBOUND = 0, 1, 2, 3
-DIRECTION_NAMES = ("southbound", "northbound", "eastbound", "westbound")
-APPROACH_NAMES = ("N", "S", "W", "E")  # where the vehicles of direction d come from
 AXIS_OF_DIRECTION = (0, 0, 1, 1)        # 0 = north–south (action NS), 1 = west–east (action WE)
 ACTION_NAMES = ("NS", "WE")
 # Box cells (index 2*row + col inside the box) crossed by each direction, in driving order.
@@ -93,9 +91,6 @@ class Network:
     @property
     def n_entries(self) -> int:
         return self.n_lanes
-
-    def lane_length_cells(self, lane: int) -> int:
-        return int(self.arrays.lane_len[lane])
 
     # ----------------------------------------------------------------------------------
     @classmethod

@@ -177,7 +177,3 @@ class Simulation:
         if q_gen is not tr.q_gen:
             self.world = self.world._replace(tr=tr._replace(q_gen=q_gen, q_cls=q_cls, q_head=q_head))
 
-
-def run_scenario(scenario: Scenario, progress: Optional[Callable[[int, int], None]] = None) -> SimulationResult:
-    """Build and run one scenario."""
-    return Simulation(scenario).run(progress=progress)
