@@ -112,9 +112,14 @@ def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, 
 
     Red until ``green_from``, then green. Returns the number of green steps until the last
     vehicle has entered ``stop_cell`` (0 without vehicles), at most ``max_steps``.
+
+    With v_max = 1 the result comes in closed form (:func:`unit_clear_time`), otherwise
+    by stepping every vehicle with :func:`endpoint_step`.
     """
     if n == 0:
         return 0
+    if vmax == 1:
+        return unit_clear_time(x0, row, n, stop_cell, green_from, max_steps)
     _load(x0, v0, row, 0, n, vmax, x, v)
     for t in range(green_from + max_steps):
         if x[0, n - 1] >= stop_cell:
@@ -125,16 +130,128 @@ def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, 
 
 @njit(cache=True, inline="always")
 def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
-    """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red."""
+    """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red.
+
+    With v_max = 1 the result comes in closed form (:func:`unit_red_waiting`), otherwise
+    by stepping every vehicle with :func:`endpoint_step`.
+    """
     if n == 0 or steps <= 0:
         return 0
+    if vmax == 1:
+        return unit_red_waiting(x0, row, n, stop_cell, steps, x, v)
     _load(x0, v0, row, 0, n, vmax, x, v)
     stopped = 0
     for _ in range(steps):
         stopped = endpoint_step(x, v, 0, n, vmax, stop_cell, True)
         if stopped == n:
-            break  # everybody queued: nothing changes any more under red
+            break
     return stopped
+
+
+# -- v_max = 1 in closed form ---------------------------------------------------------------
+# With v_max = 1, eqs. 1–2 read v = min(gap, 1) whatever the previous speed, so a lane evolves
+# by the min-plus linear recurrence (rule 184 with a wall)
+#     x_k(t+1) = min(x_k(t) + 1,  x_{k−1}(t) − 1,  stop − 1 while red and x_k(t) < stop),
+# vehicles front first. Its solution is the minimum over the paths that reach (k, t): from a
+# vehicle j ≤ k at t = 0, k − j hops back (one step and one cell each) and the rest of the time
+# driving, x_j(0) + t − 2(k − j) for k − j ≤ t; from the red stop line into the first vehicle
+# k0 still before it, at an update s < green_from, stop − 2 − 2(k − k0) + t − s. These kernels
+# evaluate that minimum instead of stepping; tests/core/test_interval_closed_form.py checks
+# them against endpoint_step on random lanes.
+
+@njit(cache=True, inline="always")
+def _first_before(x0, row, n, stop_cell):
+    """Index of the front-most vehicle still before the stop line (n if none)."""
+    k0 = 0
+    while k0 < n and x0[row, k0] >= stop_cell:
+        k0 += 1
+    return k0
+
+
+@njit(cache=True)
+def unit_clear_time(x0, row, n, stop_cell, green_from, max_steps):
+    """:func:`endpoint_clear_time` for v_max = 1 in closed form.
+
+    The last vehicle (k = n − 1) reaches ``stop_cell`` at the first t at which every path term
+    is ≥ stop: t ≥ stop − x_j(0) + 2(n − 1 − j) for each vehicle j whose term is still below
+    the stop line when it starts to count, and, while the line was red first, t ≥ green_from
+    + 2(n − 1 − k0) + 1 (the queue held at the line discharges one vehicle every two steps).
+    """
+    if n == 0:
+        return 0
+    last = n - 1
+    t_cross = 0
+    for j in range(n):
+        hops = last - j
+        xj = x0[row, j]
+        if xj < stop_cell + hops:
+            t_cross = max(t_cross, stop_cell - xj + 2 * hops)
+    k0 = _first_before(x0, row, n, stop_cell)
+    if green_from >= 1 and k0 <= last:
+        t_cross = max(t_cross, green_from + 2 * (last - k0) + 1)
+    if t_cross < green_from + max_steps:
+        return max(0, t_cross - green_from)
+    return max_steps
+
+
+@njit(cache=True, inline="always")
+def _unit_red_positions(x0, row, n, stop_cell, t, k0, out, orow, dq):
+    """x_k(t) of every vehicle after t updates of red (v_max = 1), into ``out[orow]``.
+
+    min over j ∈ [k − t, k] of (x_j(0) + 2j) + t − 2k is a sliding-window minimum (a
+    monotone deque of indices in ``dq[0]``); the stop line adds stop − 1 − (k − k0) once
+    t > k − k0.
+    """
+    head, tail = 0, 0
+    for k in range(n):
+        a_k = x0[row, k] + 2 * k
+        while tail > head and x0[row, dq[0, tail - 1]] + 2 * dq[0, tail - 1] >= a_k:
+            tail -= 1
+        dq[0, tail] = k
+        tail += 1
+        if dq[0, head] < k - t:
+            head += 1
+        j = dq[0, head]
+        pos = x0[row, j] + 2 * j + t - 2 * k
+        if k >= k0 and t >= k - k0 + 1:
+            pos = min(pos, stop_cell - 1 - (k - k0))
+        out[orow, k] = pos
+
+
+@njit(cache=True)
+def unit_red_waiting(x0, row, n, stop_cell, steps, scratch, dq):
+    """:func:`endpoint_waiting` for v_max = 1 in closed form: the vehicles whose position
+    after ``steps`` updates equals the one after ``steps − 1`` (``scratch``, ``dq``: work
+    arrays of shape (2, ≥ n)).
+
+    Once ``steps − 1 ≥ n − 1`` every window reaches the front vehicle, so both positions
+    come from one running (prefix) minimum of x_j(0) + 2j.
+    """
+    if n == 0 or steps <= 0:
+        return 0
+    k0 = _first_before(x0, row, n, stop_cell)
+    if steps - 1 >= n - 1:
+        standing = 0
+        prefix = _FAR
+        for k in range(n):
+            prefix = min(prefix, x0[row, k] + 2 * k)
+            now, before = prefix + steps - 2 * k, prefix + steps - 1 - 2 * k
+            if k >= k0:
+                wall = stop_cell - 1 - (k - k0)
+                if steps >= k - k0 + 1:
+                    now = min(now, wall)
+                if steps - 1 >= k - k0 + 1:
+                    before = min(before, wall)
+            if now == before:
+                standing += 1
+        return standing
+    _unit_red_positions(x0, row, n, stop_cell, steps, k0, scratch, 0, dq)
+    _unit_red_positions(x0, row, n, stop_cell, steps - 1, k0, scratch, 1, dq)
+    standing = 0
+    for k in range(n):
+        if scratch[0, k] == scratch[1, k]:
+            standing += 1
+    return standing
 
 
 def lane_cost(cells: Sequence[int], stop_cell: int, horizon: int, vmax: tuple[int, int] = VMAX_INTERVAL,

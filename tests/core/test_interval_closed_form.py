@@ -1,0 +1,73 @@
+"""The fast SOC_M kernels (closed form for v_max = 1, dropped vehicles otherwise) give the
+same clear times and waiting counts as stepping every vehicle with the rule of eqs. 1–2."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core.interval import endpoint_clear_time, endpoint_step, endpoint_waiting, unit_clear_time, unit_red_waiting
+
+
+def reference_clear_time(x0, v0, n, vmax, stop, green_from, max_steps):
+    """The definition: step every vehicle until the last one has entered the stop cell."""
+    x, v = x0.copy(), np.minimum(v0, vmax)
+    for t in range(green_from + max_steps):
+        if x[0, n - 1] >= stop:
+            return max(0, t - green_from)
+        endpoint_step(x, v, 0, n, vmax, stop, t < green_from)
+    return max_steps
+
+
+def reference_waiting(x0, v0, n, vmax, stop, steps):
+    """The definition: vehicles with v = 0 in the last of ``steps`` red updates."""
+    x, v = x0.copy(), np.minimum(v0, vmax)
+    stopped = 0
+    for _ in range(steps):
+        stopped = endpoint_step(x, v, 0, n, vmax, stop, True)
+    return stopped
+
+
+@st.composite
+def lanes(draw):
+    stop = draw(st.integers(2, 45))
+    n = draw(st.integers(1, min(stop + 5, 40)))
+    cells = draw(st.lists(st.integers(0, stop + 5), min_size=n, max_size=n, unique=True))
+    cells = sorted(cells, reverse=True)  # front first
+    vmax = draw(st.integers(1, 3))
+    speeds = draw(st.lists(st.integers(0, 3), min_size=n, max_size=n))
+    x0 = np.array([cells], np.int64)
+    v0 = np.array([speeds], np.int64)
+    return x0, v0, n, vmax, stop
+
+
+def scratch():
+    return np.zeros((2, 64), np.int64), np.zeros((2, 64), np.int64)
+
+
+@settings(max_examples=600)
+@given(lanes(), st.integers(0, 12), st.integers(1, 130))
+def test_clear_time_matches_stepping(lane, green_from, max_steps):
+    x0, v0, n, vmax, stop = lane
+    expected = reference_clear_time(x0, v0, n, vmax, stop, green_from, max_steps)
+    assert endpoint_clear_time(x0, v0, 0, n, vmax, stop, green_from, max_steps, *scratch()) == expected
+    if vmax == 1:
+        assert unit_clear_time(x0, 0, n, stop, green_from, max_steps) == expected
+
+
+@settings(max_examples=600)
+@given(lanes(), st.integers(0, 130))
+def test_waiting_matches_stepping(lane, steps):
+    x0, v0, n, vmax, stop = lane
+    expected = reference_waiting(x0, v0, n, vmax, stop, steps)
+    assert endpoint_waiting(x0, v0, 0, n, vmax, stop, steps, *scratch()) == expected
+    if vmax == 1:
+        assert unit_red_waiting(x0, 0, n, stop, steps, *scratch()) == expected
+
+
+def test_queue_discharge_one_vehicle_every_two_steps():
+    """Rule 184: a standing queue of 10 held at a red line for 5 s needs 2·9 + 1 green steps."""
+    stop = 20
+    x0 = np.array([[stop - 1 - k for k in range(10)]], np.int64)
+    v0 = np.zeros_like(x0)
+    assert unit_clear_time(x0, 0, 10, stop, 5, 200) == 19
+    assert reference_clear_time(x0, v0, 10, 1, stop, 5, 200) == 19
