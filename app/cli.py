@@ -1,6 +1,8 @@
-"""``socsim`` command line: run one scenario, list the controllers.
+"""``socsim`` command line: run one scenario, sweep many, reproduce the paper, list the controllers.
 
     socsim run --controller fixed --q 540 --slow-fraction 0.2 --hours 3 --seed 1 --grid 4x4 [--json]
+    socsim sweep --vary q=36,72 --vary controller=soc,soc2 --runs 10 --out results.jsonl
+    socsim reproduce --figure 5|6|7|8|all [--runs N] [--hours H] [--out DIR]
     socsim controllers
 """
 
@@ -9,6 +11,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shlex
 import sys
 import time
 from typing import Optional, Sequence
@@ -35,22 +38,84 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run one scenario and print its measures")
-    run.add_argument("--controller", default="fixed", help=f"one of: {', '.join(registry.names())}")
-    run.add_argument("--q", type=float, default=540.0, help="demand at every entry, veh/h (default 540)")
-    run.add_argument("--slow-fraction", type=float, default=0.2, help="share of slow vehicles f (default 0.2)")
-    run.add_argument("--hours", type=float, default=3.0, help="simulated duration in hours (default 3)")
-    run.add_argument("--seed", type=int, default=1)
-    run.add_argument("--grid", default="4x4", help="ROWSxCOLS intersections (default 4x4)")
-    run.add_argument("--link-cells", type=int, default=40, help="cells per link (default 40 = 300 m)")
-    run.add_argument("--detection", default="rvd", choices=DETECTIONS, help="detection system (default rvd)")
-    run.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
-                     help="controller parameter, repeatable (see `socsim controllers`)")
+    _scenario_arguments(run)
     run.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     run.add_argument("--timeseries", action="store_true", help="include the per-minute series in --json output")
     run.add_argument("--decisions", metavar="CSV", help="write every decision record to this CSV file")
 
+    sweep = sub.add_parser("sweep", help="run a cartesian product of scenarios with replications (resumable)",
+                           description="The options of `socsim run` set the base scenario; each --vary "
+                                       "replaces one field by a list of values. Replication r of every point "
+                                       "runs seed SEED + r. Rows are appended to --out as they finish; running "
+                                       "the same command again resumes and never redoes a finished run.")
+    _scenario_arguments(sweep, seed_help="seed of the first replication (default 1)")
+    sweep.add_argument("--vary", type=_vary, action="append", default=[], metavar="FIELD=V1,V2,…",
+                       help="a scenario field and its values, repeatable (e.g. q=36,72 controller=soc,soc2 "
+                            "grid=2x2,4x4; a JSON list for objects); the last --vary varies fastest")
+    sweep.add_argument("--runs", type=int, default=10, help="replications per point (default 10)")
+    sweep.add_argument("--out", required=True, metavar="JSONL", help="results store, one JSON line per run")
+    sweep.add_argument("--measure", default="avg_delay_s",
+                       help="measure to summarize (dotted for per class, e.g. by_class.slow.avg_delay_s)")
+    _runner_arguments(sweep)
+    sweep.add_argument("--json", action="store_true",
+                       help="print the point summaries and paired differences as one JSON object")
+
+    rep = sub.add_parser("reproduce", help="the paper's Figs. 5-8: CSV, PNG and summary.md of its claims",
+                         description="Runs the experiments of SPEC §7 (resumable: runs are stored in "
+                                     "DIR/fig<N>-runs.jsonl) and writes DIR/fig<N>.csv, DIR/fig<N>.png and "
+                                     "DIR/summary.md. The paper's design: 234 points × 100 runs × 3 h.")
+    rep.add_argument("--figure", required=True, choices=["5", "6", "7", "8", "all"])
+    rep.add_argument("--runs", type=int, default=100, help="runs per point (default 100, as in the paper)")
+    rep.add_argument("--hours", type=float, default=3.0, help="simulated hours per run (default 3)")
+    rep.add_argument("--out", default="docs/results", metavar="DIR", help="output folder (default docs/results)")
+    rep.add_argument("--grid", default="4x4", help="ROWSxCOLS intersections (default 4x4, the paper's)")
+    rep.add_argument("--seed", type=int, default=1, help="seed of the first run of every point (default 1)")
+    _runner_arguments(rep)
+
     sub.add_parser("controllers", help="list controllers and their parameters")
     return parser
+
+
+def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random seed (default 1)") -> None:
+    p.add_argument("--controller", default="fixed", help=f"one of: {', '.join(registry.names())}")
+    p.add_argument("--q", type=float, default=540.0, help="demand at every entry, veh/h (default 540)")
+    p.add_argument("--slow-fraction", type=float, default=0.2, help="share of slow vehicles f (default 0.2)")
+    p.add_argument("--hours", type=float, default=3.0, help="simulated duration in hours (default 3)")
+    p.add_argument("--seed", type=int, default=1, help=seed_help)
+    p.add_argument("--grid", default="4x4", help="ROWSxCOLS intersections (default 4x4)")
+    p.add_argument("--link-cells", type=int, default=40, help="cells per link (default 40 = 300 m)")
+    p.add_argument("--detection", default="rvd", choices=DETECTIONS, help="detection system (default rvd)")
+    p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+                   help="controller parameter, repeatable (see `socsim controllers`)")
+
+
+def _runner_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: every core; 1 runs in this process)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _vary(text: str) -> tuple[str, list]:
+    """``FIELD=V1,V2`` → (field, values); each value is read as JSON where it parses (numbers,
+    true/false), else kept as text (controller names, 4x4); ``FIELD=[...]`` is one JSON list."""
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected FIELD=V1,V2,…, got {text!r}")
+    name, raw = (part.strip() for part in text.split("=", 1))
+    name = name.replace("-", "_")
+    if raw.startswith("["):
+        try:
+            values = json.loads(raw)
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(f"{name}: not a JSON list ({err})") from None
+        return name, values
+    values = []
+    for item in raw.split(","):
+        item = item.strip()
+        try:
+            values.append(json.loads(item))
+        except ValueError:
+            values.append(item)
+    return name, values
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -67,7 +132,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         controller=args.controller,
         controller_params=dict(args.param),
         detection=args.detection,
-        record_decisions=bool(args.decisions),
+        record_decisions=bool(getattr(args, "decisions", None)),
     )
 
 
@@ -163,13 +228,113 @@ def cmd_controllers(_args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _executor(workers: Optional[int]):
+    from core.experiments import ProcessExecutor, SerialExecutor
+
+    if workers is None:
+        return None  # run_sweep's default: every core when more than one run is pending
+    if workers < 1:
+        raise ConfigError("workers", f"must be >= 1 (got {workers})")
+    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
+
+
+def _fmt_values(values: dict) -> str:
+    return " ".join(f"{k}={'x'.join(map(str, v)) if k == 'grid' else (f'{v:g}' if isinstance(v, float) else v)}"
+                    for k, v in values.items()) or "(base scenario)"
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from core.experiments import JsonlStore, paired_differences, plan_runs, run_sweep, summarize_points
+
+    base = _scenario(args)
+    vary: dict = {}
+    for name, values in args.vary:
+        if name in vary:
+            raise ConfigError(f"vary.{name}", "is given twice; list all its values in one --vary")
+        vary[name] = values
+    specs = plan_runs(base, vary, args.runs)
+    store = JsonlStore(args.out, header={"command": args.command_line, "runs_per_point": args.runs,
+                                         "hours_per_run": args.hours, "vary": vary,
+                                         "base": base.to_dict()})
+    executor = _executor(args.workers)
+    done_before = len(store.done_keys() & {s.key for s in specs})
+    print(f"{len(specs) // args.runs} points × {args.runs} runs = {len(specs)} runs "
+          f"({done_before} already in {args.out})", file=sys.stderr)
     try:
-        return {"run": cmd_run, "controllers": cmd_controllers}[args.command](args)
+        rows = run_sweep(specs, store, executor, progress=not args.no_progress)
+    finally:
+        if executor is not None:
+            executor.close()
+    points = summarize_points(rows, measure=args.measure)
+    diffs = paired_differences(rows, by="controller", measure=args.measure) if "controller" in vary else []
+    if args.json:
+        print(json.dumps({"command": args.command_line, "runs_per_point": args.runs, "hours_per_run": args.hours,
+                          "store": str(args.out), "points": points, "paired_differences": diffs}))
+        return 0
+    print(f"# {args.command_line}\n# runs per point: {args.runs}; hours per run: {args.hours:g}; "
+          f"measure: {args.measure}; 95 % Student-t intervals")
+    for p in points:
+        ci = "" if p["ci_lo"] is None else f"  [{p['ci_lo']:.2f}, {p['ci_hi']:.2f}]"
+        mean = "n/a" if p["mean"] is None else f"{p['mean']:.2f}"
+        print(f"{_fmt_values(p['values']):40s} n={p['n']:<4d} mean {mean}{ci}")
+    for d in diffs:
+        if d["mean"] is None:
+            continue
+        ci = "" if d["ci_lo"] is None else f"  [{d['ci_lo']:+.2f}, {d['ci_hi']:+.2f}]"
+        print(f"{_fmt_values(d['group']) if d['group'] else '':30s} {d['a']} − {d['b']}: {d['mean']:+.2f}{ci} "
+              f"(paired, n={d['n']})")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from app.reproduce import reproduce
+
+    try:
+        import matplotlib  # noqa: F401  (checked before hours of runs, not after)
+    except ImportError:
+        print("socsim: error: reproduce draws its figures with matplotlib; install the plots extra: "
+              "pip install -e '.[plots]'", file=sys.stderr)
+        return 2
+    if not (args.hours > 0):
+        raise ConfigError("hours", f"must be > 0 (got {args.hours!r})")
+    figures = [5, 6, 7, 8] if args.figure == "all" else [int(args.figure)]
+    grid = Scenario(grid=args.grid).grid  # validated by Scenario's own rule
+    executor = _executor(args.workers)
+    try:
+        result = reproduce(figures, args.runs, args.hours, args.out, grid=grid, seed=args.seed,
+                           progress=not args.no_progress, command=args.command_line, executor=executor,
+                           workers=args.workers, log=lambda text: print(text, file=sys.stderr))
+    finally:
+        if executor is not None:
+            executor.close()
+    for number, paths in result["figures"].items():
+        print(f"Fig. {number}: {paths['csv']}, {paths['png']}")
+    print(f"summary: {result['summary']}")
+    for claim in result["claims"]:
+        print(f"  claim {claim.number}: {claim.verdict} — {claim.text}")
+    return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    from core.experiments import RunCancelled, RunFailed
+
+    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
+    args.command_line = shlex.join(["socsim", *argv])
+    commands = {"run": cmd_run, "sweep": cmd_sweep, "reproduce": cmd_reproduce, "controllers": cmd_controllers}
+    try:
+        return commands[args.command](args)
     except ConfigError as err:
         parser.exit(2, f"socsim: error: {err}\n")
+    except RunFailed as err:
+        print(f"socsim: error: {err}\n{err.traceback_text}", file=sys.stderr)
+        print("socsim: finished runs are stored; run the same command again to resume", file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, RunCancelled):
+        print("socsim: interrupted; finished runs are stored — run the same command again to resume",
+              file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
