@@ -29,6 +29,7 @@ test: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_sim.py
+	$(PY) bench/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) .numba_cache .pytest_cache .hypothesis

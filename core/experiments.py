@@ -104,6 +104,9 @@ class RunSpec:
     def seed(self) -> int:
         return int(self.scenario["seed"])
 
+    def __hash__(self) -> int:  # the dict fields are unhashable; the key identifies the run
+        return hash(self.key)
+
 
 def _field_names() -> list[str]:
     return [f.name for f in dataclasses.fields(Scenario)]
@@ -432,6 +435,7 @@ class ProcessExecutor(Executor):
             return
         # Before 3.14 the pool offers no way to stop a running item: terminate its processes.
         processes = list((getattr(pool, "_processes", None) or {}).values())
+        manager = getattr(pool, "_executor_manager_thread", None)
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in processes:
             if proc.is_alive():
@@ -441,6 +445,10 @@ class ProcessExecutor(Executor):
             if proc.is_alive():
                 proc.kill()
                 proc.join(timeout=5)
+        # The pool's manager thread notices the dead workers, fails the pending futures and
+        # reaps the processes too; wait for it, so that nothing of the pool outlives close().
+        if manager is not None and manager is not threading.current_thread():
+            manager.join(timeout=10)
 
 
 # --------------------------------------------------------------------------------------
