@@ -638,7 +638,7 @@ def run_sweep(specs: Sequence[RunSpec], store: ResultStore, executor: Optional[E
             if isinstance(executor, ProcessExecutor):
                 warm_kernels((s.scenario["controller"], s.scenario["detection"]) for s in pending)
             fn: Callable = _execute
-            if executor.in_process and should_stop is not None:
+            if getattr(executor, "in_process", False) and should_stop is not None:
                 fn = functools.partial(_execute, should_stop=should_stop)
             for outcome in executor.map_unordered(fn, pending):
                 if outcome[0] == "error":
