@@ -4,8 +4,10 @@ This package imports numpy and numba only; the web and UI layers live in ``app/`
 
 Compiled kernels are cached on disk (``cache=True``). Numba invalidates a cached kernel
 only when *its own* source file changes, not when a function it calls in another file
-does, so the cache folder is keyed by a hash of every source file of this package: any
-edit to ``core/`` starts a fresh cache instead of silently running stale machine code.
+does, so the cache folder is keyed by a hash of the source files of this package: any
+edit to ``core/`` starts a fresh cache instead of silently running stale machine code. The
+experiment runner and its statistics (``experiments.py``, ``stats.py``) hold no kernels and
+no kernel module imports them, so editing them keeps the cache.
 The folder is ``.numba_cache/`` in the checkout (git-ignored) unless ``NUMBA_CACHE_DIR``
 is set by the user.
 """
@@ -21,9 +23,14 @@ __version__ = "0.1.0"
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
+_NO_KERNELS = {"experiments.py", "stats.py"}
+
+
 def _source_hash() -> str:
     digest = hashlib.sha1(__version__.encode())
     for path in sorted(_PACKAGE_DIR.rglob("*.py")):
+        if path.relative_to(_PACKAGE_DIR).as_posix() in _NO_KERNELS:
+            continue
         digest.update(path.relative_to(_PACKAGE_DIR).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
