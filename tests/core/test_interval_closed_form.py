@@ -1,5 +1,6 @@
-"""The fast SOC_M kernels (closed form for v_max = 1, dropped vehicles otherwise) give the
-same clear times and waiting counts as stepping every vehicle with the rule of eqs. 1–2."""
+"""The closed-form kernels of SOC_M for the v_max = 1 endpoint (core/interval.py) give the
+same clear times and waiting counts as stepping every vehicle with the rule of eqs. 1–2; so
+do the dispatching kernels for every v_max."""
 
 import numpy as np
 from hypothesis import given, settings
