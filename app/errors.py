@@ -1,0 +1,89 @@
+"""Errors the services raise and the FastAPI-style bodies they become.
+
+Validation and limit errors answer ``{"detail": [{"loc": [...], "msg": ..., "type": ...}]}``,
+the shape FastAPI gives its own 422s, so a client reads the offending field from ``loc``
+whichever layer refused it; ``ConfigError.field`` (``q``, ``controller_params.cycle_s``,
+``vary.q``) is mapped into ``loc`` under the body part it came from.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from fastapi import Request
+from fastapi.responses import JSONResponse
+
+from core.config import ConfigError
+
+
+class FieldError(Exception):
+    """A request refused because of one field: 422 (invalid) or 413/429 (over a limit)."""
+
+    def __init__(self, loc: list, msg: str, status_code: int = 422, kind: str = "value_error"):
+        self.loc = loc
+        self.msg = msg
+        self.status_code = status_code
+        self.kind = kind
+        super().__init__(f"{'.'.join(map(str, loc))}: {msg}")
+
+
+class NotFound(Exception):
+    def __init__(self, what: str):
+        self.what = what
+
+
+class Conflict(Exception):
+    def __init__(self, message: str):
+        self.message = message
+
+
+class Unavailable(Exception):
+    def __init__(self, message: str):
+        self.message = message
+
+
+def config_loc(err: ConfigError, vary: Optional[dict] = None) -> list:
+    """Where in the body a :class:`ConfigError` points: ``["body", "scenario", "q"]`` …"""
+    parts = str(err.field).split(".")
+    if parts[0] == "vary":
+        return ["body", *parts]
+    if parts[0] in ("runs", "scenario"):
+        return ["body", *parts]
+    if vary and parts[0] in vary:
+        return ["body", "vary", *parts]
+    return ["body", "scenario", *parts]
+
+
+def from_config_error(err: ConfigError, vary: Optional[dict] = None) -> FieldError:
+    return FieldError(config_loc(err, vary), str(err))
+
+
+async def field_error_handler(_request: Request, exc: FieldError) -> JSONResponse:
+    return JSONResponse({"detail": [{"loc": exc.loc, "msg": exc.msg, "type": exc.kind}]},
+                        status_code=exc.status_code)
+
+
+async def not_found_handler(_request: Request, exc: NotFound) -> JSONResponse:
+    return JSONResponse({"detail": f"{exc.what} not found"}, status_code=404)
+
+
+async def conflict_handler(_request: Request, exc: Conflict) -> JSONResponse:
+    return JSONResponse({"detail": exc.message}, status_code=409)
+
+
+async def unavailable_handler(_request: Request, exc: Unavailable) -> JSONResponse:
+    return JSONResponse({"detail": exc.message}, status_code=503)
+
+
+HANDLERS = {FieldError: field_error_handler, NotFound: not_found_handler, Conflict: conflict_handler,
+            Unavailable: unavailable_handler}
+
+ERROR_RESPONSES = {
+    401: {"description": "missing or wrong bearer token (only when SOCSIM_API_TOKEN is set)"},
+    404: {"description": "no such job"},
+    409: {"description": "the job has already finished"},
+    413: {"description": "the job is larger than a limit (the message names the setting)"},
+    422: {"description": "invalid input; `loc` names the field"},
+    429: {"description": "too many jobs waiting (SOCSIM_MAX_QUEUED_JOBS)"},
+    503: {"description": "not available on this installation"},
+}

@@ -1,0 +1,75 @@
+"""The web service: wiring and lifespan.
+
+``uvicorn app.main:app`` (what ``make run`` / ``socsim serve`` start) builds the app from
+:class:`~app.settings.Settings`; at start-up the database is migrated to the latest Alembic
+revision, interrupted jobs go back to the queue, and the job manager starts. Run one server
+process per database: the job manager of that process owns the queue.
+"""
+
+from __future__ import annotations
+
+import logging
+from contextlib import asynccontextmanager
+from typing import Callable, Optional
+
+from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+
+import core
+from app.db import make_engine, migrate
+from app.errors import HANDLERS
+from app.jobs import JobManager
+from app.routes import controllers, health, jobs
+from app.settings import Settings, get_settings
+
+log = logging.getLogger("socsim")
+
+DESCRIPTION = """Run simulations of self-organizing traffic signal control (Płaczek's interval-model
+agents) as jobs: one scenario, or a sweep over any scenario fields with replications, executed by
+worker processes (or a Dask cluster), each finished run stored at once. Results come back as means
+with 95 % confidence intervals per point, as CSV rows per run, and as a figure.
+
+When `SOCSIM_API_TOKEN` is set, `POST` and `DELETE` need `Authorization: Bearer <token>`."""
+
+
+def create_app(settings: Optional[Settings] = None, make_executor: Optional[Callable] = None,
+               run_jobs: bool = True) -> FastAPI:
+    """The FastAPI app. ``make_executor(n_runs)`` replaces the local pool / Dask (tests);
+    ``run_jobs=False`` leaves jobs queued (a read-only replica, schema tests)."""
+    settings = settings or get_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        engine = make_engine(settings.database_url)
+        migrate(engine)
+        app.state.engine = engine
+        manager = JobManager(engine, settings, make_executor) if run_jobs else None
+        app.state.manager = manager
+        if manager is not None:
+            recovered = manager.recover()
+            if recovered:
+                log.info("%d interrupted job(s) back in the queue", recovered)
+            manager.start()
+        try:
+            yield
+        finally:
+            if manager is not None:
+                manager.stop()
+            engine.dispose()
+
+    app = FastAPI(title="socsim", version=core.__version__, description=DESCRIPTION, lifespan=lifespan,
+                  openapi_tags=[{"name": "jobs", "description": "simulation jobs and their results"},
+                                {"name": "controllers", "description": "the signal controllers"},
+                                {"name": "health", "description": "liveness"}])
+    app.state.settings = settings
+    for exc, handler in HANDLERS.items():
+        app.add_exception_handler(exc, handler)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
+                           allow_headers=["Authorization", "Content-Type"])
+    for module in (health, controllers, jobs):
+        app.include_router(module.router, prefix="/api")
+    return app
+
+
+app = create_app()

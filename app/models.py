@@ -1,0 +1,186 @@
+"""SQLModel models: the Job family (JobBase / JobCreate / Job / JobPublic) and Run.
+
+A Job is one submission: a base scenario, an optional ``vary`` grid and ``runs`` replications
+of every point. Each finished run is one :class:`Run` row, unique on ``(job_id, key)`` (the
+runner's stable run id), committed the moment the run finishes; that is what makes a restart
+resume without redoing or duplicating anything.
+"""
+
+from __future__ import annotations
+
+import enum
+from datetime import datetime, timezone
+from typing import Any, Optional
+
+import sqlalchemy as sa
+from pydantic import ConfigDict, StrictInt, field_serializer
+from sqlmodel import Field, SQLModel
+
+
+def utcnow() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+class JobStatus(str, enum.Enum):
+    queued = "queued"
+    running = "running"
+    done = "done"
+    failed = "failed"
+    cancelled = "cancelled"
+
+
+FINISHED = (JobStatus.done, JobStatus.failed, JobStatus.cancelled)
+
+SCENARIO_EXAMPLE = {"grid": [2, 2], "q": 540, "slow_fraction": 0.2, "duration_s": 1800,
+                    "controller": "soc2m", "detection": "vsn"}
+
+
+# -- jobs ------------------------------------------------------------------------------------
+class JobBase(SQLModel):
+    scenario: dict[str, Any] = Field(
+        default_factory=dict, sa_type=sa.JSON,
+        description="base scenario; any field of core.config.Scenario (grid, link_cells, q, slow_fraction, p_fast, "
+                    "p_slow, v_max, duration_s, seed, controller, controller_params, detection, setup_time_s, "
+                    "min_green_s); omitted fields take the paper's defaults",
+        schema_extra={"examples": [SCENARIO_EXAMPLE]})
+    vary: Optional[dict[str, list[Any]]] = Field(
+        default=None, sa_type=sa.JSON,
+        description="scenario fields to sweep: field → list of values; the points are every combination",
+        schema_extra={"examples": [{"q": [180, 360, 540], "controller": ["fixed", "soc2m"]}]})
+    runs: StrictInt = Field(default=1, ge=1, description="replications of every point (seeds seed, seed+1, …)")
+
+
+class JobCreate(JobBase):
+    """The body of ``POST /api/jobs``; unknown fields are refused."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"scenario": SCENARIO_EXAMPLE, "vary": {"q": [180, 540]}, "runs": 3}]})
+
+
+class Job(JobBase, table=True):
+    id: Optional[int] = Field(default=None, primary_key=True)
+    status: JobStatus = Field(default=JobStatus.queued, sa_type=sa.String(16), index=True)
+    points: int = 0
+    total_runs: int = 0
+    done_runs: int = 0
+    cancel_requested: bool = False
+    error: Optional[str] = Field(default=None, sa_type=sa.Text)
+    created_at: datetime = Field(default_factory=utcnow, sa_type=sa.DateTime(timezone=True))
+    started_at: Optional[datetime] = Field(default=None, sa_type=sa.DateTime(timezone=True))
+    finished_at: Optional[datetime] = Field(default=None, sa_type=sa.DateTime(timezone=True))
+    updated_at: datetime = Field(default_factory=utcnow, sa_type=sa.DateTime(timezone=True))
+
+
+class JobPublic(JobBase):
+    id: int
+    status: JobStatus
+    points: int
+    total_runs: int
+    done_runs: int
+    progress: float = Field(description="done_runs / total_runs, 0 … 1")
+    cancel_requested: bool
+    error: Optional[str]
+    created_at: datetime
+    started_at: Optional[datetime]
+    finished_at: Optional[datetime]
+    updated_at: datetime
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "id": 1, "status": "running", "scenario": SCENARIO_EXAMPLE, "vary": {"q": [180, 540]}, "runs": 3,
+        "points": 2, "total_runs": 6, "done_runs": 2, "progress": 0.333, "cancel_requested": False, "error": None,
+        "created_at": "2026-01-01T12:00:00Z", "started_at": "2026-01-01T12:00:01Z", "finished_at": None,
+        "updated_at": "2026-01-01T12:00:03Z"}]})
+
+    @classmethod
+    def of(cls, job: Job) -> "JobPublic":
+        data = {name: getattr(job, name) for name in cls.model_fields if name != "progress"}
+        data["progress"] = round(job.done_runs / job.total_runs, 6) if job.total_runs else 0.0
+        return cls.model_validate(data)
+
+    @field_serializer("created_at", "started_at", "finished_at", "updated_at")
+    def _utc(self, value: Optional[datetime]) -> Optional[str]:
+        if value is None:
+            return None
+        if value.tzinfo is None:  # SQLite hands back naive datetimes; they were written as UTC
+            value = value.replace(tzinfo=timezone.utc)
+        return value.astimezone(timezone.utc).isoformat().replace("+00:00", "Z")
+
+
+class JobsPublic(SQLModel):
+    data: list[JobPublic]
+    count: int = Field(description="jobs in total")
+    offset: int
+    limit: int
+
+
+# -- runs ------------------------------------------------------------------------------------
+class Run(SQLModel, table=True):
+    """One finished run of a job: the runner's whole row, stamped with seed and version."""
+
+    __table_args__ = (sa.UniqueConstraint("job_id", "key", name="uq_run_job_key"),)
+
+    id: Optional[int] = Field(default=None, primary_key=True)
+    job_id: int = Field(foreign_key="job.id", index=True)
+    key: str = Field(sa_type=sa.String(128))
+    point: int
+    rep: int
+    row: dict[str, Any] = Field(sa_type=sa.JSON)
+    created_at: datetime = Field(default_factory=utcnow, sa_type=sa.DateTime(timezone=True))
+
+
+# -- other responses -------------------------------------------------------------------------
+class Health(SQLModel):
+    status: str = Field(schema_extra={"examples": ["ok"]})
+    version: str = Field(schema_extra={"examples": ["0.1.0"]})
+
+
+class ParamPublic(SQLModel):
+    name: str
+    default: float
+    minimum: float
+    maximum: float
+    description: str
+    integer: bool
+    unit: str
+
+
+class ControllerPublic(SQLModel):
+    name: str
+    description: str
+    uses_detection: bool
+    params: list[ParamPublic]
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "name": "fixed", "description": "fixed cycle", "uses_detection": False,
+        "params": [{"name": "cycle_s", "default": 60, "minimum": 10, "maximum": 600,
+                    "description": "cycle length", "integer": True, "unit": "s"}]}]})
+
+
+class Interval(SQLModel):
+    mean: Optional[float]
+    sd: Optional[float]
+    n: int
+    ci_lo: Optional[float]
+    ci_hi: Optional[float]
+    half_width: Optional[float]
+
+
+class PointResult(SQLModel):
+    point: int
+    values: dict[str, Any] = Field(description="the varied fields' values at this point")
+    n: int = Field(description="finished runs of this point")
+    measures: dict[str, Interval] = Field(description="measure → mean and 95 % t-interval over the runs")
+
+
+class ResultsPublic(SQLModel):
+    job_id: int
+    status: JobStatus
+    done_runs: int
+    total_runs: int
+    level: float = 0.95
+    points: list[PointResult]
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "job_id": 1, "status": "done", "done_runs": 6, "total_runs": 6, "level": 0.95,
+        "points": [{"point": 0, "values": {"q": 180}, "n": 3, "measures": {"avg_delay_s": {
+            "mean": 21.4, "sd": 0.8, "n": 3, "ci_lo": 19.4, "ci_hi": 23.4, "half_width": 2.0}}}]}]})

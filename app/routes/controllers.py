@@ -1,0 +1,12 @@
+from fastapi import APIRouter
+
+from app import services
+from app.models import ControllerPublic
+
+router = APIRouter(tags=["controllers"])
+
+
+@router.get("/controllers", response_model=list[ControllerPublic],
+            summary="Every controller with its description and parameters (defaults, ranges)")
+def list_controllers() -> list[dict]:
+    return services.controllers()

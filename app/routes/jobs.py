@@ -1,0 +1,87 @@
+"""``/api/jobs``: submit, list, read, follow, cancel; results as JSON or CSV; the figure."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Optional
+
+from fastapi import APIRouter, Path, Query, Request, Response, status
+from fastapi.responses import PlainTextResponse, StreamingResponse
+
+from app import services
+from app.deps import EngineDep, ManagerDep, SessionDep, SettingsDep, TokenDep
+from app.errors import ERROR_RESPONSES
+from app.models import JobCreate, JobPublic, JobsPublic, JobStatus, ResultsPublic
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+JobId = Annotated[int, Path(ge=1, le=2**62, description="job id")]
+
+
+def _responses(*codes: int) -> dict:
+    return {c: ERROR_RESPONSES[c] for c in codes}
+
+
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, dependencies=[TokenDep],
+             summary="Submit a job: one scenario, or a sweep over `vary`, `runs` times each",
+             responses=_responses(401, 413, 422, 429))
+def create_job(body: JobCreate, session: SessionDep, settings: SettingsDep, manager: ManagerDep,
+               response: Response) -> JobPublic:
+    job = services.create_job(session, body, settings, manager)
+    response.headers["Location"] = f"/api/jobs/{job.id}"
+    return job
+
+
+@router.get("", response_model=JobsPublic, summary="Jobs, newest first, paged", responses=_responses(422))
+def list_jobs(session: SessionDep, offset: Annotated[int, Query(ge=0, le=2**62)] = 0,
+              limit: Annotated[int, Query(ge=1, le=200)] = 50,
+              status_: Annotated[Optional[JobStatus], Query(alias="status")] = None) -> JobsPublic:
+    return services.list_jobs(session, offset, limit, status_)
+
+
+@router.get("/{job_id}", response_model=JobPublic, summary="One job: status, progress, timestamps, error",
+            responses=_responses(404, 422))
+def get_job(job_id: JobId, session: SessionDep) -> JobPublic:
+    return services.get_job(session, job_id)
+
+
+@router.delete("/{job_id}", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic,
+               dependencies=[TokenDep], summary="Cancel a queued or running job",
+               responses=_responses(401, 404, 409, 422))
+def cancel_job(job_id: JobId, session: SessionDep, manager: ManagerDep) -> JobPublic:
+    return services.cancel_job(session, job_id, manager)
+
+
+@router.get("/{job_id}/events", summary="Progress as Server-Sent Events (`progress`, then `end`)",
+            response_class=StreamingResponse, responses={
+                200: {"content": {"text/event-stream": {"example":
+                                                        'id: 1\nevent: progress\ndata: {"id": 1, "status": '
+                                                        '"running", "done_runs": 2, "total_runs": 6, ...}\n\n'}},
+                      "description": "an event whenever the job changes; the stream ends with `end`"},
+                **_responses(404, 422)})
+async def job_events(job_id: JobId, request: Request, engine: EngineDep) -> StreamingResponse:
+    import anyio
+
+    await anyio.to_thread.run_sync(services.get_job_exists, engine, job_id)
+    return StreamingResponse(services.job_events(engine, job_id, request.is_disconnected),
+                             media_type="text/event-stream",
+                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+
+@router.get("/{job_id}/results", response_model=ResultsPublic,
+            summary="Per point: mean and 95 % CI of every measure; `?format=csv` for one row per run",
+            responses={200: {"content": {"text/csv": {"example": "job_id,key,point,rep,seed,q,avg_delay_s,...\n"}}},
+                       **_responses(404, 422)})
+def job_results(job_id: JobId, session: SessionDep, engine: EngineDep,
+                format: Annotated[Literal["json", "csv"], Query()] = "json"):
+    if format == "csv":
+        return PlainTextResponse(services.job_results_csv(engine, session, job_id), media_type="text/csv",
+                                 headers={"Content-Disposition": f'attachment; filename="job-{job_id}.csv"'})
+    return services.job_results(engine, session, job_id)
+
+
+@router.get("/{job_id}/figure.png", summary="The runner's plot of the job's points",
+            response_class=Response,
+            responses={200: {"content": {"image/png": {}}, "description": "PNG"}, **_responses(404, 409, 422, 503)})
+def job_figure(job_id: JobId, session: SessionDep, engine: EngineDep,
+               measure: Annotated[str, Query(pattern=r"^[A-Za-z0-9_.]{1,64}$")] = "avg_delay_s") -> Response:
+    return Response(services.job_figure(engine, session, job_id, measure), media_type="image/png")

@@ -1,0 +1,273 @@
+"""Service functions behind the routes: job submission with its limits, listing, cancel,
+results, the runs as CSV, the figure and the progress stream. Routes only call these."""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import io
+import json
+import math
+from typing import Any, AsyncIterator, Optional
+
+import anyio
+import sqlalchemy as sa
+from sqlalchemy.engine import Engine
+from sqlmodel import Session, select
+
+import core
+from app.errors import Conflict, FieldError, NotFound, Unavailable, from_config_error
+from app.jobs import DatabaseStore, JobManager, json_safe
+from app.models import FINISHED, Interval, Job, JobCreate, JobPublic, JobsPublic, JobStatus, PointResult, \
+    ResultsPublic, utcnow
+from app.settings import Settings
+from core.config import ConfigError, Scenario
+from core.controllers import registry
+from core.experiments import plan_runs, t_interval
+
+
+def health() -> dict:
+    return {"status": "ok", "version": core.__version__}
+
+
+def controllers() -> list[dict]:
+    return registry.describe_all()
+
+
+# -- submission ------------------------------------------------------------------------------
+def _limit_loc(field: str, vary: Optional[dict]) -> list:
+    return ["body", "vary", field] if vary and field in vary else ["body", "scenario", field]
+
+
+def check_limits(scenario: dict, settings: Settings, vary: Optional[dict]) -> None:
+    """A point's scenario against the service's grid and duration limits."""
+    if scenario.get("record_decisions"):
+        raise FieldError(_limit_loc("record_decisions", vary),
+                         "record_decisions: the service keeps measures only; record decisions with the "
+                         "command line (socsim run --decisions FILE)")
+    rows, cols = scenario["grid"]
+    if max(rows, cols) > settings.max_grid:
+        raise FieldError(_limit_loc("grid", vary),
+                         f"grid: {rows}x{cols} is larger than this service's limit max_grid = "
+                         f"{settings.max_grid} (SOCSIM_MAX_GRID) rows and columns", 422, "limit_exceeded")
+    if scenario["duration_s"] > settings.max_duration_s:
+        raise FieldError(_limit_loc("duration_s", vary),
+                         f"duration_s: {scenario['duration_s']} s is longer than this service's limit "
+                         f"max_duration_s = {settings.max_duration_s} s (SOCSIM_MAX_DURATION_S)", 422,
+                         "limit_exceeded")
+
+
+def plan(body: JobCreate, settings: Settings):
+    """Validate a submission completely (scenario, vary, runs, limits) and plan its runs."""
+    try:
+        base = Scenario.from_dict(body.scenario)
+    except ConfigError as err:
+        raise from_config_error(err) from None
+    check_limits(base.to_dict(), settings, None)
+    if body.vary:
+        planned = body.runs
+        for name, values in body.vary.items():
+            planned *= len(values)
+    else:
+        planned = body.runs
+    if planned > settings.max_runs_per_job:
+        raise FieldError(["body", "runs"],
+                         f"runs: the job has {planned} runs (points × runs), more than this service's limit "
+                         f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
+                         "limit_exceeded")
+    try:
+        specs = plan_runs(base, body.vary or None, body.runs)
+    except ConfigError as err:
+        raise from_config_error(err, body.vary) from None
+    if len(specs) > settings.max_runs_per_job:  # the planner's own count is the one that counts
+        raise FieldError(["body", "runs"],
+                         f"runs: the job has {len(specs)} runs (points × runs), more than this service's limit "
+                         f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
+                         "limit_exceeded")
+    seen = set()
+    for spec in specs:
+        if spec.point not in seen:
+            seen.add(spec.point)
+            check_limits(spec.scenario, settings, body.vary)
+    return base, specs, len(seen)
+
+
+def create_job(session: Session, body: JobCreate, settings: Settings, manager: Optional[JobManager]) -> JobPublic:
+    base, specs, points = plan(body, settings)
+    queued = session.exec(select(sa.func.count()).select_from(Job).where(Job.status == JobStatus.queued)).one()
+    if queued >= settings.max_queued_jobs:
+        raise FieldError(["body"], f"{queued} jobs are waiting already, the limit max_queued_jobs = "
+                                   f"{settings.max_queued_jobs} (SOCSIM_MAX_QUEUED_JOBS); try again later",
+                         429, "limit_exceeded")
+    job = Job(scenario=json_safe(body.scenario), vary=json_safe(body.vary) if body.vary else None,
+              runs=body.runs, points=points, total_runs=len(specs))
+    session.add(job)
+    session.commit()
+    session.refresh(job)
+    if manager is not None:
+        manager.wake()
+    return JobPublic.of(job)
+
+
+# -- reading ---------------------------------------------------------------------------------
+def _job(session: Session, job_id: int) -> Job:
+    job = session.get(Job, job_id)
+    if job is None:
+        raise NotFound(f"job {job_id}")
+    return job
+
+
+def get_job(session: Session, job_id: int) -> JobPublic:
+    return JobPublic.of(_job(session, job_id))
+
+
+def list_jobs(session: Session, offset: int, limit: int, status: Optional[JobStatus] = None) -> JobsPublic:
+    query = select(Job)
+    count = select(sa.func.count()).select_from(Job)
+    if status is not None:
+        query = query.where(Job.status == status)
+        count = count.where(Job.status == status)
+    jobs = session.exec(query.order_by(Job.id.desc()).offset(offset).limit(limit)).all()
+    return JobsPublic(data=[JobPublic.of(j) for j in jobs], count=session.exec(count).one(),
+                      offset=offset, limit=limit)
+
+
+def cancel_job(session: Session, job_id: int, manager: Optional[JobManager]) -> JobPublic:
+    """Queued: cancelled at once. Running: flagged, and its workers stopped within seconds."""
+    job = _job(session, job_id)
+    if job.status in FINISHED:
+        raise Conflict(f"job {job_id} is {job.status.value if hasattr(job.status, 'value') else job.status} "
+                       "already; nothing to cancel")
+    now = utcnow()
+    # One statement each, conditional on the status, so a job finishing meanwhile stays finished.
+    session.exec(sa.update(Job).where(Job.id == job_id, Job.status == JobStatus.queued)
+                 .values(status=JobStatus.cancelled, cancel_requested=True, finished_at=now, updated_at=now))
+    session.exec(sa.update(Job).where(Job.id == job_id, Job.status == JobStatus.running)
+                 .values(cancel_requested=True, updated_at=now))
+    session.commit()
+    if manager is not None:
+        manager.cancel(job_id)
+    session.refresh(job)
+    return JobPublic.of(job)
+
+
+# -- results ---------------------------------------------------------------------------------
+def _scalar_measures(measures: dict, prefix: str = "") -> dict[str, float]:
+    """Numeric measures, nested ones (``by_class``) flattened as ``by_class.slow.avg_delay_s``."""
+    out: dict[str, Any] = {}
+    for name, value in measures.items():
+        if isinstance(value, dict):
+            out.update(_scalar_measures(value, f"{prefix}{name}."))
+        elif value is None or (isinstance(value, (int, float)) and not isinstance(value, bool)):
+            out[f"{prefix}{name}"] = value
+    return out
+
+
+def _finite_or_none(x: Any) -> Optional[float]:
+    return float(x) if isinstance(x, (int, float)) and math.isfinite(x) else None
+
+
+def _interval(values: list[float], level: float) -> Interval:
+    values = [float(v) for v in values if v is not None and math.isfinite(v)]
+    if not values:
+        return Interval(mean=None, sd=None, n=0, ci_lo=None, ci_hi=None, half_width=None)
+    stats = t_interval(values, level=level)
+    return Interval(mean=_finite_or_none(stats["mean"]), sd=_finite_or_none(stats["sd"]), n=int(stats["n"]),
+                    ci_lo=_finite_or_none(stats["ci_lo"]), ci_hi=_finite_or_none(stats["ci_hi"]),
+                    half_width=_finite_or_none(stats["half_width"]))
+
+
+def job_results(engine: Engine, session: Session, job_id: int, level: float = 0.95) -> ResultsPublic:
+    job = _job(session, job_id)
+    rows = DatabaseStore(engine, job_id).rows()
+    by_point: dict[int, list[dict]] = {}
+    for row in rows:
+        by_point.setdefault(int(row["point"]), []).append(row)
+    points = []
+    for point in sorted(by_point):
+        group = by_point[point]
+        flat = [_scalar_measures(r["measures"]) for r in group]
+        names = sorted({n for f in flat for n in f})
+        points.append(PointResult(point=point, values=group[0].get("values") or {}, n=len(group),
+                                  measures={n: _interval([f.get(n) for f in flat], level) for n in names}))
+    return ResultsPublic(job_id=job_id, status=job.status, done_runs=len(rows), total_runs=job.total_runs,
+                         level=level, points=points)
+
+
+def job_results_csv(engine: Engine, session: Session, job_id: int) -> str:
+    """One line per finished run: ids, the varied values, seed, every measure, wall time."""
+    job = _job(session, job_id)
+    rows = DatabaseStore(engine, job_id).rows()
+    varied = list(job.vary or {})
+    flat = [_scalar_measures(r["measures"]) for r in rows]
+    measure_names = sorted({n for f in flat for n in f})
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["job_id", "key", "point", "rep", "seed", *varied, *measure_names, "wall_s", "version"])
+    for row, measures in zip(rows, flat):
+        values = row.get("values") or {}
+        writer.writerow([job_id, row["key"], row["point"], row["rep"], row.get("seed"),
+                         *[_csv_value(values.get(v)) for v in varied],
+                         *[_csv_value(measures.get(n)) for n in measure_names],
+                         _csv_value(row.get("wall_s")), row.get("version")])
+    return out.getvalue()
+
+
+def _csv_value(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, (list, dict)):
+        return json.dumps(value)
+    return value
+
+
+def job_figure(engine: Engine, session: Session, job_id: int, measure: str) -> bytes:
+    """The runner's plot of the job's points (PNG)."""
+    _job(session, job_id)
+    rows = DatabaseStore(engine, job_id).rows()
+    if not rows:
+        raise Conflict(f"job {job_id} has no finished run to plot yet")
+    try:
+        from app import figures
+    except ImportError as err:  # matplotlib is the 'plots' extra
+        raise Unavailable(f"figures need the 'plots' extra (matplotlib): {err}") from None
+    return figures.sweep_png(rows, measure=measure)
+
+
+# -- progress stream -------------------------------------------------------------------------
+def _snapshot(engine: Engine, job_id: int) -> Optional[dict]:
+    with Session(engine) as session:
+        job = session.get(Job, job_id)
+        return None if job is None else JobPublic.of(job).model_dump(mode="json")
+
+
+async def job_events(engine: Engine, job_id: int, is_disconnected, poll_s: float = 0.5,
+                     heartbeat_s: float = 15.0) -> AsyncIterator[str]:
+    """Server-Sent Events: ``progress`` whenever the job changes, ``end`` once it has finished."""
+    last = None
+    quiet = 0.0
+    n = 0
+    while True:
+        snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id)
+        if snap is None:
+            yield "event: error\ndata: {\"detail\": \"job not found\"}\n\n"
+            return
+        key = (snap["status"], snap["done_runs"], snap["cancel_requested"], snap["error"])
+        if key != last:
+            last, quiet, n = key, 0.0, n + 1
+            finished = snap["status"] in {s.value for s in FINISHED}
+            yield f"id: {n}\nevent: {'end' if finished else 'progress'}\ndata: {json.dumps(snap)}\n\n"
+            if finished:
+                return
+        elif quiet >= heartbeat_s:
+            quiet = 0.0
+            yield ": keep-alive\n\n"
+        if await is_disconnected():
+            return
+        await asyncio.sleep(poll_s)
+        quiet += poll_s
+
+
+def get_job_exists(engine: Engine, job_id: int) -> None:
+    with Session(engine) as session:
+        _job(session, job_id)

@@ -1,0 +1,56 @@
+"""The service's one settings object (pydantic-settings, environment prefix ``SOCSIM_``).
+
+Every knob of the web service is here, read once from the environment (or a ``.env`` file in
+the working folder): ``SOCSIM_DATABASE_URL=postgresql+psycopg://… make run``. Limits are
+named after their setting so that a refused request can say which one it hit.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from typing import Annotated, Optional
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="SOCSIM_", env_file=".env", extra="ignore")
+
+    database_url: str = Field("sqlite:///./socsim.db", description="SQLAlchemy URL; SQLite runs in WAL mode")
+    host: str = Field("127.0.0.1", description="address the API binds to (loopback by default)")
+    port: int = Field(8000, ge=1, le=65535)
+    viser_host: str = "127.0.0.1"
+    viser_port: int = Field(8080, ge=1, le=65535)
+    api_token: Optional[str] = Field(None, description="when set, mutating routes need 'Authorization: Bearer <token>'")
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="allowed CORS origins, comma-separated (none by default)")
+    dask_scheduler: Optional[str] = Field(None, description="tcp://host:port of a Dask scheduler; local pool if unset")
+    workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=256,
+                         description="worker processes of the local pool, per running job")
+    max_concurrent_jobs: int = Field(2, ge=1, le=64, description="jobs running at once; more wait in the queue")
+    max_queued_jobs: int = Field(100, ge=1, description="jobs waiting at once; a submission beyond gets 429")
+    max_runs_per_job: int = Field(1000, ge=1, description="points × runs of one job")
+    max_grid: int = Field(16, ge=1, le=64, description="rows and columns of a scenario's grid")
+    max_duration_s: int = Field(6 * 3600, ge=1, description="simulated seconds of one run")
+    max_live_sessions: int = Field(4, ge=0, description="live simulation sessions at once (viser, later issue)")
+    chunk_s: int = Field(600, ge=1, description="simulated seconds between two checks of the cancel flag")
+    poll_s: float = Field(0.25, gt=0, le=10, description="how often the job manager looks for work and cancels")
+
+    @field_validator("cors_origins", mode="before")
+    @classmethod
+    def _split_origins(cls, value):
+        if isinstance(value, str):
+            return [o.strip() for o in value.split(",") if o.strip()]
+        return value
+
+    @field_validator("api_token", "dask_scheduler", mode="before")
+    @classmethod
+    def _empty_is_unset(cls, value):
+        return None if value == "" else value
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()
