@@ -80,6 +80,7 @@ class DatabaseStore:
                 session.flush()
             except IntegrityError:
                 session.rollback()
+                log.warning("job %s: run %s was stored already; the duplicate is dropped", self.job_id, row["key"])
                 return
             count = sa.select(sa.func.count()).select_from(Run).where(Run.job_id == self.job_id).scalar_subquery()
             session.exec(sa.update(Job).where(Job.id == self.job_id)
@@ -205,7 +206,7 @@ class JobManager:
         for act in active:
             self._interrupt(act)
         for act in active:
-            if act.thread is not None:
+            if act.thread is not None and act.thread.ident is not None:
                 act.thread.join(timeout)
         if self._thread is not None:
             self._thread.join(timeout)
@@ -303,6 +304,11 @@ class JobManager:
             store = DatabaseStore(self.engine, job_id)
             specs = plan_job(job)
             left = len(specs) - len(store.done_keys() & {s.key for s in specs})
+            if left < len(specs):
+                log.info("job %s: resuming, %d of %d runs stored already, %d to do", job_id,
+                         len(specs) - left, len(specs), left)
+            else:
+                log.info("job %s: starting %d runs", job_id, len(specs))
             if left > 0 and not act.stop.is_set():
                 executor = self.make_executor(left)
                 with act.lock:

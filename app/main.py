@@ -32,11 +32,20 @@ with 95 % confidence intervals per point, as CSV rows per run, and as a figure.
 When `SOCSIM_API_TOKEN` is set, `POST` and `DELETE` need `Authorization: Bearer <token>`."""
 
 
+def _configure_logging() -> None:
+    if not log.handlers:
+        handler = logging.StreamHandler()
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+
+
 def create_app(settings: Optional[Settings] = None, make_executor: Optional[Callable] = None,
                run_jobs: bool = True) -> FastAPI:
     """The FastAPI app. ``make_executor(n_runs)`` replaces the local pool / Dask (tests);
     ``run_jobs=False`` leaves jobs queued (a read-only replica, schema tests)."""
     settings = settings or get_settings()
+    _configure_logging()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):

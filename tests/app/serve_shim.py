@@ -3,10 +3,11 @@ shim installed as core.experiments (until branch exp is merged). Delete after th
 
 import sys
 
-from tests.app import _runner_shim
+if __name__ == "__main__":  # spawned workers import this module again as __mp_main__
+    from tests.app import _runner_shim
 
-sys.modules["core.experiments"] = _runner_shim
+    sys.modules["core.experiments"] = _runner_shim
 
-import uvicorn.main  # noqa: E402
+    import uvicorn.main
 
-sys.exit(uvicorn.main.main())
+    sys.exit(uvicorn.main.main())
