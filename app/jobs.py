@@ -120,7 +120,7 @@ class DaskExecutor:
         futures = self.client.map(fn, items, pure=False)
         with self._lock:
             self._futures.extend(futures)
-        for future in as_completed(futures):
+        for future in as_completed(futures, loop=self.client.loop):
             yield future.result()
 
     def close(self, cancel: bool = False) -> None:

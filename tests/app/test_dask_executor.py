@@ -1,0 +1,66 @@
+"""The Dask path: a job run on a distributed LocalCluster gives the same numbers as the local
+pool, through the same executor interface."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.jobs import DaskExecutor, executor_factory
+from app.main import create_app
+from tests.app.conftest import make_settings, wait_status
+
+distributed = pytest.importorskip("distributed")
+
+SWEEP = {"scenario": {"grid": [2, 2], "duration_s": 900, "controller": "maxpressure"},
+         "vary": {"q": [200, 500]}, "runs": 2}
+
+
+def _rows(client, job_id):
+    text = client.get(f"/api/jobs/{job_id}/results", params={"format": "csv"}).text.strip().splitlines()
+    header = text[0].split(",")
+    drop = {header.index("wall_s"), header.index("job_id")}
+    return sorted(",".join(v for i, v in enumerate(line.split(",")) if i not in drop) for line in text[1:])
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  scheduler_port=0, silence_logs=40) as cl:
+        yield cl
+
+
+def test_dask_executor_yields_every_result_and_reraises(cluster):
+    ex = DaskExecutor(cluster.scheduler_address)
+    try:
+        assert sorted(ex.map_unordered(abs, [-3, 1, -2])) == [1, 2, 3]
+        with pytest.raises(ZeroDivisionError):
+            list(ex.map_unordered(lambda x: 1 / x, [1, 0]))
+    finally:
+        ex.close()
+
+
+def test_dask_job_matches_the_local_pool(cluster, tmp_path):
+    dask_settings = make_settings(tmp_path / "d", dask_scheduler=cluster.scheduler_address)
+    (tmp_path / "d").mkdir()
+    with TestClient(create_app(dask_settings, make_executor=executor_factory(dask_settings))) as client:
+        job = client.post("/api/jobs", json=SWEEP).json()
+        assert wait_status(client, job["id"], timeout=120)["status"] == "done"
+        on_dask = _rows(client, job["id"])
+    local_settings = make_settings(tmp_path / "l", workers=2)
+    (tmp_path / "l").mkdir()
+    with TestClient(create_app(local_settings, make_executor=executor_factory(local_settings))) as client:
+        job = client.post("/api/jobs", json=SWEEP).json()
+        assert wait_status(client, job["id"], timeout=120)["status"] == "done"
+        local = _rows(client, job["id"])
+    assert len(on_dask) == 4 and on_dask == local
+
+
+def test_cancel_on_dask_returns_within_seconds(cluster, tmp_path):
+    settings = make_settings(tmp_path, dask_scheduler=cluster.scheduler_address, max_grid=16, max_duration_s=21600)
+    slow = {"scenario": {"grid": [16, 16], "duration_s": 10800}, "vary": {"q": [300, 540]}}
+    with TestClient(create_app(settings, make_executor=executor_factory(settings))) as client:
+        job = client.post("/api/jobs", json=slow).json()
+        wait_status(client, job["id"], ("running",))
+        client.delete(f"/api/jobs/{job['id']}")
+        assert wait_status(client, job["id"], timeout=5)["status"] == "cancelled"
