@@ -36,7 +36,7 @@ from sqlmodel import Session, select
 
 from app.models import FINISHED, Job, JobStatus, Run, utcnow
 from app.settings import Settings
-from app.worker import niced
+from app.worker import niced, warm
 from core.config import Scenario
 from core.experiments import Executor, ProcessExecutor, RunCancelled, RunFailed, plan_runs, run_sweep
 
@@ -95,7 +95,7 @@ class DatabaseStore:
 
 
 # -- executors -------------------------------------------------------------------------------
-class DaskExecutor:
+class DaskExecutor(Executor):
     """The runner's ``Executor`` interface over a Dask distributed scheduler.
 
     ``map_unordered`` submits every item with ``Client.map`` and yields results as they finish
@@ -138,11 +138,12 @@ class DaskExecutor:
                 log.debug("dask client close failed", exc_info=True)
 
 
-class NicedExecutor:
+class NicedExecutor(Executor):
     """Wraps a local executor so that its worker processes run at a lower priority."""
 
     def __init__(self, inner: Executor):
         self.inner = inner
+        self.in_process = inner.in_process
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator:
         return self.inner.map_unordered(functools.partial(niced, fn), items)
@@ -159,6 +160,7 @@ def executor_factory(settings: Settings) -> Callable[[int], Executor]:
             return DaskExecutor(settings.dask_scheduler)
         return NicedExecutor(ProcessExecutor(workers=max(1, min(settings.workers, n_runs))))
 
+    make.local = not settings.dask_scheduler  # its workers share this machine's numba cache
     return make
 
 
@@ -190,6 +192,7 @@ class JobManager:
         self._wake = threading.Event()
         self._shutdown = threading.Event()
         self._thread: Optional[threading.Thread] = None
+        self._warmed: set[tuple[str, str]] = set()
 
     # -- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -314,6 +317,7 @@ class JobManager:
                 with act.lock:
                     act.executor = executor
                 try:
+                    self._warm_kernels(executor, specs)
                     run_sweep(specs, store, executor=executor, progress=False, should_stop=act.stop.is_set)
                 finally:
                     with act.lock:
@@ -327,10 +331,7 @@ class JobManager:
             if act.stop.is_set():
                 status = JobStatus.cancelled
             else:
-                cause = getattr(err, "cause", None) or err.__cause__ or err
-                spec = getattr(err, "spec", None)
-                where = f"run {spec.key} (point {spec.point}, rep {spec.rep})" if spec is not None else "a run"
-                error = f"{where} failed: {type(cause).__name__}: {cause}"
+                error = str(err)  # names the run: key, point and values, rep, seed, and the cause
                 log.error("job %s: %s", job_id, error)
         except RunCancelled:
             status = JobStatus.cancelled
@@ -349,6 +350,18 @@ class JobManager:
                 with self._lock:
                     self._active.pop(job_id, None)
                 self._wake.set()
+
+    def _warm_kernels(self, executor: Executor, specs) -> None:
+        """Kernels not yet used by this server are loaded (or compiled, once) by one worker of
+        the job's own pool before the sweep starts, so that its workers never compile the same
+        kernel side by side, and the API process itself never compiles anything."""
+        if not getattr(self.make_executor, "local", False) or executor.in_process:
+            return
+        pairs = {(s.scenario["controller"], s.scenario["detection"]) for s in specs} - self._warmed
+        if pairs:
+            for _ in executor.map_unordered(warm, [sorted(pairs)]):
+                pass
+            self._warmed |= pairs
 
     def _finish(self, job_id: int, status: JobStatus, error: Optional[str]) -> None:
         with Session(self.engine) as session:

@@ -157,9 +157,13 @@ class ControllerPublic(SQLModel):
 
 
 class Interval(SQLModel):
+    """Over the runs of one point: mean, sample sd and the Student-t interval; with one run
+    only the mean (sd and interval null), with none all null."""
+
     mean: Optional[float]
     sd: Optional[float]
-    n: int
+    n: int = Field(description="runs whose measure is defined")
+    n_missing: int = Field(0, description="runs whose measure is undefined (e.g. an average over no vehicle)")
     ci_lo: Optional[float]
     ci_hi: Optional[float]
     half_width: Optional[float]

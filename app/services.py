@@ -23,7 +23,7 @@ from app.models import FINISHED, Interval, Job, JobCreate, JobPublic, JobsPublic
 from app.settings import Settings
 from core.config import ConfigError, Scenario
 from core.controllers import registry
-from core.experiments import plan_runs, t_interval
+from core.experiments import plan_runs, summarize_points
 
 
 def health() -> dict:
@@ -163,35 +163,20 @@ def _scalar_measures(measures: dict, prefix: str = "") -> dict[str, float]:
     return out
 
 
-def _finite_or_none(x: Any) -> Optional[float]:
-    return float(x) if isinstance(x, (int, float)) and math.isfinite(x) else None
-
-
-def _interval(values: list[float], level: float) -> Interval:
-    values = [float(v) for v in values if v is not None and math.isfinite(v)]
-    if not values:
-        return Interval(mean=None, sd=None, n=0, ci_lo=None, ci_hi=None, half_width=None)
-    stats = t_interval(values, level=level)
-    return Interval(mean=_finite_or_none(stats["mean"]), sd=_finite_or_none(stats["sd"]), n=int(stats["n"]),
-                    ci_lo=_finite_or_none(stats["ci_lo"]), ci_hi=_finite_or_none(stats["ci_hi"]),
-                    half_width=_finite_or_none(stats["half_width"]))
-
-
 def job_results(engine: Engine, session: Session, job_id: int, level: float = 0.95) -> ResultsPublic:
+    """Every point's mean and Student-t interval of every measure (the runner's statistics)."""
     job = _job(session, job_id)
     rows = DatabaseStore(engine, job_id).rows()
-    by_point: dict[int, list[dict]] = {}
-    for row in rows:
-        by_point.setdefault(int(row["point"]), []).append(row)
-    points = []
-    for point in sorted(by_point):
-        group = by_point[point]
-        flat = [_scalar_measures(r["measures"]) for r in group]
-        names = sorted({n for f in flat for n in f})
-        points.append(PointResult(point=point, values=group[0].get("values") or {}, n=len(group),
-                                  measures={n: _interval([f.get(n) for f in flat], level) for n in names}))
+    names = sorted({n for r in rows for n in _scalar_measures(r["measures"])})
+    points: dict[int, PointResult] = {}
+    for name in names:
+        for entry in summarize_points(rows, measure=name, level=level):
+            point = points.setdefault(entry["point"], PointResult(
+                point=entry["point"], values=entry["values"], n=0, measures={}))
+            point.measures[name] = Interval(**{k: entry[k] for k in Interval.model_fields})
+            point.n = max(point.n, entry["n"] + entry["n_missing"])
     return ResultsPublic(job_id=job_id, status=job.status, done_runs=len(rows), total_runs=job.total_runs,
-                         level=level, points=points)
+                         level=level, points=[points[p] for p in sorted(points)])
 
 
 def job_results_csv(engine: Engine, session: Session, job_id: int) -> str:

@@ -21,3 +21,11 @@ def niced(fn: Callable, item: Any) -> Any:
             pass
         _niced = True
     return fn(item)
+
+
+def warm(pairs: list) -> int:
+    """Load (or compile, once) the kernels of these (controller, detection) pairs."""
+    from core.experiments import warm_kernels
+
+    warm_kernels(tuple(p) for p in pairs)
+    return len(pairs)

@@ -2,13 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import sys
-
-if importlib.util.find_spec("core.experiments") is None:  # TEMPORARY until branch exp is merged
-    from tests.app import _runner_shim
-
-    sys.modules["core.experiments"] = _runner_shim
 
 import os
 import socket
@@ -85,10 +79,8 @@ class LiveServer:
     def start(self, timeout=60.0):
         import httpx
 
-        shim = getattr(sys.modules.get("core.experiments"), "__name__", "") == "tests.app._runner_shim"
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "tests.app.serve_shim" if shim else "uvicorn",
-             "app.main:app", "--host", "127.0.0.1", "--port", str(self.port)],
+            [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port", str(self.port)],
             cwd=REPO, env=self.env, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:

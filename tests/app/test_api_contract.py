@@ -59,8 +59,8 @@ def test_sweep_points_runs_ci_and_csv(client):
     assert wait_status(client, job["id"])["status"] == "done"
     res = client.get(f"/api/jobs/{job['id']}/results").json()
     assert [p["point"] for p in res["points"]] == [0, 1, 2, 3]
-    assert {json.dumps(p["values"], sort_keys=True) for p in res["points"]} == {
-        json.dumps({"q": q, "controller": c}, sort_keys=True) for q in (180, 540) for c in ("fixed", "maxpressure")}
+    assert [(p["values"]["q"], p["values"]["controller"]) for p in res["points"]] == [
+        (q, c) for q in (180.0, 540.0) for c in ("fixed", "maxpressure")]
     for point in res["points"]:
         ci = point["measures"]["avg_delay_s"]
         assert point["n"] == 3 and ci["n"] == 3

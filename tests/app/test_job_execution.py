@@ -12,7 +12,7 @@ from app.db import make_engine, migrate
 from app.jobs import DatabaseStore, JobManager, executor_factory
 from app.main import create_app
 from app.models import Job, JobStatus, Run
-from tests.app.conftest import make_settings, wait_status
+from tests.app.conftest import make_settings, serial_executor, wait_status
 
 TINY = {"grid": [1, 1], "duration_s": 300}
 
@@ -36,40 +36,26 @@ def test_cancel_stops_a_running_job_within_seconds(tmp_path):
         assert wait_status(client, nxt["id"])["status"] == "done"
 
 
-class FailSecondRun:
-    """An executor whose second run raises, as a crashing simulation would."""
+def test_a_failing_run_fails_its_job_with_the_error_and_the_service_stays_up(tmp_path, monkeypatch):
+    from core.simulation import Simulation
 
-    def map_unordered(self, fn, items):
-        for i, item in enumerate(items):
-            if i == 1:
-                raise ZeroDivisionError("simulated crash")
-            yield fn(item)
+    step = Simulation.step
 
-    def close(self, cancel=False):
-        pass
+    def crash_on_seed_2(self, n=1):  # a run that raises inside the simulation, as a bug would
+        if self.scenario.seed == 2:
+            raise ZeroDivisionError("simulated crash")
+        return step(self, n)
 
-
-def test_a_failing_run_fails_its_job_with_the_error_and_the_service_stays_up(tmp_path):
-    calls = []
-
-    def factory(n):
-        calls.append(n)
-        if len(calls) == 1:
-            return FailSecondRun()
-        from core.experiments import SerialExecutor
-
-        return SerialExecutor()
-
-    with TestClient(create_app(make_settings(tmp_path, max_concurrent_jobs=1), make_executor=factory)) as client:
+    monkeypatch.setattr(Simulation, "step", crash_on_seed_2)
+    with TestClient(create_app(make_settings(tmp_path, max_concurrent_jobs=1), make_executor=serial_executor)) as client:
         bad = client.post("/api/jobs", json={"scenario": TINY, "runs": 3}).json()
         failed = wait_status(client, bad["id"])
-        assert failed["status"] == "failed" and "simulated crash" in failed["error"], failed
-        assert failed["done_runs"] == 1 and failed["finished_at"]
+        assert failed["status"] == "failed" and failed["finished_at"], failed
+        assert "rep 1, seed 2" in failed["error"] and "ZeroDivisionError: simulated crash" in failed["error"]
+        assert failed["done_runs"] == 1
         assert client.get("/api/health").status_code == 200
-        good = client.post("/api/jobs", json={"scenario": TINY}).json()
+        good = client.post("/api/jobs", json={"scenario": TINY}).json()  # seed 1 only
         assert wait_status(client, good["id"])["status"] == "done"
-
-
 def test_recovery_requeues_running_jobs_and_cancels_flagged_ones(tmp_path):
     settings = make_settings(tmp_path)
     engine = make_engine(settings.database_url)
