@@ -1,11 +1,11 @@
-# socsim — `make run` starts the main job, `make test` runs the whole suite, `make bench` the benchmarks.
+# socsim — `make run` starts the web service, `make test` runs the whole suite, `make bench` the benchmarks.
 # Each target installs what it needs into .venv first (once; again when pyproject.toml changes).
 
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: run test bench clean
+.PHONY: run demo test bench clean
 
 $(VENV)/.installed: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,7 +21,12 @@ $(VENV)/.installed-bench: $(VENV)/.installed
 	$(PY) -m pip install --quiet -e '.[bench]'
 	touch $@
 
+# The web service on http://127.0.0.1:8000 (SQLite file socsim.db here; SOCSIM_* variables configure it).
 run: $(VENV)/.installed
+	$(VENV)/bin/socsim serve
+
+# The command-line demo run that `make run` used to start.
+demo: $(VENV)/.installed
 	$(VENV)/bin/socsim run --controller fixed --q 540 --slow-fraction 0.2 --hours 3 --seed 1 --grid 4x4
 
 test: $(VENV)/.installed-dev
@@ -29,6 +34,7 @@ test: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_sim.py
+	$(PY) bench/bench_api.py
 
 clean:
 	rm -rf $(VENV) .numba_cache .pytest_cache .hypothesis

@@ -4,6 +4,7 @@
     socsim sweep --vary q=36,72 --vary controller=soc,soc2 --runs 10 --out results.jsonl
     socsim reproduce --figure 5|6|7|8|all [--runs N] [--hours H] [--out DIR]
     socsim controllers
+    socsim serve        # the web service (app/main.py), settings from SOCSIM_* variables
 """
 
 from __future__ import annotations
@@ -73,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     _runner_arguments(rep)
 
     sub.add_parser("controllers", help="list controllers and their parameters")
+
+    sub.add_parser("serve", help="start the web service (uvicorn on SOCSIM_HOST:SOCSIM_PORT, default "
+                                 "127.0.0.1:8000; every setting from SOCSIM_* variables)")
     return parser
 
 
@@ -315,6 +319,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_serve(_args: argparse.Namespace) -> int:
+    """The web service, configured by :class:`app.settings.Settings` (one process: its job
+    manager owns the queue)."""
+    import uvicorn
+
+    from app.settings import get_settings
+
+    settings = get_settings()
+    uvicorn.run("app.main:app", host=settings.host, port=settings.port, workers=1)
+    return 0
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     from core.experiments import RunCancelled, RunFailed
 
@@ -322,7 +338,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     args.command_line = shlex.join(["socsim", *argv])
-    commands = {"run": cmd_run, "sweep": cmd_sweep, "reproduce": cmd_reproduce, "controllers": cmd_controllers}
+    commands = {"run": cmd_run, "sweep": cmd_sweep, "reproduce": cmd_reproduce, "controllers": cmd_controllers,
+                "serve": cmd_serve}
     try:
         return commands[args.command](args)
     except ConfigError as err:

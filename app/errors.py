@@ -79,6 +79,7 @@ HANDLERS = {FieldError: field_error_handler, NotFound: not_found_handler, Confli
             Unavailable: unavailable_handler}
 
 ERROR_RESPONSES = {
+    400: {"description": "the body could not be parsed (not UTF-8 JSON)"},
     401: {"description": "missing or wrong bearer token (only when SOCSIM_API_TOKEN is set)"},
     404: {"description": "no such job"},
     409: {"description": "the job has already finished"},

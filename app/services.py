@@ -7,7 +7,10 @@ import asyncio
 import csv
 import io
 import json
-import math
+import tempfile
+import threading
+from collections import OrderedDict
+from pathlib import Path
 from typing import Any, AsyncIterator, Optional
 
 import anyio
@@ -23,7 +26,7 @@ from app.models import FINISHED, Interval, Job, JobCreate, JobPublic, JobsPublic
 from app.settings import Settings
 from core.config import ConfigError, Scenario
 from core.controllers import registry
-from core.experiments import plan_runs, summarize_points
+from core.experiments import plan_runs, summarize_points, sweep_points
 
 
 def health() -> dict:
@@ -206,17 +209,65 @@ def _csv_value(value: Any) -> Any:
     return value
 
 
-def job_figure(engine: Engine, session: Session, job_id: int, measure: str) -> bytes:
-    """The runner's plot of the job's points (PNG)."""
-    _job(session, job_id)
+FIGURE_AXES = ("q", "slow_fraction")
+_figure_cache: "OrderedDict[tuple, bytes]" = OrderedDict()
+_figure_lock = threading.Lock()
+
+
+def figure_design(job: Job):
+    """The runner's :class:`~core.experiments.FigureDesign` for this job's sweep: average delay
+    against q or f, one line per controller. Conflict when the sweep is not of that shape."""
+    from core.experiments import FigureDesign
+
+    vary = job.vary or {}
+    axes = [f for f in FIGURE_AXES if f in vary]
+    others = [f for f in vary if f not in FIGURE_AXES and f != "controller"]
+    if len(axes) != 1 or others:
+        raise Conflict(f"job {job.id}: the figure plots average delay against q or slow_fraction, one line per "
+                       f"controller; this job varies {', '.join(vary) or 'nothing'} (vary exactly one of q, "
+                       "slow_fraction, and optionally controller)")
+    base = Scenario.from_dict(job.scenario)
+    points = sweep_points(base, vary)
+    controllers = tuple(dict.fromkeys(p.get("controller", base.controller) for p in points))
+    axis = axes[0]
+    axis_values = tuple(dict.fromkeys(p[axis] for p in points))
+    title = (f"Job {job.id}: average delay vs. {'traffic flow volume' if axis == 'q' else 'share of slow vehicles'}"
+             f" ({base.detection.upper()}, {base.rows}x{base.cols}, {base.duration_s / 3600:g} h)")
+    return FigureDesign(number=job.id, detection=base.detection, axis=axis, axis_values=axis_values, fixed={},
+                        controllers=controllers, title=title), base
+
+
+def job_figure(engine: Engine, session: Session, job_id: int) -> bytes:
+    """The runner's plot (:func:`app.figures.plot_figure`) of the job's finished points, PNG."""
+    job = _job(session, job_id)
+    design, base = figure_design(job)
     rows = DatabaseStore(engine, job_id).rows()
     if not rows:
         raise Conflict(f"job {job_id} has no finished run to plot yet")
+    cache_key = (engine.url.render_as_string(), job_id, len(rows), str(job.status))
+    with _figure_lock:
+        if cache_key in _figure_cache:
+            _figure_cache.move_to_end(cache_key)
+            return _figure_cache[cache_key]
     try:
         from app import figures
     except ImportError as err:  # matplotlib is the 'plots' extra
         raise Unavailable(f"figures need the 'plots' extra (matplotlib): {err}") from None
-    return figures.sweep_png(rows, measure=measure)
+    points = summarize_points(rows, measure="avg_delay_s")
+    for point in points:
+        point["values"].setdefault("controller", base.controller)
+    n = max((p["n"] + p["n_missing"] for p in points), default=0)
+    caption = (f"socsim job {job_id}: {len(rows)} of {job.total_runs} runs, up to {n} per point "
+               f"(seeds {base.seed}…{base.seed + job.runs - 1}); 95 % Student-t intervals shaded; "
+               f"socsim {core.__version__}")
+    with tempfile.TemporaryDirectory(prefix="socsim-figure-") as tmp:
+        path = figures.plot_figure(design, points, Path(tmp) / "figure.png", caption)  # a name of ours
+        png = Path(path).read_bytes()
+    with _figure_lock:
+        _figure_cache[cache_key] = png
+        while len(_figure_cache) > 32:
+            _figure_cache.popitem(last=False)
+    return png
 
 
 # -- progress stream -------------------------------------------------------------------------

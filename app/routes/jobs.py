@@ -23,7 +23,7 @@ def _responses(*codes: int) -> dict:
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, dependencies=[TokenDep],
              summary="Submit a job: one scenario, or a sweep over `vary`, `runs` times each",
-             responses=_responses(401, 413, 422, 429))
+             responses=_responses(400, 401, 413, 422, 429))
 def create_job(body: JobCreate, session: SessionDep, settings: SettingsDep, manager: ManagerDep,
                response: Response) -> JobPublic:
     job = services.create_job(session, body, settings, manager)
@@ -79,9 +79,11 @@ def job_results(job_id: JobId, session: SessionDep, engine: EngineDep,
     return services.job_results(engine, session, job_id)
 
 
-@router.get("/{job_id}/figure.png", summary="The runner's plot of the job's points",
+@router.get("/{job_id}/figure.png",
+            summary="The runner's plot: average delay against q or slow_fraction, a line per controller, 95 % CI",
+            description="For a job that varies exactly one of `q`, `slow_fraction` (and optionally `controller`); "
+                        "409 otherwise, or while no run has finished.",
             response_class=Response,
             responses={200: {"content": {"image/png": {}}, "description": "PNG"}, **_responses(404, 409, 422, 503)})
-def job_figure(job_id: JobId, session: SessionDep, engine: EngineDep,
-               measure: Annotated[str, Query(pattern=r"^[A-Za-z0-9_.]{1,64}$")] = "avg_delay_s") -> Response:
-    return Response(services.job_figure(engine, session, job_id, measure), media_type="image/png")
+def job_figure(job_id: JobId, session: SessionDep, engine: EngineDep) -> Response:
+    return Response(services.job_figure(engine, session, job_id), media_type="image/png")

@@ -229,3 +229,20 @@ def test_openapi_documents_every_route_with_examples(client):
     comps = schema["components"]["schemas"]
     assert comps["JobCreate"].get("examples") and comps["JobPublic"].get("examples")
     assert comps["ResultsPublic"].get("examples")
+
+
+def test_figure_is_the_runners_png_of_the_sweep(client):
+    body = {"scenario": TINY, "vary": {"q": [180, 540], "controller": ["fixed", "maxpressure"]}, "runs": 2}
+    job = submit(client, body).json()
+    wait_status(client, job["id"])
+    r = client.get(f"/api/jobs/{job['id']}/figure.png")
+    assert r.status_code == 200 and r.headers["content-type"] == "image/png"
+    assert r.content[:8] == b"\x89PNG\r\n\x1a\n" and len(r.content) > 5000
+    assert client.get(f"/api/jobs/{job['id']}/figure.png").content == r.content  # cached, same bytes
+
+
+def test_figure_of_a_job_not_shaped_like_one_is_409_saying_why(client):
+    job = submit(client, {"scenario": TINY, "vary": {"link_cells": [10, 20]}}).json()
+    wait_status(client, job["id"])
+    r = client.get(f"/api/jobs/{job['id']}/figure.png")
+    assert r.status_code == 409 and "q or slow_fraction" in r.json()["detail"]
