@@ -14,15 +14,17 @@ from app.jobs import JobManager
 from app.settings import Settings
 
 
-def get_settings(request: Request) -> Settings:
+# The trivial dependencies are ``async def``: FastAPI runs a plain ``def`` dependency in a
+# worker thread, a hop that would cost more than reading the attribute.
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_engine(request: Request) -> Engine:
+async def get_engine(request: Request) -> Engine:
     return request.app.state.engine
 
 
-def get_manager(request: Request) -> Optional[JobManager]:
+async def get_manager(request: Request) -> Optional[JobManager]:
     return getattr(request.app.state, "manager", None)
 
 
@@ -39,7 +41,7 @@ SessionDep = Annotated[Session, Depends(get_session)]
 _bearer = HTTPBearer(auto_error=False, description="needed on mutating routes when SOCSIM_API_TOKEN is set")
 
 
-def require_token(settings: SettingsDep,
+async def require_token(settings: SettingsDep,
                   credentials: Annotated[Optional[HTTPAuthorizationCredentials], Depends(_bearer)]) -> None:
     """Mutating routes: ``Authorization: Bearer <SOCSIM_API_TOKEN>`` when a token is set."""
     if not settings.api_token:

@@ -8,6 +8,7 @@ process per database: the job manager of that process owns the queue.
 
 from __future__ import annotations
 
+import gc
 import logging
 from contextlib import asynccontextmanager
 from typing import Callable, Optional
@@ -59,6 +60,11 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
             if recovered:
                 log.info("%d interrupted job(s) back in the queue", recovered)
             manager.start()
+        # Everything imported so far (numba, SQLAlchemy, pydantic: ~10^5 objects) lives as long
+        # as the process; moved out of the collector's sight, a full collection no longer stalls
+        # every request in flight for ~50 ms.
+        gc.collect()
+        gc.freeze()
         try:
             yield
         finally:

@@ -124,6 +124,12 @@ def get_job(session: Session, job_id: int) -> JobPublic:
     return JobPublic.of(_job(session, job_id))
 
 
+def read_job(engine: Engine, job_id: int) -> JobPublic:
+    """:func:`get_job` with its own short session (the polled route)."""
+    with Session(engine) as session:
+        return get_job(session, job_id)
+
+
 def list_jobs(session: Session, offset: int, limit: int, status: Optional[JobStatus] = None) -> JobsPublic:
     query = select(Job)
     count = select(sa.func.count()).select_from(Job)

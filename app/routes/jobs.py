@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Optional
 
+import anyio
+
 from fastapi import APIRouter, Path, Query, Request, Response, status
 from fastapi.responses import PlainTextResponse, StreamingResponse
 
@@ -40,8 +42,10 @@ def list_jobs(session: SessionDep, offset: Annotated[int, Query(ge=0, le=2**62)]
 
 @router.get("/{job_id}", response_model=JobPublic, summary="One job: status, progress, timestamps, error",
             responses=_responses(404, 422))
-def get_job(job_id: JobId, session: SessionDep) -> JobPublic:
-    return services.get_job(session, job_id)
+async def get_job(job_id: JobId, engine: EngineDep) -> JobPublic:
+    # The route clients poll: one hop to a worker thread (a SessionDep would cost two more,
+    # to open and to close the session), the query and its serialization done there.
+    return await anyio.to_thread.run_sync(services.read_job, engine, job_id)
 
 
 @router.delete("/{job_id}", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic,
@@ -59,8 +63,6 @@ def cancel_job(job_id: JobId, session: SessionDep, manager: ManagerDep) -> JobPu
                       "description": "an event whenever the job changes; the stream ends with `end`"},
                 **_responses(404, 422)})
 async def job_events(job_id: JobId, request: Request, engine: EngineDep) -> StreamingResponse:
-    import anyio
-
     await anyio.to_thread.run_sync(services.get_job_exists, engine, job_id)
     return StreamingResponse(services.job_events(engine, job_id, request.is_disconnected),
                              media_type="text/event-stream",
