@@ -34,6 +34,7 @@ test: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_sim.py
+	$(PY) bench/bench_sweep.py
 	$(PY) bench/bench_api.py
 
 clean:

@@ -207,7 +207,7 @@ class JobManager:
         with self._lock:
             active = list(self._active.values())
         for act in active:
-            self._interrupt(act)
+            self._interrupt(act, wait=True)
         for act in active:
             if act.thread is not None and act.thread.ident is not None:
                 act.thread.join(timeout)
@@ -241,15 +241,25 @@ class JobManager:
             self._interrupt(act)
         self._wake.set()
 
-    def _interrupt(self, act: _Active) -> None:
+    def _interrupt(self, act: _Active, wait: bool = False) -> None:
+        """Set the job's stop flag and close its executor with ``cancel=True`` (which stops
+        its workers); in the background unless ``wait``, so a DELETE answers at once."""
         act.stop.set()
         with act.lock:
             executor = act.executor
-        if executor is not None:
+        if executor is None:
+            return
+
+        def close() -> None:
             try:
                 executor.close(cancel=True)
             except Exception:
                 log.debug("closing the executor of job %s failed", act.job_id, exc_info=True)
+
+        if wait:
+            close()
+        else:
+            threading.Thread(target=close, name=f"socsim-cancel-{act.job_id}", daemon=True).start()
 
     # -- dispatcher ------------------------------------------------------------------------
     def _loop(self) -> None:
