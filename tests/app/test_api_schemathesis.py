@@ -3,6 +3,8 @@ every operation; no response is a 5xx, and every response matches what the schem
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -18,6 +20,7 @@ from app.main import create_app
 from tests.app.conftest import make_settings, serial_executor
 
 _tmp = Path(tempfile.mkdtemp(prefix="socsim-schemathesis-"))
+atexit.register(shutil.rmtree, _tmp, True)
 # tiny limits: most generated scenarios are refused (422) and the few accepted ones run in ms
 APP = create_app(make_settings(_tmp, max_grid=2, max_duration_s=120, max_runs_per_job=4, max_queued_jobs=1000),
                  make_executor=serial_executor)

@@ -100,3 +100,25 @@ def test_alembic_migrates_an_empty_database_to_head_idempotently(tmp_path):
     assert any(set(u["column_names"]) == {"job_id", "key"} for u in insp.get_unique_constraints("run"))
     with engine.connect() as conn:
         assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
+
+
+def test_jobs_beyond_max_concurrent_jobs_wait_in_order(tmp_path):
+    import threading
+
+    from core.experiments import SerialExecutor
+
+    release = threading.Event()
+
+    class Gated(SerialExecutor):
+        def map_unordered(self, fn, items):
+            release.wait(30)
+            yield from super().map_unordered(fn, items)
+
+    settings = make_settings(tmp_path, max_concurrent_jobs=2)
+    with TestClient(create_app(settings, make_executor=lambda n: Gated())) as client:
+        ids = [client.post("/api/jobs", json={"scenario": TINY}).json()["id"] for _ in range(3)]
+        wait_status(client, ids[1], ("running",))
+        time.sleep(0.3)
+        assert [client.get(f"/api/jobs/{i}").json()["status"] for i in ids] == ["running", "running", "queued"]
+        release.set()
+        assert [wait_status(client, i)["status"] for i in ids] == ["done"] * 3
