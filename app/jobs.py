@@ -34,6 +34,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, select
 
+import core
 from app.models import FINISHED, Job, JobStatus, Run, utcnow
 from app.settings import Settings
 from app.worker import niced, warm
@@ -316,7 +317,13 @@ class JobManager:
                 job = session.get(Job, job_id)
             store = DatabaseStore(self.engine, job_id)
             specs = plan_job(job)
-            left = len(specs) - len(store.done_keys() & {s.key for s in specs})
+            keys = {s.key for s in specs}
+            stored = store.done_keys()
+            if stored - keys:  # run keys hash the scenario *and* the version: another socsim wrote them
+                raise RuntimeError(f"{len(stored - keys)} stored runs of this job do not belong to its plan "
+                                   f"under socsim {core.__version__} (the job was started by another version); "
+                                   "resubmit it instead of resuming it")
+            left = len(specs) - len(stored & keys)
             if left < len(specs):
                 log.info("job %s: resuming, %d of %d runs stored already, %d to do", job_id,
                          len(specs) - left, len(specs), left)

@@ -122,3 +122,20 @@ def test_jobs_beyond_max_concurrent_jobs_wait_in_order(tmp_path):
         assert [client.get(f"/api/jobs/{i}").json()["status"] for i in ids] == ["running", "running", "queued"]
         release.set()
         assert [wait_status(client, i)["status"] for i in ids] == ["done"] * 3
+
+
+def test_a_job_whose_stored_runs_are_not_in_its_plan_fails_instead_of_running_twice(tmp_path):
+    settings = make_settings(tmp_path)
+    engine = make_engine(settings.database_url)
+    migrate(engine)
+    with Session(engine) as session:
+        job = Job(scenario=TINY, points=1, total_runs=1, status=JobStatus.running)
+        session.add(job)
+        session.commit()
+        DatabaseStore(engine, job.id).add({"key": "written-by-another-version", "point": 0, "rep": 0,
+                                           "measures": {}})
+        job_id = job.id
+    with TestClient(create_app(settings, make_executor=serial_executor)) as client:
+        failed = wait_status(client, job_id)
+        assert failed["status"] == "failed" and "another version" in failed["error"]
+        assert failed["done_runs"] == 1
