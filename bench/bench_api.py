@@ -175,6 +175,11 @@ def main() -> int:
         t0 = min(t for _, t in latencies)
         worst = sorted(latencies, reverse=True)[:15]
         print("worst (ms @ s):", [(round(x * 1000, 1), round(t - t0, 2)) for x, t in worst], file=sys.stderr)
+        buckets: dict = {}
+        for x, t in latencies:
+            buckets.setdefault(int((t - t0) * 2), []).append(x * 1000)
+        print("median per 0.5 s:", [round(statistics.median(v), 1) for _, v in sorted(buckets.items())],
+              file=sys.stderr)
     lat = sorted(x * 1000 for x, _ in latencies)
     cpu = (busy1 - busy0) / (total1 - total0) if total1 > total0 else None
     result = {
