@@ -9,21 +9,25 @@ process per database: the job manager of that process owns the queue.
 from __future__ import annotations
 
 import gc
+from pathlib import Path
 import logging
 from contextlib import asynccontextmanager
 from typing import Callable, Optional
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.staticfiles import StaticFiles
 
 import core
 from app.db import make_engine, migrate
 from app.errors import HANDLERS
 from app.jobs import JobManager
-from app.routes import controllers, health, jobs
+from app.live import LiveManager
+from app.routes import controllers, health, jobs, live
 from app.settings import Settings, get_settings
 
 log = logging.getLogger("socsim")
+STATIC = Path(__file__).resolve().parent.parent / "static"
 
 DESCRIPTION = """Run simulations of self-organizing traffic signal control (Płaczek's interval-model
 agents) as jobs: one scenario, or a sweep over any scenario fields with replications, executed by
@@ -60,6 +64,13 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
             if recovered:
                 log.info("%d interrupted job(s) back in the queue", recovered)
             manager.start()
+        app.state.live = LiveManager(settings.max_live_sessions, idle_s=settings.live_idle_s,
+                                     connect_grace_s=settings.live_connect_grace_s, fps=settings.live_fps)
+        viser_view = None
+        if settings.viser_port:
+            from app.viser_view import start_viser
+            viser_view = start_viser(settings, app.state.live)
+        app.state.viser = viser_view
         # Everything imported so far (numba, SQLAlchemy, pydantic: ~10^5 objects) lives as long
         # as the process; moved out of the collector's sight, a full collection no longer stalls
         # every request in flight for ~50 ms.
@@ -68,6 +79,9 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
         try:
             yield
         finally:
+            if viser_view is not None:
+                viser_view.stop()
+            app.state.live.stop()
             if manager is not None:
                 manager.stop()
             engine.dispose()
@@ -75,6 +89,7 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
     app = FastAPI(title="socsim", version=core.__version__, description=DESCRIPTION, lifespan=lifespan,
                   openapi_tags=[{"name": "jobs", "description": "simulation jobs and their results"},
                                 {"name": "controllers", "description": "the signal controllers"},
+                                {"name": "live", "description": "live sessions streamed over WebSocket"},
                                 {"name": "health", "description": "liveness"}])
     app.state.settings = settings
     for exc, handler in HANDLERS.items():
@@ -82,8 +97,9 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type"])
-    for module in (health, controllers, jobs):
+    for module in (health, controllers, jobs, live):
         app.include_router(module.router, prefix="/api")
+    app.mount("/", StaticFiles(directory=STATIC, html=True), name="static")
     return app
 
 

@@ -188,3 +188,32 @@ class ResultsPublic(SQLModel):
         "job_id": 1, "status": "done", "done_runs": 6, "total_runs": 6, "level": 0.95,
         "points": [{"point": 0, "values": {"q": 180}, "n": 3, "measures": {"avg_delay_s": {
             "mean": 21.4, "sd": 0.8, "n": 3, "ci_lo": 19.4, "ci_hi": 23.4, "half_width": 2.0}}}]}]})
+
+
+# -- live sessions ---------------------------------------------------------------------------
+class LiveCreate(SQLModel):
+    """The body of ``POST /api/live``; unknown fields are refused."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"scenario": {"grid": [4, 4], "q": 540, "controller": "soc2m", "detection": "vsn"}, "speed": 10},
+        {"scenario": {"grid": [4, 4], "controller": "sotl"}, "compare": {"controller": "soc2m"}}]})
+
+    scenario: dict[str, Any] = Field(default_factory=dict, description="the scenario, as for a job (any field of "
+                                                                       "core.config.Scenario; omitted fields take "
+                                                                       "the paper's defaults)")
+    compare: Optional[dict[str, Any]] = Field(
+        None, description="compare mode: scenario fields that differ for the second simulation (controller, "
+                          "controller_params, detection); both run on the same seed and demand, in lock-step")
+    speed: Any = Field(10, description="simulated seconds per real second; \"max\" for as fast as possible")
+    paused: bool = Field(False, description="start paused")
+
+
+class LivePublic(SQLModel):
+    id: str
+    ws: str = Field(description="the WebSocket path streaming this session's frames")
+    compare: bool
+    scenarios: list[dict[str, Any]]
+    t: int = Field(description="seconds simulated so far")
+    clients: int
+    speed: Optional[float] = Field(description="× real time; null: as fast as possible")
+    paused: bool

@@ -21,6 +21,8 @@ from sqlmodel import Session, select
 import core
 from app.errors import Conflict, FieldError, NotFound, Unavailable, from_config_error
 from app.jobs import DatabaseStore, JobManager, json_safe
+from app.live import CommandError, LiveManager, LiveSession, SessionLimit, parse_speed
+from app.models import LiveCreate, LivePublic
 from app.models import FINISHED, Interval, Job, JobCreate, JobPublic, JobsPublic, JobStatus, PointResult, \
     ResultsPublic, utcnow
 from app.settings import Settings
@@ -313,3 +315,96 @@ async def job_events(engine: Engine, job_id: int, is_disconnected, poll_s: float
 def get_job_exists(engine: Engine, job_id: int) -> None:
     with Session(engine) as session:
         _job(session, job_id)
+
+
+# -- live sessions ---------------------------------------------------------------------------
+COMPARE_FIELDS = ("controller", "controller_params", "detection")
+
+
+def create_live(body: LiveCreate, settings: Settings, live: LiveManager) -> LiveSession:
+    """Validate a live scenario (the job's rules and limits) and start its session."""
+    try:
+        base = Scenario.from_dict(body.scenario)
+    except ConfigError as err:
+        raise from_config_error(err) from None
+    check_limits(base.to_dict(), settings, None)
+    scenarios = [base]
+    if body.compare is not None:
+        for key in body.compare:
+            if key not in COMPARE_FIELDS:
+                raise FieldError(["body", "compare", str(key)],
+                                 f"{key}: compare mode changes only {', '.join(COMPARE_FIELDS)}; both simulations "
+                                 "share the seed, the demand and the network")
+        try:
+            scenarios.append(base.replace(**body.compare))
+        except ConfigError as err:
+            raise FieldError(["body", "compare", *str(err.field).split(".")], str(err)) from None
+    try:
+        speed = parse_speed(body.speed)
+    except CommandError as err:
+        raise FieldError(["body", "speed"], err.msg) from None
+    try:
+        return live.create(scenarios, speed=speed, paused=body.paused)
+    except SessionLimit as err:
+        raise FieldError(["body"], str(err), 429, "limit_exceeded") from None
+
+
+def live_public(session: LiveSession) -> LivePublic:
+    runs = list(session.runs)
+    return LivePublic(id=session.id, ws=f"/api/live/{session.id}", compare=len(runs) == 2,
+                      scenarios=[json_safe(r.sim.scenario.to_dict()) for r in runs], t=session.t,
+                      clients=session.n_clients, speed=session.speed, paused=session.paused)
+
+
+def scenario_schema() -> dict:
+    """Every scenario field with its default and, for numbers, its inclusive range."""
+    from core.config import DETECTIONS, LIMITS
+
+    defaults = Scenario().to_dict()
+    fields = []
+    for name, default in defaults.items():
+        entry = {"name": name, "default": json_safe(default)}
+        if name in LIMITS:
+            lo, hi, unit = LIMITS[name]
+            entry.update(minimum=lo, maximum=hi, unit=unit)
+        if name == "detection":
+            entry["choices"] = list(DETECTIONS)
+        if name == "controller":
+            entry["choices"] = registry.names()
+        fields.append(entry)
+    return {"fields": fields}
+
+
+def teaching() -> dict:
+    """The guided example's numbers, computed by the model itself (never hardcoded in the page).
+
+    Fig. 1: one red approach, stop line in cell 11, horizon 6 s, V_max = [1, 2]; two
+    arrangements of three vehicles. Fig. 2: Algorithm 2 with three actions, action 1 current.
+    """
+    import numpy as np
+
+    from core.interval import algorithm2, certainly_less, choice_is_certain, lane_cost, possibly_less
+
+    fig1 = []
+    for label, cells in (("a", [1, 3, 10]), ("b", [0, 4, 8])):
+        lo, hi = lane_cost(cells, stop_cell=11, horizon=6)
+        fig1.append({"label": label, "cells": cells, "stop_cell": 11, "horizon": 6, "vmax": [1, 2],
+                     "cost": [int(lo), int(hi)]})
+    fig2 = []
+    for label, costs in (("a", [[10, 20], [8, 15], [15, 25]]), ("b", [[20, 30], [14, 22], [12, 18]])):
+        lo = np.array([c[0] for c in costs], np.float64)
+        hi = np.array([c[1] for c in costs], np.float64)
+        chosen = int(algorithm2(lo, hi, 0))
+        relations = []
+        for a in range(1, len(costs)):
+            relations.append({"action": a + 1,
+                              "certainly_below_current": bool(certainly_less(lo[a], hi[a], lo[0], hi[0])),
+                              "possibly_below_current": bool(possibly_less(lo[a], hi[a], lo[0], hi[0]))})
+        extra = {}
+        if chosen not in (0,):
+            others = [b for b in range(len(costs)) if b not in (0, chosen)]
+            extra["possibly_below"] = [b + 1 for b in others
+                                       if possibly_less(lo[chosen], hi[chosen], lo[b], hi[b])]
+        fig2.append({"label": label, "current": 1, "costs": costs, "chosen": chosen + 1,
+                     "certain": bool(choice_is_certain(lo, hi, chosen)), "relations": relations, **extra})
+    return {"fig1": fig1, "fig2": fig2}

@@ -21,8 +21,8 @@ class Settings(BaseSettings):
     database_url: str = Field("sqlite:///./socsim.db", description="SQLAlchemy URL; SQLite runs in WAL mode")
     host: str = Field("127.0.0.1", description="address the API binds to (loopback by default)")
     port: int = Field(8000, ge=1, le=65535)
-    viser_host: str = "127.0.0.1"
-    viser_port: int = Field(8080, ge=1, le=65535)
+    viser_host: str = Field("127.0.0.1", description="address the viser 3-D view binds to")
+    viser_port: int = Field(8080, ge=0, le=65535, description="port of the viser view; 0 disables it")
     api_token: Optional[str] = Field(None, description="when set, mutating routes need 'Authorization: Bearer <token>'")
     cors_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="allowed CORS origins, comma-separated (none by default)")
@@ -34,7 +34,10 @@ class Settings(BaseSettings):
     max_runs_per_job: int = Field(1000, ge=1, description="points × runs of one job")
     max_grid: int = Field(16, ge=1, le=64, description="rows and columns of a scenario's grid")
     max_duration_s: int = Field(6 * 3600, ge=1, description="simulated seconds of one run")
-    max_live_sessions: int = Field(4, ge=0, description="live simulation sessions at once (viser, later issue)")
+    max_live_sessions: int = Field(4, ge=0, description="live simulation sessions at once (dashboard and viser)")
+    live_fps: float = Field(20.0, gt=0, le=60, description="frames per second a live session sends at most")
+    live_idle_s: float = Field(5.0, ge=0, description="a live session ends this long after its last client left")
+    live_connect_grace_s: float = Field(30.0, ge=0, description="a new live session ends if no client connects in this time")
     chunk_s: int = Field(600, ge=1, description="simulated seconds between two checks of the cancel flag")
     poll_s: float = Field(0.25, gt=0, le=10, description="how often the job manager looks for work and cancels")
 

@@ -120,6 +120,39 @@ class Simulation:
                       for k, name in enumerate(SERIES_COLUMNS)}
         return SimulationResult(scenario=self.scenario.to_dict(), measures=measures, timeseries=timeseries)
 
+    # -- what-if changes mid-run (live views) ----------------------------------------------
+    def set_demand(self, q: Optional[float] = None, slow_fraction: Optional[float] = None) -> None:
+        """Change the demand from the next step on: ``q`` (veh/h at every entry) and/or the
+        slow fraction ``f``. Validated with the scenario's limits (:class:`ConfigError` naming
+        the field); ``self.scenario`` is replaced so that it always describes what runs.
+        Arrivals keep their random streams, so the same seed still gives the same draws."""
+        changes = {}
+        if q is not None:
+            changes["q"] = q
+        if slow_fraction is not None:
+            changes["slow_fraction"] = slow_fraction
+        if not changes:
+            return
+        scenario = self.scenario.replace(**changes)
+        self.world.env.demand_prob[:] = scenario.q / 3600.0
+        self.world.env.slow_fraction[0] = scenario.slow_fraction
+        self.scenario = scenario
+
+    def switch_controller(self, controller: str, detection: Optional[str] = None,
+                          params: Optional[dict] = None) -> None:
+        """Hand every intersection to a new controller (and optionally a new detection) from
+        the next step on. Traffic, signal states (action, setup time, green and red times)
+        and measures are kept; the new controller starts from its own fresh state — under RVD
+        a fresh detection estimate with no vehicles known, which fills as detector events
+        arrive (docs/model.md, "Live changes"). ``params`` are the new controller's
+        parameters (defaults for those left out). Validated like a scenario."""
+        changes: dict = {"controller": controller, "controller_params": dict(params or {})}
+        if detection is not None:
+            changes["detection"] = detection
+        scenario = self.scenario.replace(**changes)
+        self.controller = registry.get(scenario.controller)(scenario, self.network)
+        self.scenario = scenario
+
     # -- inspection (tests, live views) ---------------------------------------------------
     def vehicles(self) -> dict:
         """Every vehicle in the network now, lane by lane, front to back: field → array."""

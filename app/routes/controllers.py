@@ -10,3 +10,8 @@ router = APIRouter(tags=["controllers"])
             summary="Every controller with its description and parameters (defaults, ranges)")
 def list_controllers() -> list[dict]:
     return services.controllers()
+
+
+@router.get("/scenario", summary="Every scenario field with its default and range (the dashboard's builder)")
+def scenario_fields() -> dict:
+    return services.scenario_schema()
