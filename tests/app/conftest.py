@@ -20,7 +20,7 @@ def make_settings(tmp_path, **overrides):
 
     values = dict(database_url=f"sqlite:///{tmp_path / 'socsim.db'}", workers=1, max_concurrent_jobs=2,
                   max_runs_per_job=50, max_grid=4, max_duration_s=3600, poll_s=0.05, api_token=None,
-                  dask_scheduler=None, cors_origins=[])
+                  dask_scheduler=None, cors_origins=[], viser_port=0)
     values.update(overrides)
     return Settings(**values)
 
@@ -70,7 +70,7 @@ class LiveServer:
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = {**os.environ, "SOCSIM_DATABASE_URL": f"sqlite:///{tmp_path / 'live.db'}",
-                    "SOCSIM_PORT": str(self.port), "SOCSIM_POLL_S": "0.1", **{k: str(v) for k, v in env.items()}}
+                    "SOCSIM_PORT": str(self.port), "SOCSIM_POLL_S": "0.1", "SOCSIM_VISER_PORT": "0", **{k: str(v) for k, v in env.items()}}
         if "SOCSIM_API_TOKEN" not in env:
             self.env.pop("SOCSIM_API_TOKEN", None)
         self.log = open(tmp_path / f"server-{self.port}.log", "ab")
