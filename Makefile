@@ -36,6 +36,7 @@ bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_sim.py
 	$(PY) bench/bench_sweep.py
 	$(PY) bench/bench_api.py
+	$(PY) bench/bench_live.py
 
 clean:
 	rm -rf $(VENV) .numba_cache .pytest_cache .hypothesis

@@ -85,7 +85,7 @@ class ViserView:
             self.gui_plot = gui.add_uplot(
                 data=(np.zeros(1), np.zeros(1)),
                 series=({"label": "t (s)"}, {"label": "avg delay (s)", "stroke": "#2563eb", "width": 2}),
-                title="average delay per vehicle", aspect=1.6)
+                title="average delay per vehicle", aspect=1.6, scales={"x": {"time": False}})
 
         self.gui_controller.on_update(lambda _: self._command({"cmd": "set", "controller": self.gui_controller.value}))
         self.gui_detection.on_update(lambda _: self._command({"cmd": "set", "detection": self.gui_detection.value}))

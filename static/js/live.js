@@ -174,10 +174,10 @@ export class Charts {
     this.queued = names.map(() => []);
     delayEl.innerHTML = '';
     queueEl.innerHTML = '';
-    this.delayPlot = new uPlot({ title: 'average delay per vehicle (s)', width, height: 200,
+    this.delayPlot = new uPlot({ title: 'average delay per vehicle (s)', width, height: 200, scales: { x: { time: false } },
       series: [{ label: 't (s)' }, ...names.map((n, k) => ({ label: n, stroke: palette[k] }))] },
     [this.t, ...this.delay], delayEl);
-    this.queuePlot = new uPlot({ title: 'queues (vehicles)', width, height: 200,
+    this.queuePlot = new uPlot({ title: 'queues (vehicles)', width, height: 200, scales: { x: { time: false } },
       series: [{ label: 't (s)' },
         ...names.flatMap((n, k) => [{ label: `${n} halted`, stroke: palette[k] },
           { label: `${n} entry queues`, stroke: palette[k], dash: [4, 4] }])] },

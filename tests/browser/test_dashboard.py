@@ -1,0 +1,144 @@
+"""The dashboard in a real browser: loads cleanly, the live canvas moves, the q control
+changes the simulation on the server, a sweep from the jobs page reaches 100 %, compare and
+teaching modes render, and the viser page draws a scene."""
+
+from __future__ import annotations
+
+import io
+import time
+
+import httpx
+
+from tests.browser.conftest import ARTIFACTS
+
+
+def fill_small_scenario(page, grid="2x2", duration="1200"):
+    page.fill("#f-grid", grid)
+    page.fill("#f-link_cells", "20")
+    page.fill("#f-duration_s", duration)
+
+
+def start_live(page, server, path="/"):
+    page.goto(server.url + path)
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    fill_small_scenario(page)
+    page.click("#btn-start")
+    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 2", timeout=20000)
+
+
+def test_dashboard_loads_without_console_errors(page, server):
+    page.goto(server.url + "/")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    assert page.locator("#f-q").input_value() == "540"
+    assert page.locator("#p-cycle_s").input_value() == "60"    # the fixed controller's default, from the API
+    page.select_option("#f-controller", "soc2m")
+    assert page.locator("#p-t_crit_s").input_value() == "120"
+    assert page.console_errors == []
+
+
+def test_validation_message_is_shown_beside_the_field(page, server):
+    page.goto(server.url + "/")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    page.fill("#f-q", "-5")
+    page.click("#btn-start")
+    err = page.locator('.error[data-error="scenario.q"]')
+    err.wait_for()
+    page.wait_for_function("document.querySelector('.error[data-error=\"scenario.q\"]').textContent !== ''")
+    assert "q: must be between 0 and 3600 veh/h" in err.text_content()
+
+
+def test_live_canvas_changes_between_frames(page, server):
+    start_live(page, server)
+    canvas = page.locator("#views canvas").first
+    first = canvas.evaluate("c => c.toDataURL()")
+    page.wait_for_function("window.socsim.client.frames > 10")
+    time.sleep(0.5)
+    second = canvas.evaluate("c => c.toDataURL()")
+    assert first != second
+    # clicking an intersection opens its decision history
+    box = page.evaluate("(() => { const v = window.socsim.views[0]; const [x, y] = v.hello.int_xy[0];"
+                        " const r = v.canvas.getBoundingClientRect();"
+                        " return [r.left + x * v.px * r.width / v.canvas.width, r.top + y * v.px * r.height / v.canvas.height]; })()")
+    page.mouse.click(box[0], box[1])
+    page.locator("#history table").wait_for(timeout=10000)
+    assert "Intersection 0" in page.locator("#history").text_content()
+    assert page.console_errors == []
+
+
+def test_moving_the_q_control_changes_what_the_server_simulates(page, server):
+    start_live(page, server)
+    sid = page.evaluate("window.socsim.session.id")
+    page.evaluate("(() => { const el = document.getElementById('whatif-q'); el.value = '1080';"
+                  " el.dispatchEvent(new Event('input')); el.dispatchEvent(new Event('change')); })()")
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        sessions = {s["id"]: s for s in httpx.get(server.url + "/api/live", timeout=5).json()}
+        if sessions[sid]["scenarios"][0]["q"] == 1080:
+            break
+        time.sleep(0.1)
+    assert sessions[sid]["scenarios"][0]["q"] == 1080
+    page.wait_for_function("document.querySelector('.view h3').textContent.includes('q 1080')")
+    assert page.console_errors == []
+
+
+def test_compare_mode_shows_two_controllers_in_step(page, server):
+    page.goto(server.url + "/#compare")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    fill_small_scenario(page)
+    page.select_option("#f-compare", "soc2m")
+    page.click("#btn-start")
+    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 3", timeout=20000)
+    titles = page.locator(".view h3").all_text_contents()
+    assert len(titles) == 2 and titles[0].startswith("fixed") and titles[1].startswith("soc2m")
+    assert page.console_errors == []
+
+
+def test_sweep_from_the_jobs_page_reaches_100_percent(page, server):
+    page.goto(server.url + "/#jobs")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    fill_small_scenario(page, duration="600")
+    page.fill("#job-vary-values", "180,540")
+    page.fill("#job-runs", "2")
+    page.click("#btn-job")
+    page.wait_for_function("document.querySelector('.job .job-pct') && "
+                           "document.querySelector('.job .job-pct').textContent === '100 %'", timeout=120000)
+    assert page.locator(".job progress").evaluate("p => p.value") == 1
+    page.locator(".job table.results tbody tr").nth(1).wait_for(timeout=20000)
+    assert "[" in page.locator(".job table.results tbody tr").first.text_content()   # the interval
+    page.locator(".job img").wait_for(timeout=20000)
+    assert page.console_errors == []
+
+
+def test_teaching_mode_explains_fig1_and_fig2(page, server):
+    page.goto(server.url + "/#teaching")
+    page.wait_for_function("document.querySelector('#teaching h3')")
+    assert "[8, 14]" in page.locator("#teaching").text_content()
+    page.click("#btn-teach-next")
+    assert "[7, 13]" in page.locator("#teaching").text_content()
+    page.click("#btn-teach-next")
+    assert "keeps action 1" in page.locator("#teaching").text_content()
+    page.click("#btn-teach-next")
+    assert "switches to action 3" in page.locator("#teaching").text_content()
+    assert page.console_errors == []
+
+
+def test_viser_page_connects_and_renders_a_scene(page, server):
+    from PIL import Image
+
+    page.goto(server.viser_url)
+    page.locator("canvas").first.wait_for(timeout=30000)
+    deadline = time.monotonic() + 30
+    session = None
+    while time.monotonic() < deadline:   # the viser client started a live session on the server
+        sessions = httpx.get(server.url + "/api/live", timeout=5).json()
+        session = next((s for s in sessions if s["t"] > 20 and s["clients"] >= 1), None)
+        if session:
+            break
+        time.sleep(0.3)
+    assert session is not None, "the viser view did not start a live session"
+    time.sleep(2.0)
+    ARTIFACTS.mkdir(exist_ok=True)
+    png = page.screenshot(path=str(ARTIFACTS / "viser.png"))
+    img = Image.open(io.BytesIO(png)).convert("RGB").resize((300, 200))
+    colours = len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
+    assert colours > 50, f"the viser page looks blank ({colours} colours)"
