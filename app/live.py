@@ -351,6 +351,7 @@ class LiveSession:
         last = time.monotonic()
         period = 1.0 / self.fps
         next_frame = last
+        last_publish = 0.0
         while not self._stop.is_set():
             timeout = max(0.0, next_frame - time.monotonic())
             want_frame = self._take_commands(timeout)
@@ -374,16 +375,19 @@ class LiveSession:
                     credit += (now - last) * self.speed
                     n = min(int(credit), int(max(self.speed * period * 4, 1)))
                     credit = min(credit - n, 1.0)
+                    budget_end = now + 0.8 * period   # never stall the commands for longer than a frame
                     for _ in range(n):
-                        if self.finished:
+                        if self.finished or time.monotonic() > budget_end:
                             break
                         self._step_all()
                         stepped += 1
             else:
                 credit = 0.0
             last = now
-            if stepped or want_frame or now >= next_frame:
+            # a frame when something changed; paused or finished, one a second keeps clients informed
+            if stepped or want_frame or now - last_publish >= 1.0:
                 self._publish()
+                last_publish = now
             next_frame = now + period
         return "stopped"
 

@@ -16,6 +16,13 @@ export class JobsPage {
     document.getElementById('job-form').addEventListener('submit', (ev) => { ev.preventDefault(); this.submit(); });
   }
 
+  // the latest jobs already on the server, oldest first so that the newest ends on top
+  async load() {
+    const page = await api('GET', '/api/jobs?limit=10');
+    for (const job of (page.data || []).slice().reverse()) this.follow(job);
+    return this;
+  }
+
   async submit() {
     const form = document.getElementById('job-form');
     this.builder.clearErrors();

@@ -103,7 +103,7 @@ async function main() {
   state.builder = builder;
   addCompareField(builder);
   for (const c of builder.controllers) $('whatif-controller').append(new Option(c.name, c.name));
-  new JobsPage(builder);
+  await new JobsPage(builder).load();
   window.addEventListener('hashchange', showPage);
   showPage();
 
