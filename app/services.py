@@ -241,7 +241,7 @@ def figure_design(job: Job):
     axis_values = tuple(dict.fromkeys(p[axis] for p in points))
     title = (f"Job {job.id}: average delay vs. {'traffic flow volume' if axis == 'q' else 'share of slow vehicles'}"
              f" ({base.detection.upper()}, {base.rows}x{base.cols}, {base.duration_s / 3600:g} h)")
-    return FigureDesign(number=job.id, detection=base.detection, axis=axis, axis_values=axis_values, fixed={},
+    return FigureDesign(number=0, detection=base.detection, axis=axis, axis_values=axis_values, fixed={},
                         controllers=controllers, title=title), base
 
 
