@@ -23,10 +23,12 @@ service:
 from __future__ import annotations
 
 import functools
+import inspect
 import logging
 import math
 import threading
 import traceback
+import uuid
 from typing import Any, Callable, Iterable, Iterator, Optional
 
 import sqlalchemy as sa
@@ -101,7 +103,10 @@ class DaskExecutor(Executor):
 
     ``map_unordered`` submits every item with ``Client.map`` and yields results as they finish
     (``as_completed``); a failed task re-raises its exception. ``close(cancel=True)`` cancels
-    the tasks not yet finished."""
+    the tasks not yet finished and stops those already running on a worker: a function that
+    takes ``should_stop`` (the runner's runs do) gets one that reads a distributed ``Event``
+    of this executor between chunks, and cancelling sets it. (Dask cannot interrupt a
+    running task; without the event the run would go on computing to its end.)"""
 
     def __init__(self, address: str, client=None):
         from distributed import Client
@@ -111,6 +116,7 @@ class DaskExecutor(Executor):
         self.client = client if client is not None else Client(address, set_as_default=False)
         self._futures: list = []
         self._lock = threading.Lock()
+        self._stop_event = f"socsim-stop-{uuid.uuid4().hex}"
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator:
         from distributed import as_completed
@@ -118,6 +124,8 @@ class DaskExecutor(Executor):
         items = list(items)
         if not items:
             return
+        if "should_stop" in inspect.signature(fn).parameters:
+            fn = functools.partial(_until_event, fn, self._stop_event)
         futures = self.client.map(fn, items, pure=False)
         with self._lock:
             self._futures.extend(futures)
@@ -129,6 +137,9 @@ class DaskExecutor(Executor):
             futures, self._futures = self._futures, []
         if cancel and futures:
             try:
+                from distributed import Event
+
+                Event(self._stop_event, client=self.client).set()  # running tasks stop at their next chunk
                 self.client.cancel(futures, force=True)
             except Exception:  # the scheduler may be gone already
                 log.debug("dask cancel failed", exc_info=True)
@@ -137,6 +148,14 @@ class DaskExecutor(Executor):
                 self.client.close()
             except Exception:
                 log.debug("dask client close failed", exc_info=True)
+
+
+def _until_event(fn: Callable, event_name: str, item: Any) -> Any:
+    """Runs on a Dask worker: ``fn(item)`` stopping when the executor's event is set."""
+    from distributed import Event
+
+    event = Event(event_name)
+    return fn(item, should_stop=event.is_set)
 
 
 class NicedExecutor(Executor):

@@ -6,26 +6,24 @@ from __future__ import annotations
 import os
 from typing import Any, Callable
 
-WORKER_NICE = 19  # where SCHED_IDLE is not available
+WORKER_NICE = 19
 
 _lowered = False
 
 
 def lower_priority() -> None:
-    """Make this process a background one: Linux's SCHED_IDLE (it runs only on CPU time no
-    normal process wants, so the API answers promptly while every core simulates), else the
-    lowest nice level. Throughput is unchanged on a machine with nothing else to do."""
+    """Make this process a background one: the lowest nice level, so that the API process
+    (nice 0) gets the CPU the moment it needs it while every core simulates. Not Linux's
+    SCHED_IDLE: an idle-class worker gets no CPU at all while any normal process is busy, and
+    a job then stalls indefinitely on a shared machine (seen here: no run finished in 120 s
+    beside another CPU-bound program). Throughput is unchanged on a machine with nothing
+    else to do."""
     global _lowered
     if _lowered:
         return
     _lowered = True
     try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        return
-    except (AttributeError, OSError):
-        pass
-    try:
-        os.nice(WORKER_NICE)
+        os.nice(WORKER_NICE - os.nice(0))
     except (AttributeError, OSError):
         pass
 

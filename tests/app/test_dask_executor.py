@@ -64,3 +64,43 @@ def test_cancel_on_dask_returns_within_seconds(cluster, tmp_path):
         wait_status(client, job["id"], ("running",))
         client.delete(f"/api/jobs/{job['id']}")
         assert wait_status(client, job["id"], timeout=5)["status"] == "cancelled"
+
+
+def test_cancel_stops_a_run_already_executing_on_a_worker(cluster):
+    """Dask cannot interrupt a task; the run must see the executor's stop event between its
+    chunks and end, instead of computing to the end of its 3 h."""
+    import threading
+    import time
+
+    from core.config import Scenario
+    from core.experiments import _execute, plan_runs
+
+    (spec,) = plan_runs(Scenario(grid=(16, 16), duration_s=10800, q=540), None, 1)
+    ex = DaskExecutor(cluster.scheduler_address)
+    watch = distributed.Client(cluster.scheduler_address, set_as_default=False)  # ex closes its own client
+    outcome = []
+    consumer = threading.Thread(target=lambda: outcome.append(_drain(ex, spec)), daemon=True)
+    consumer.start()
+
+    def executing():
+        return sum(watch.run(lambda dask_worker: dask_worker.state.executing_count).values())
+
+    deadline = time.monotonic() + 60
+    while executing() == 0:
+        assert time.monotonic() < deadline, "the run never started on a worker"
+        time.sleep(0.1)
+    ex.close(cancel=True)
+    stopped_by = time.monotonic() + 10
+    try:
+        while executing() > 0:
+            assert time.monotonic() < stopped_by, "the cancelled run is still executing on its worker"
+            time.sleep(0.1)
+    finally:
+        watch.close()
+
+
+def _drain(ex, spec):
+    try:
+        return list(ex.map_unordered(_execute, [spec]))
+    except BaseException as exc:  # cancelled futures raise here; the test watches the worker
+        return exc
