@@ -45,6 +45,7 @@ HISTORY_STEPS = 600           # decided records kept per intersection for the hi
 HISTORY_COLUMNS = ("t", "current", "chosen", "certain", "cost_lo_NS", "cost_hi_NS", "cost_lo_WE",
                    "cost_hi_WE", "window_NS", "window_WE")
 SETTABLE = ("q", "slow_fraction", "controller", "controller_params", "detection")
+COMMON = ("q", "slow_fraction")   # compare mode: demand changes go to both simulations, never one side
 
 
 class CommandError(Exception):
@@ -320,6 +321,10 @@ class LiveSession:
         changes = {k: args[k] for k in SETTABLE if k in args}
         if not changes:
             raise CommandError(["set"], f"set: name at least one of {', '.join(SETTABLE)}")
+        common = [k for k in COMMON if k in changes]
+        if run is not None and common and self.compare:
+            raise CommandError(["run"], f"run: {common[0]} is common to both simulations of a comparison (the same "
+                                        f"demand is the point of it); send it without 'run'")
         if "controller_params" in changes and "controller" not in changes:
             raise CommandError(["controller_params"], "controller_params: give them together with 'controller'")
         targets = range(len(self.runs)) if run is None else [run]

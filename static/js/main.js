@@ -68,12 +68,16 @@ function connect(session) {
   const sc = session.scenarios[0];
   $('whatif-q').value = sc.q; $('whatif-q-out').value = sc.q;
   $('whatif-f').value = sc.slow_fraction; $('whatif-f-out').value = sc.slow_fraction;
-  $('whatif-controller').value = sc.controller;
-  $('whatif-detection').value = sc.detection;
+  // compare mode: controller and detection changes go to the side chosen here (q and f to both)
+  $('whatif-side-row').hidden = session.scenarios.length !== 2;
+  $('whatif-side').value = '0';
+  state.sides = session.scenarios.map((s) => ({ controller: s.controller, detection: s.detection }));
+  showSide();
   for (const id of ['btn-pause', 'btn-step']) $(id).disabled = false;
   client.addEventListener('hello', (ev) => { for (const v of state.views) v.setup(ev.detail); });
   client.addEventListener('frame', (ev) => {
     const f = ev.detail;
+    state.sides = f.runs.map((r) => ({ controller: r.controller, detection: r.detection }));
     for (const v of state.views) v.draw(f);
     state.charts.add(f);
     $('live-clock').textContent = `t = ${f.t} s${f.paused ? ' (paused)' : ''}${f.finished ? ' (finished)' : ''}`;
@@ -90,6 +94,18 @@ function connect(session) {
   client.addEventListener('close', () => { if (state.client === client) $('status').textContent = 'disconnected'; });
   $('status').textContent = `session ${session.id}`;
 }
+
+// the side (simulation index) what-if controller / detection changes go to: 0 left, 1 right; null: the only one
+function side() { return state.views.length === 2 ? Number($('whatif-side').value) : null; }
+
+function showSide() {
+  const s = state.sides && state.sides[side() ?? 0];
+  if (!s) return;
+  $('whatif-controller').value = s.controller;
+  $('whatif-detection').value = s.detection;
+}
+
+function sideCmd(cmd) { return side() === null ? cmd : { ...cmd, run: side() }; }
 
 function speedValue() {
   const v = $('speed').value;
@@ -115,10 +131,10 @@ async function main() {
   $('whatif-q').addEventListener('change', () => send({ cmd: 'set', q: Number($('whatif-q').value) }));
   $('whatif-f').addEventListener('input', () => { $('whatif-f-out').value = $('whatif-f').value; });
   $('whatif-f').addEventListener('change', () => send({ cmd: 'set', slow_fraction: Number($('whatif-f').value) }));
-  // in compare mode the controller change goes to the first simulation only (the second is the reference)
-  $('whatif-controller').addEventListener('change', () => send({ cmd: 'set', controller: $('whatif-controller').value,
-    ...(state.views.length === 2 ? { run: 0 } : {}) }));
-  $('whatif-detection').addEventListener('change', () => send({ cmd: 'set', detection: $('whatif-detection').value }));
+  // q and f above are common to both simulations of a comparison; controller and detection go to the chosen side
+  $('whatif-side').addEventListener('change', showSide);
+  $('whatif-controller').addEventListener('change', () => send(sideCmd({ cmd: 'set', controller: $('whatif-controller').value })));
+  $('whatif-detection').addEventListener('change', () => send(sideCmd({ cmd: 'set', detection: $('whatif-detection').value })));
   $('status').textContent = 'ready';
 }
 

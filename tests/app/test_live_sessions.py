@@ -191,3 +191,39 @@ def test_teaching_numbers_come_from_the_model(app_client):
     data = app_client.get("/api/teaching").json()
     assert [f["cost"] for f in data["fig1"]] == [[8, 14], [7, 13]]
     assert [f["chosen"] for f in data["fig2"]] == [1, 3]
+
+
+def test_compare_mode_changes_the_controller_and_detection_of_one_side_and_the_demand_of_both(app_client):
+    base = {**SCENARIO, "controller": "fixed", "detection": "rvd"}
+    sid = app_client.post("/api/live", json={"scenario": base, "paused": True,
+                                             "compare": {"controller": "soc2m"}}).json()["id"]
+    session = app_client.app.state.live.get(sid)
+    with app_client.websocket_connect(f"/api/live/{sid}") as ws:
+        step(ws, 100)
+        ws.send_text(json.dumps({"cmd": "set", "controller": "sotl", "run": 1}))   # the right side only
+        receive(ws, "ack", lambda m: m["cmd"] == "set")
+        ws.send_text(json.dumps({"cmd": "set", "detection": "vsn", "run": 0}))     # the left side only
+        receive(ws, "ack", lambda m: m["cmd"] == "set")
+        # demand stays common: a q or f change for one side is refused and names the field
+        ws.send_text(json.dumps({"cmd": "set", "q": 900, "run": 1}))
+        err = receive(ws, "error")
+        assert err["loc"] == ["run"] and "common to both" in err["msg"], err
+        ws.send_text(json.dumps({"cmd": "set", "q": 900}))
+        receive(ws, "ack", lambda m: m["cmd"] == "set")
+        step(ws, 100)
+        frame = receive(ws, "frame", lambda m: m["t"] == 200)
+        assert [(r["controller"], r["detection"], r["q"]) for r in frame["runs"]] == \
+            [("fixed", "vsn", 900), ("sotl", "rvd", 900)]
+        listed = {s["id"]: s for s in app_client.get("/api/live").json()}[sid]
+        assert [s["controller"] for s in listed["scenarios"]] == ["fixed", "sotl"]
+        sims = [run.sim for run in session.runs]
+        for k, (first, change) in enumerate([("fixed", dict(controller="fixed", detection="vsn")),
+                                             ("soc2m", dict(controller="sotl"))]):
+            alone = Simulation(Scenario.from_dict({**base, "controller": first}))
+            alone.step(100)
+            alone.switch_controller(change["controller"], detection=change.get("detection"),
+                                    params=dict(alone.scenario.controller_params) if k == 0 else None)
+            alone.set_demand(q=900)
+            alone.step(100)
+            assert sims[k].result().measures == alone.result().measures, k
+        assert (sims[0].world.met.generated == sims[1].world.met.generated).all(), "the same demand on both sides"

@@ -93,6 +93,33 @@ def test_compare_mode_shows_two_controllers_in_step(page, server):
     assert page.console_errors == []
 
 
+def test_compare_mode_what_if_changes_the_chosen_side_only(page, server):
+    page.goto(server.url + "/#compare")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    fill_small_scenario(page)
+    page.select_option("#f-compare", "soc2m")
+    page.click("#btn-start")
+    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 3", timeout=20000)
+    assert page.locator("#whatif-side").is_visible()
+    page.select_option("#whatif-side", "1")                  # the right side
+    assert page.locator("#whatif-controller").input_value() == "soc2m"
+    page.select_option("#whatif-controller", "sotl")
+    page.wait_for_function("document.querySelectorAll('.view h3')[1].textContent.startsWith('sotl')", timeout=10000)
+    assert page.locator(".view h3").first.text_content().startswith("fixed"), "the left side kept its controller"
+    page.select_option("#whatif-side", "0")
+    assert page.locator("#whatif-controller").input_value() == "fixed"
+    page.select_option("#whatif-detection", "vsn")
+    page.wait_for_function("document.querySelectorAll('.view h3')[0].textContent.includes('vsn')", timeout=10000)
+    titles = page.locator(".view h3").all_text_contents()
+    assert titles[0].startswith("fixed · vsn") and titles[1].startswith("sotl · rvd"), titles
+    # q stays common to both sides
+    page.evaluate("(() => { const el = document.getElementById('whatif-q'); el.value = '1080';"
+                  " el.dispatchEvent(new Event('input')); el.dispatchEvent(new Event('change')); })()")
+    page.wait_for_function("[...document.querySelectorAll('.view h3')].every(h => h.textContent.includes('q 1080'))",
+                           timeout=10000)
+    assert page.console_errors == []
+
+
 def test_sweep_from_the_jobs_page_reaches_100_percent(page, server):
     page.goto(server.url + "/#jobs")
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")
