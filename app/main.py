@@ -34,7 +34,9 @@ agents) as jobs: one scenario, or a sweep over any scenario fields with replicat
 worker processes (or a Dask cluster), each finished run stored at once. Results come back as means
 with 95 % confidence intervals per point, as CSV rows per run, and as a figure.
 
-When `SOCSIM_API_TOKEN` is set, `POST` and `DELETE` need `Authorization: Bearer <token>`."""
+When `SOCSIM_API_TOKEN` is set, `POST` and `DELETE` need `Authorization: Bearer <token>`,
+and `WS /api/live/{id}` the token as its first message `{"cmd": "auth", "token": …}` (or
+`?token=`); without it the socket closes with code 4401."""
 
 
 def _configure_logging() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import secrets
 from collections import deque
 from typing import Annotated
 
@@ -58,6 +59,39 @@ def teaching() -> dict:
     return services.teaching()
 
 
+AUTH_TIMEOUT_S = 10.0
+WS_UNAUTHORIZED = 4401   # close code: SOCSIM_API_TOKEN is set and the token is missing or wrong
+
+
+def _token_ok(settings, token) -> bool:
+    return isinstance(token, str) and secrets.compare_digest(token.encode(), settings.api_token.encode())
+
+
+async def _authorized(websocket: WebSocket) -> bool:
+    """With ``SOCSIM_API_TOKEN`` set, the socket needs the token (browsers cannot set an
+    Authorization header on a WebSocket): as the first message ``{"cmd": "auth", "token": …}``
+    (within ``AUTH_TIMEOUT_S``) or as the query parameter ``?token=``. Otherwise the
+    connection is closed with code 4401 before the session sends anything."""
+    settings = websocket.app.state.settings
+    if not settings.api_token:
+        return True
+    query = websocket.query_params.get("token")
+    if query is not None:
+        ok = _token_ok(settings, query)
+    else:
+        try:
+            message = json.loads(await asyncio.wait_for(websocket.receive_text(), AUTH_TIMEOUT_S))
+        except WebSocketDisconnect:
+            return False
+        except (asyncio.TimeoutError, ValueError, KeyError, RuntimeError):
+            message = None
+        ok = isinstance(message, dict) and message.get("cmd") == "auth" and _token_ok(settings, message.get("token"))
+    if not ok:
+        await websocket.close(code=WS_UNAUTHORIZED, reason="a valid token is needed: send {\"cmd\": \"auth\", "
+                                                           "\"token\": ...} first, or ?token=")
+    return ok
+
+
 @router.websocket("/live/{session_id}")
 async def live_socket(websocket: WebSocket, session_id: str) -> None:
     """Frames out (JSON text, newest first: a slow client skips frames, never replies), commands in."""
@@ -67,6 +101,8 @@ async def live_socket(websocket: WebSocket, session_id: str) -> None:
         await websocket.close(code=4404, reason=f"live session {session_id} not found")
         return
     await websocket.accept()
+    if not await _authorized(websocket):
+        return
     loop = asyncio.get_running_loop()
     outbox: deque = deque()
     ready = asyncio.Event()
@@ -112,6 +148,9 @@ async def live_socket(websocket: WebSocket, session_id: str) -> None:
                     message = json.loads(text)
                 except ValueError:
                     raise CommandError(["cmd"], "a command must be a JSON object") from None
+                if isinstance(message, dict) and message.get("cmd") == "auth":   # already authorized (or no token)
+                    offer({"type": "ack", "cmd": "auth", "t": session.t})
+                    continue
                 session.command(message, reply=deliver)
             except CommandError as err:
                 offer(err.to_dict(message.get("cmd") if isinstance(message, dict) else None))

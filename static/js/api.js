@@ -13,10 +13,20 @@ export class ApiError extends Error {
   }
 }
 
+// The API token the user entered (SOCSIM_API_TOKEN on the server; empty when none is set),
+// kept for this tab only.
+export function apiToken() {
+  const el = document.getElementById('api-token');
+  return (el ? el.value : sessionStorage.getItem('socsim.token') || '').trim();
+}
+
 export async function api(method, path, body) {
+  const headers = body === undefined ? {} : { 'Content-Type': 'application/json' };
+  const token = apiToken();
+  if (token) headers.Authorization = `Bearer ${token}`;
   const res = await fetch(path, {
     method,
-    headers: body === undefined ? {} : { 'Content-Type': 'application/json' },
+    headers,
     body: body === undefined ? undefined : JSON.stringify(body),
   });
   const type = res.headers.get('content-type') || '';

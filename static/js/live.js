@@ -2,7 +2,7 @@
 // (vehicles by class, signal heads by state, each intersection's cost intervals as bars) and
 // the charts of average delay and queues over time.
 import uPlot from '../vendor/uPlot.esm.js';
-import { decode, wsUrl } from './api.js';
+import { apiToken, decode, wsUrl } from './api.js';
 
 export const COLORS = { fast: '#2563eb', slow: '#d97706', green: '#16a34a', setup: '#f59e0b', red: '#dc2626',
   road: '#e5e7eb', box: '#cbd5e1', bar: '#64748b', chosen: '#16a34a', uncertain: '#f59e0b' };
@@ -14,8 +14,11 @@ export class LiveClient extends EventTarget {
     this.hello = null;
     this.frames = 0;
     this.ws = new WebSocket(wsUrl(`/api/live/${id}`));
+    // with SOCSIM_API_TOKEN set the server waits for the token as the first message (docs/api.md)
+    const token = apiToken();
+    this.ws.onopen = () => { if (token) this.ws.send(JSON.stringify({ cmd: 'auth', token })); };
     this.ws.onmessage = (ev) => this.onMessage(JSON.parse(ev.data));
-    this.ws.onclose = () => this.dispatchEvent(new CustomEvent('close'));
+    this.ws.onclose = (ev) => this.dispatchEvent(new CustomEvent('close', { detail: { code: ev.code, reason: ev.reason } }));
   }
 
   onMessage(msg) {

@@ -91,7 +91,10 @@ function connect(session) {
   client.addEventListener('error', (ev) => { $('live-error').textContent = ev.detail.msg; });
   client.addEventListener('ack', () => { $('live-error').textContent = ''; });
   client.addEventListener('end', (ev) => { $('status').textContent = `session ended (${ev.detail.reason})`; });
-  client.addEventListener('close', () => { if (state.client === client) $('status').textContent = 'disconnected'; });
+  client.addEventListener('close', (ev) => {
+    if (state.client !== client) return;
+    $('status').textContent = ev.detail.code === 4401 ? 'disconnected: the live view needs the API token' : 'disconnected';
+  });
   $('status').textContent = `session ${session.id}`;
 }
 
@@ -123,6 +126,8 @@ async function main() {
   window.addEventListener('hashchange', showPage);
   showPage();
 
+  $('api-token').value = sessionStorage.getItem('socsim.token') || '';
+  $('api-token').addEventListener('change', () => sessionStorage.setItem('socsim.token', $('api-token').value.trim()));
   $('btn-start').addEventListener('click', start);
   $('btn-pause').addEventListener('click', () => send({ cmd: state.paused ? 'resume' : 'pause' }));
   $('btn-step').addEventListener('click', () => send({ cmd: 'step', n: 1 }));

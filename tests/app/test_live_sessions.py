@@ -227,3 +227,44 @@ def test_compare_mode_changes_the_controller_and_detection_of_one_side_and_the_d
             alone.step(100)
             assert sims[k].result().measures == alone.result().measures, k
         assert (sims[0].world.met.generated == sims[1].world.met.generated).all(), "the same demand on both sides"
+
+
+def test_with_a_token_set_the_websocket_needs_it_too(tmp_path):
+    from starlette.websockets import WebSocketDisconnect
+
+    settings = make_settings(tmp_path, api_token="s3cret", max_live_sessions=2, live_idle_s=0.2,
+                             live_connect_grace_s=5.0)
+    with TestClient(create_app(settings, make_executor=serial_executor)) as c:
+        assert c.post("/api/live", json={"scenario": SCENARIO, "paused": True}).status_code == 401
+        r = c.post("/api/live", json={"scenario": SCENARIO, "paused": True},
+                   headers={"Authorization": "Bearer s3cret"})
+        assert r.status_code == 201, r.text
+        sid = r.json()["id"]
+        refused = [("", {"cmd": "pause"}),                           # a command before the token
+                   ("", {"cmd": "auth", "token": "wrong"}),          # a wrong token
+                   ("", {"cmd": "auth"}),                            # no token
+                   ("?token=wrong", None)]                           # a wrong one in the query
+        for query, first in refused:
+            with c.websocket_connect(f"/api/live/{sid}{query}") as ws:
+                if first is not None:
+                    ws.send_text(json.dumps(first))
+                with pytest.raises(WebSocketDisconnect) as closed:
+                    ws.receive_text()   # nothing from the session (no hello): the close
+                assert closed.value.code == 4401, (query, first)
+        assert c.app.state.live.get(sid).n_clients == 0
+        with c.websocket_connect(f"/api/live/{sid}") as ws:              # the token as the first message
+            ws.send_text(json.dumps({"cmd": "auth", "token": "s3cret"}))
+            assert receive(ws, "hello")["id"] == sid
+            assert step(ws, 5)["t"] == 5
+        with c.websocket_connect(f"/api/live/{sid}?token=s3cret") as ws:  # or as the query parameter
+            assert receive(ws, "hello")["id"] == sid
+            ws.send_text(json.dumps({"cmd": "auth", "token": "s3cret"}))  # a repeated auth is a no-op
+            receive(ws, "ack", lambda m: m["cmd"] == "auth")
+
+
+def test_without_a_token_the_websocket_is_open_and_auth_is_a_no_op(app_client):
+    sid = app_client.post("/api/live", json={"scenario": SCENARIO, "paused": True}).json()["id"]
+    with app_client.websocket_connect(f"/api/live/{sid}") as ws:
+        assert receive(ws, "hello")["id"] == sid
+        ws.send_text(json.dumps({"cmd": "auth", "token": "anything"}))
+        receive(ws, "ack", lambda m: m["cmd"] == "auth")

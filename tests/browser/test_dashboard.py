@@ -8,7 +8,9 @@ import io
 import time
 
 import httpx
+import pytest
 
+from tests.app.conftest import LiveServer
 from tests.browser.conftest import ARTIFACTS
 
 
@@ -169,3 +171,29 @@ def test_viser_page_connects_and_renders_a_scene(page, server):
     img = Image.open(io.BytesIO(png)).convert("RGB").resize((300, 200))
     colours = len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
     assert colours > 50, f"the viser page looks blank ({colours} colours)"
+
+
+@pytest.fixture(scope="module")
+def token_server(tmp_path_factory):
+    srv = LiveServer(tmp_path_factory.mktemp("browser-token"), SOCSIM_API_TOKEN="s3cret", SOCSIM_WORKERS=1,
+                     SOCSIM_MAX_LIVE_SESSIONS=2, SOCSIM_LIVE_IDLE_S=1, SOCSIM_MAX_GRID=8).start()
+    yield srv
+    srv.stop()
+
+
+def test_with_a_token_the_dashboard_sends_it_on_post_and_on_the_websocket(page, token_server):
+    page.goto(token_server.url + "/")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    fill_small_scenario(page)
+    page.click("#btn-start")      # no token entered: the POST is refused
+    page.wait_for_function("document.getElementById('live-error').textContent.includes('Bearer')")
+    page.fill("#api-token", "s3cret")
+    page.dispatch_event("#api-token", "change")
+    page.click("#btn-start")      # the POST carries the header, the WebSocket the first message
+    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 2", timeout=20000)
+    assert page.locator("#views canvas").count() == 1
+    # the token stays for this tab
+    page.reload()
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    assert page.locator("#api-token").input_value() == "s3cret"
+    assert [e for e in page.console_errors if "401" not in e] == []
