@@ -1,28 +1,119 @@
-// Teaching mode: one intersection stepped through the paper's Fig. 1 (cost intervals of a red
-// approach from the interval model) and Fig. 2 (Algorithm 2). Every number comes from the
-// model through /api/teaching; this page only explains them.
+// Teaching mode: one intersection stepped through the paper's Fig. 1 (a red approach predicted
+// by the interval model, second by second, under both endpoint velocities V_max = 1 and 2) and
+// Fig. 2 (Algorithm 2's comparisons, one at a time, then its choice). Every position, velocity,
+// count and comparison comes from the model through /api/teaching (core.interval's kernels);
+// this page only draws and explains them.
 import { api } from './api.js';
 import { COLORS } from './live.js';
 
-function lane(g, cells, stop, y, px) {
-  for (let k = 0; k < 14; k++) { g.fillStyle = '#e5e7eb'; g.fillRect(20 + k * px, y, px - 2, px - 2); }
-  g.fillStyle = COLORS.red; g.fillRect(20 + stop * px - 3, y - 6, 3, px + 8);
-  for (const c of cells) { g.fillStyle = COLORS.fast; g.fillRect(20 + c * px + 3, y + 3, px - 8, px - 8); }
-  g.fillStyle = '#475569'; g.font = '11px system-ui';
-  for (let k = 0; k < 14; k += 1) g.fillText(k, 20 + k * px + px / 3, y + px + 10);
+const CELLS = 14;
+const fmt = (c) => `[${c[0]}, ${c[1]}]`;
+const list = (xs) => xs.join(', ');
+
+function lane(g, step, stop, y, px, label) {
+  g.fillStyle = '#1f2937'; g.font = '12px system-ui';
+  g.fillText(label, 4, y + px / 2 + 4);
+  const x0 = 90;
+  for (let k = 0; k < CELLS; k++) { g.fillStyle = '#e5e7eb'; g.fillRect(x0 + k * px, y, px - 2, px - 2); }
+  g.fillStyle = COLORS.red; g.fillRect(x0 + stop * px - 3, y - 6, 3, px + 8);
+  step.cells.forEach((c, k) => {
+    const standing = step.velocity[k] === 0;
+    g.fillStyle = COLORS.fast;
+    g.fillRect(x0 + c * px + 3, y + 3, px - 8, px - 8);
+    if (standing) { g.strokeStyle = COLORS.red; g.lineWidth = 3; g.strokeRect(x0 + c * px + 2, y + 2, px - 6, px - 6); g.lineWidth = 1; }
+    g.fillStyle = standing ? COLORS.red : '#1f2937'; g.font = '11px system-ui';
+    g.fillText(`v=${step.velocity[k]}`, x0 + c * px + 2, y - 3);
+  });
+  g.fillStyle = '#475569'; g.font = '10px system-ui';
+  for (let k = 0; k < CELLS; k++) g.fillText(k, x0 + k * px + px / 3, y + px + 10);
 }
 
-function bars(g, costs, chosen, current, x0, y0, h) {
+function bars(g, costs, { current, chosen, pair = [] }, x0, y0, h) {
   const top = Math.max(...costs.map((c) => c[1]));
   costs.forEach(([lo, hi], a) => {
-    const x = x0 + a * 60;
-    g.strokeStyle = '#cbd5e1'; g.strokeRect(x, y0 - h, 24, h);
+    const x = x0 + a * 90;
+    g.strokeStyle = pair.includes(a + 1) ? '#1f2937' : '#cbd5e1';
+    g.lineWidth = pair.includes(a + 1) ? 2 : 1;
+    g.strokeRect(x, y0 - h, 24, h);
+    g.lineWidth = 1;
     g.fillStyle = a + 1 === chosen ? COLORS.chosen : COLORS.bar;
     g.fillRect(x, y0 - (hi / top) * h, 24, ((hi - lo) / top) * h);
     g.fillStyle = '#1f2937'; g.font = '12px system-ui';
     g.fillText(`${a + 1}${a + 1 === current ? ' (current)' : ''}`, x, y0 + 14);
-    g.fillText(`[${lo}, ${hi}]`, x, y0 - (hi / top) * h - 4);
+    g.fillText(fmt([lo, hi]), x, y0 - (hi / top) * h - 4);
   });
+}
+
+// why a vehicle stands: the red stop line right ahead, or the vehicle in the next cell
+function standingWhy(step, stop) {
+  const out = [];
+  step.cells.forEach((c, k) => {
+    if (step.velocity[k] !== 0) return;
+    out.push(c === stop - 1 ? `cell ${c} (at the red stop line)` : `cell ${c} (behind the vehicle in cell ${c + 1})`);
+  });
+  return out;
+}
+
+function fig1Steps(f) {
+  const [lo, hi] = f.endpoints;   // V_max = 1 and 2
+  const H = f.horizon;
+  return lo.steps.map((s1, t) => {
+    const s2 = hi.steps[t];
+    const part = (e, s) => {
+      const why = standingWhy(s, f.stop_cell);
+      return `with V_max = ${e.vmax} the vehicles in cells ${list(s.cells)} get v = ${list(s.velocity)}` +
+        (why.length ? `, so ${why.length} stand${why.length === 1 ? 's' : ''} still: ${list(why)}` : ', none stands still');
+    };
+    let text = `t = ${t}: ${part(lo, s1)}; ${part(hi, s2)}. Zero-velocity counts so far: ${s1.total} and ${s2.total}.`;
+    if (t === 0) {
+      text = `The signal stays red: cell ${f.stop_cell} is the first cell no vehicle may enter. The agent sees the vehicles ` +
+        `in cells ${list(f.cells)} but not their speed classes, so it runs the cellular automaton twice, with every vehicle's ` +
+        `V_max = ${lo.vmax} and with V_max = ${hi.vmax}, for t = 0 … ${H}, counting the vehicles at v = 0. ` + text;
+    }
+    if (t === H) {
+      text += ` The counts are the bounds of the cost interval: C = ${fmt(f.cost)} vehicle-seconds of stopping` +
+        (f.label === 'b' ? '. It overlaps the first arrangement\'s, so neither is certainly cheaper — the uncertainty Algorithm 2 respects.'
+          : ', whatever the real speeds turn out to be.');
+    }
+    return { title: `Fig. 1 (${f.label}): vehicles in cells ${list(f.cells)}, t = ${t} of ${H}`, fig1: f, t,
+      counts: [s1.total, s2.total], final: t === H, text };
+  });
+}
+
+function fig2Steps(s) {
+  const C = (a) => s.costs[a - 1];
+  const head = `Fig. 2 (${s.label}): Algorithm 2 with action ${s.current} running`;
+  const steps = [{ title: head, fig2: s, view: { current: s.current },
+    text: `Action ${s.current} is running. The agent's model gives each action a cost interval: ` +
+      `${s.costs.map((c, a) => `C(${a + 1}) = ${fmt(c)}`).join(', ')}. Algorithm 2 leaves action ${s.current} only for ` +
+      'one that is certainly cheaper; it compares them one at a time.' }];
+  let candidate = s.current;
+  for (const c of s.trace) {
+    const [a, b] = [C(c.action), C(c.against)];
+    let text;
+    if (c.kind === 'certainly') {
+      text = `Is action ${c.action} certainly cheaper than action ${c.against}? ${fmt(a)} < ${fmt(b)} needs ${a[1]} < ${b[0]}: ` +
+        (c.result ? `yes, so action ${c.action} becomes the candidate.`
+          : `no. ${c.possibly ? `It is possibly cheaper (${a[0]} ≤ ${b[0]} and ${a[1]} ≤ ${b[1]}), but that is a guess, and Algorithm 2 does not switch on a guess.`
+            : 'It is not even possibly cheaper.'}`);
+      if (c.result) candidate = c.action;
+    } else {
+      text = `Action ${c.action} against the candidate ${c.against}: is it possibly cheaper? ${a[0]} ≤ ${b[0]} and ${a[1]} ≤ ${b[1]} ` +
+        (c.result ? `holds, so action ${c.action} becomes the candidate.` : `does not hold; the candidate stays ${c.against}.`);
+      if (c.result) candidate = c.action;
+    }
+    steps.push({ title: `${head}: action ${c.action} vs ${c.against}`, fig2: s,
+      view: { current: s.current, pair: [c.action, c.against], candidate }, text });
+  }
+  const keep = s.chosen === s.current;
+  const choice = keep ? `keep action ${s.current}` : `switch to action ${s.chosen}`;
+  const certainty = s.certain ? 'The choice is certain: its interval is below every other one.'
+    : `The choice is uncertain: ${keep ? `action ${s.current}` : `action ${s.chosen}`} is not certainly cheaper than every other action` +
+      (s.possibly_below && s.possibly_below.length ? ` (only possibly cheaper than action ${list(s.possibly_below)}).` : '.');
+  steps.push({ title: `${head}: the choice`, fig2: s, view: { current: s.current, chosen: s.chosen }, choice,
+    text: (keep ? `No action is certainly cheaper than action ${s.current}, so the agent keeps action ${s.current}: it never switches on a guess. `
+      : `Action ${s.chosen} is certainly cheaper than action ${s.current}, so the agent switches to action ${s.chosen}. `) + certainty });
+  return steps;
 }
 
 export class Teaching {
@@ -36,24 +127,7 @@ export class Teaching {
 
   async load() {
     const data = await api('GET', '/api/teaching');
-    const [a, b] = data.fig1;
-    this.steps = [
-      { title: 'Fig. 1 (a): predicting one red approach', fig1: a,
-        text: `The signal is red: cell ${a.stop_cell} is the first cell no vehicle may enter. The agent knows each vehicle's position ` +
-          `but not its speed class, so it simulates every vehicle twice, with v_max = ${a.vmax[0]} and v_max = ${a.vmax[1]}, ` +
-          `for ${a.horizon} s and counts the (vehicle, second) pairs at standstill. Vehicles in cells ${a.cells.join(', ')} give the cost interval ` +
-          `[${a.cost[0]}, ${a.cost[1]}] vehicle-seconds of stopping.` },
-      { title: 'Fig. 1 (b): the same approach, another arrangement', fig1: b,
-        text: `Vehicles in cells ${b.cells.join(', ')}: the model gives [${b.cost[0]}, ${b.cost[1]}]. The two intervals overlap, ` +
-          'so neither arrangement is certainly cheaper to keep waiting — that uncertainty is what Algorithm 2 respects.' },
-      ...data.fig2.map((s) => ({ title: `Fig. 2 (${s.label}): Algorithm 2 with action ${s.current} running`, fig2: s,
-        text: s.chosen === s.current
-          ? `No candidate is certainly cheaper than action ${s.current} (every interval overlaps its cost [${s.costs[0].join(', ')}]), ` +
-            `so the agent keeps action ${s.current}: it never switches on a guess.`
-          : `Action ${s.chosen} is certainly cheaper than action ${s.current} (its upper bound ${s.costs[s.chosen - 1][1]} is below ` +
-            `${s.costs[0][0]}), and possibly cheaper than action ${(s.possibly_below || []).join(', ')} as well, so the agent ` +
-            `switches to action ${s.chosen}; the choice is ${s.certain ? 'certain' : 'uncertain (not certainly below every other)'}.` })),
-    ];
+    this.steps = [...data.fig1.flatMap(fig1Steps), ...data.fig2.flatMap(fig2Steps)];
     this.go(0);
     return this;
   }
@@ -61,17 +135,25 @@ export class Teaching {
   go(delta) {
     this.index = Math.max(0, Math.min(this.steps.length - 1, this.index + delta));
     const s = this.steps[this.index];
-    this.el.innerHTML = `<h3>${this.index + 1} / ${this.steps.length}: ${s.title}</h3><canvas width="640" height="170"></canvas>` +
-      `<p class="explain">${s.text}</p>`;
+    document.getElementById('btn-teach-prev').disabled = this.index === 0;
+    document.getElementById('btn-teach-next').disabled = this.index === this.steps.length - 1;
+    let extra = '';
+    if (s.fig1) {
+      extra = `<p class="counts">zero-velocity counts (V_max = 1, V_max = 2): <b id="teach-counts">(${s.counts.join(', ')})</b>` +
+        `${s.final ? ` → C = ${fmt(s.fig1.cost)}` : ''}</p>`;
+    } else if (s.choice) {
+      extra = `<p class="counts">choice: <b id="teach-choice">${s.choice}</b></p>`;
+    }
+    this.el.innerHTML = `<h3>${this.index + 1} / ${this.steps.length}: ${s.title}</h3><canvas width="720" height="190"></canvas>` +
+      `${extra}<p class="explain">${s.text}</p>`;
     const g = this.el.querySelector('canvas').getContext('2d');
     if (s.fig1) {
-      lane(g, s.fig1.cells, s.fig1.stop_cell, 40, 40);
-      g.fillStyle = '#1f2937'; g.font = '13px system-ui';
-      g.fillText(`C = [${s.fig1.cost[0]}, ${s.fig1.cost[1]}]  (horizon ${s.fig1.horizon} s, V_max = [${s.fig1.vmax.join(', ')}])`, 20, 120);
+      const [e1, e2] = s.fig1.endpoints;
+      lane(g, e1.steps[s.t], s.fig1.stop_cell, 30, 40, `V_max = ${e1.vmax}`);
+      lane(g, e2.steps[s.t], s.fig1.stop_cell, 120, 40, `V_max = ${e2.vmax}`);
     } else {
-      bars(g, s.fig2.costs, s.fig2.chosen, s.fig2.current, 40, 140, 110);
-      g.fillStyle = '#1f2937'; g.font = '13px system-ui';
-      g.fillText(`chosen: action ${s.fig2.chosen}`, 260, 60);
+      bars(g, s.fig2.costs, s.view, 40, 160, 120);
+      if (s.view.candidate) { g.fillStyle = '#1f2937'; g.font = '13px system-ui'; g.fillText(`candidate: action ${s.view.candidate}`, 340, 40); }
     }
   }
 }

@@ -268,3 +268,29 @@ def test_without_a_token_the_websocket_is_open_and_auth_is_a_no_op(app_client):
         assert receive(ws, "hello")["id"] == sid
         ws.send_text(json.dumps({"cmd": "auth", "token": "anything"}))
         receive(ws, "ack", lambda m: m["cmd"] == "auth")
+
+
+def test_teaching_steps_come_from_the_model_kernel(app_client):
+    from core.interval import lane_cost
+
+    data = app_client.get("/api/teaching").json()
+    for fig, end in zip(data["fig1"], [(8, 14), (7, 13)]):
+        e1, e2 = fig["endpoints"]
+        assert (e1["vmax"], e2["vmax"]) == (1, 2)
+        assert len(e1["steps"]) == len(e2["steps"]) == fig["horizon"] + 1
+        assert (e1["steps"][-1]["total"], e2["steps"][-1]["total"]) == end
+        assert e1["steps"][0]["cells"] == sorted(fig["cells"], reverse=True)
+        for t in range(fig["horizon"] + 1):   # every prefix is the model's cost over a shorter horizon
+            got = sorted([e1["steps"][t]["total"], e2["steps"][t]["total"]])
+            assert got == list(lane_cost(fig["cells"], stop_cell=fig["stop_cell"], horizon=t)), t
+            for e in (e1, e2):
+                s = e["steps"][t]
+                assert s["zeros"] == s["velocity"].count(0)
+                assert s["next_cells"] == [x + v for x, v in zip(s["cells"], s["velocity"])]
+                assert all(c < fig["stop_cell"] for c in s["next_cells"]), "red: nobody crosses"
+                if t:
+                    assert s["cells"] == e["steps"][t - 1]["next_cells"]
+    a, b = data["fig2"]
+    assert [(c["action"], c["result"]) for c in a["trace"]] == [(2, False), (3, False)] and a["chosen"] == 1
+    assert [(c["action"], c["result"]) for c in b["trace"]] == [(2, False), (3, True)] and b["chosen"] == 3
+    assert a["trace"][0]["possibly"] and not b["certain"]

@@ -138,16 +138,36 @@ def test_sweep_from_the_jobs_page_reaches_100_percent(page, server):
     assert page.console_errors == []
 
 
-def test_teaching_mode_explains_fig1_and_fig2(page, server):
+def test_teaching_mode_steps_through_fig1_and_fig2(page, server):
     page.goto(server.url + "/#teaching")
     page.wait_for_function("document.querySelector('#teaching h3')")
-    assert "[8, 14]" in page.locator("#teaching").text_content()
-    page.click("#btn-teach-next")
-    assert "[7, 13]" in page.locator("#teaching").text_content()
-    page.click("#btn-teach-next")
-    assert "keeps action 1" in page.locator("#teaching").text_content()
-    page.click("#btn-teach-next")
-    assert "switches to action 3" in page.locator("#teaching").text_content()
+    text = lambda: page.locator("#teaching").text_content()
+    assert page.locator("#btn-teach-prev").is_disabled()
+    seen, counts, choices = [], [], []
+    while True:
+        seen.append(page.locator("#teaching h3").text_content())
+        if page.locator("#teach-counts").count():
+            counts.append((seen[-1].split(":")[1].split(",")[0], page.locator("#teach-counts").text_content()))
+        if page.locator("#teach-choice").count():
+            choices.append(page.locator("#teach-choice").text_content())
+        if page.locator("#btn-teach-next").is_disabled():
+            break
+        page.click("#btn-teach-next")
+    assert len(set(seen)) == len(seen) > 14, "every step is a new picture"
+    a = [c for fig, c in counts if "(a)" in fig]
+    b = [c for fig, c in counts if "(b)" in fig]
+    assert len(a) == len(b) == 7, "t = 0 … 6 for each arrangement"
+    parse = lambda s: tuple(int(x) for x in s.strip("()").split(","))
+    for series, end in ((a, (8, 14)), (b, (7, 13))):
+        values = [parse(c) for c in series]
+        assert values[-1] == end
+        assert all(p[0] <= q[0] and p[1] <= q[1] for p, q in zip(values, values[1:])), "counts accumulate"
+        assert values[0] != end
+    assert choices == ["keep action 1", "switch to action 3"]
+    # Back returns to the previous step; the last step's sentence explains the choice
+    assert "switches to action 3" in text()
+    page.click("#btn-teach-prev")
+    assert "certainly cheaper than action 1? [12, 18] < [20, 30] needs 18 < 20: yes" in text()
     assert page.console_errors == []
 
 
