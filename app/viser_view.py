@@ -4,7 +4,8 @@
 disables it). When the first browser connects it starts a live session through the same
 :class:`~app.live.LiveManager` as the dashboard (so it counts against
 ``max_live_sessions``) and subscribes to its frames; when the last one leaves it
-unsubscribes and the session ends like any other.
+unsubscribes and the session ends like any other. Every visitor's camera is aimed at the grid
+when it connects (and ``server.initial_camera`` is the same pose, for "Reset view").
 
 The scene is built once per session (STYLE §9): roads as one line-segment handle, vehicles as
 one batched point cloud coloured by class, signal heads as one batched box mesh coloured by
@@ -27,6 +28,7 @@ from app.live import CommandError, Frame, LiveManager, LiveSession, SessionLimit
 from app.settings import Settings
 from core.config import Scenario
 from core.controllers import registry
+from core.network import Network
 
 log = logging.getLogger("socsim.viser")
 
@@ -62,6 +64,14 @@ class ViserView:
         self._delay_t: list[float] = []
         self._delay: list[float] = []
         self._handles: dict = {}
+        # the grid's extent is known before any session: every visitor's camera is aimed at it on
+        # connect, and new clients (and "Reset view") start from it
+        net = Network.grid(*self.scenario.grid, self.scenario.link_cells)
+        xy = net.cell_xy.astype(np.float32) + 0.5
+        self._extent = (float(xy[:, 0].max() * SCALE), float(xy[:, 1].max() * SCALE))
+        self.camera_position, self.camera_look_at = self._camera_pose()
+        self.server.initial_camera.position = self.camera_position
+        self.server.initial_camera.look_at = self.camera_look_at
         self._build_gui()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -114,6 +124,7 @@ class ViserView:
 
     # -- clients and the session ------------------------------------------------------------
     def _connect(self, client) -> None:
+        self._aim(client)
         with self._lock:
             if self.session is None or self.session.ended.is_set():
                 scenario = self.scenario.replace(controller=self.gui_controller.value,
@@ -129,10 +140,17 @@ class ViserView:
                 self.token = None
             if self.token is None:
                 self.token = self.session.subscribe(self._on_message)
-        client.camera.position = (self._extent[0] / 2, -self._extent[1] * 1.1, self._extent[1] * 0.9) \
-            if hasattr(self, "_extent") else client.camera.position
-        if hasattr(self, "_extent"):
-            client.camera.look_at = (self._extent[0] / 2, -self._extent[1] / 2, 0.0)
+
+    def _camera_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Above the grid's south edge, looking at its centre (x east, y north in the scene)."""
+        w, h = self._extent
+        return (w / 2, -h * 1.1, h * 0.9), (w / 2, -h / 2, 0.0)
+
+    def _aim(self, client) -> None:
+        """Aim one client's camera at the grid: every visitor, not only the one that started the session."""
+        position, look_at = self.camera_position, self.camera_look_at
+        client.camera.position = position
+        client.camera.look_at = look_at   # after the position: a position update moves look_at along
 
     def _disconnect(self, _client) -> None:
         with self._lock:
@@ -165,7 +183,6 @@ class ViserView:
         xy = net.cell_xy.astype(np.float32) + 0.5
         self._xyz = np.column_stack([xy[:, 0] * SCALE, -xy[:, 1] * SCALE, np.full(len(xy), 0.05 * SCALE)]
                                     ).astype(np.float32)
-        self._extent = (float(xy[:, 0].max() * SCALE), float(xy[:, 1].max() * SCALE))
         scene = self.server.scene
         segments = []
         for lane in range(net.n_lanes):

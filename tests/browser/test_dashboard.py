@@ -171,9 +171,14 @@ def test_teaching_mode_steps_through_fig1_and_fig2(page, server):
     assert page.console_errors == []
 
 
-def test_viser_page_connects_and_renders_a_scene(page, server):
+def _colours(png: bytes) -> int:
     from PIL import Image
 
+    img = Image.open(io.BytesIO(png)).convert("RGB").resize((300, 200))
+    return len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
+
+
+def test_viser_page_connects_and_renders_a_scene(page, browser, server):
     page.goto(server.viser_url)
     page.locator("canvas").first.wait_for(timeout=30000)
     deadline = time.monotonic() + 30
@@ -185,12 +190,74 @@ def test_viser_page_connects_and_renders_a_scene(page, server):
             break
         time.sleep(0.3)
     assert session is not None, "the viser view did not start a live session"
-    time.sleep(2.0)
-    ARTIFACTS.mkdir(exist_ok=True)
-    png = page.screenshot(path=str(ARTIFACTS / "viser.png"))
-    img = Image.open(io.BytesIO(png)).convert("RGB").resize((300, 200))
-    colours = len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
-    assert colours > 50, f"the viser page looks blank ({colours} colours)"
+    # a second visitor joins the same session and gets the camera aimed at the grid too
+    context = browser.new_context(viewport={"width": 1500, "height": 1000})
+    second = context.new_page()
+    try:
+        second.goto(server.viser_url)
+        second.locator("canvas").first.wait_for(timeout=30000)
+        time.sleep(2.0)
+        ARTIFACTS.mkdir(exist_ok=True)
+        for name, pg in (("viser", page), ("viser-second", second)):
+            colours = _colours(pg.screenshot(path=str(ARTIFACTS / f"{name}.png")))
+            assert colours > 50, f"{name}: the viser page looks blank ({colours} colours)"
+        assert len(httpx.get(server.url + "/api/live", timeout=5).json()) == 1, "both visitors share one session"
+    finally:
+        context.close()
+
+
+def test_every_viser_visitor_gets_the_camera_aimed_at_the_grid(browser, tmp_path):
+    import numpy as np
+
+    from app.live import LiveManager
+    from app.viser_view import SCALE, ViserView
+    from core.network import Network
+    from tests.app.conftest import free_port, make_settings
+
+    from core.config import Scenario
+
+    settings = make_settings(tmp_path, viser_port=free_port(), viser_host="127.0.0.1", max_duration_s=3600)
+    live = LiveManager(max_sessions=1, idle_s=1.0, connect_grace_s=60.0)
+    # the service is at its session limit: the visitors get no session (the GUI says why) but an aimed camera
+    busy = live.create([Scenario(grid=(1, 1), duration_s=600)], paused=True)
+    view = ViserView(settings, live)
+    contexts = []
+    try:
+        for _ in range(2):
+            ctx = browser.new_context(viewport={"width": 900, "height": 700})
+            contexts.append(ctx)
+            ctx.new_page().goto(f"http://127.0.0.1:{settings.viser_port}")
+        deadline = time.monotonic() + 30
+        while len(view.server.get_clients()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        clients = list(view.server.get_clients().values())
+        assert len(clients) == 2
+        time.sleep(1.5)   # the clients report their cameras back after applying the server's pose
+        # the grid's centre in scene units (x east, y north; the view draws cell (x, y) at (x, -y) × SCALE)
+        net = Network.grid(*view.scenario.grid, view.scenario.link_cells)
+        xy = net.cell_xy.astype(float) + 0.5
+        centre = np.array([xy[:, 0].max() / 2, -xy[:, 1].max() / 2, 0.0]) * SCALE
+        for client in clients:
+            np.testing.assert_allclose(client.camera.look_at, centre, atol=1e-3)
+            assert client.camera.position[2] > 1.0, "looking down from above the grid"
+        assert "max_live_sessions" in view.gui_error.value
+        # once a session can start, the next visitor starts it and is aimed like the others
+        busy.stop()
+        busy.ended.wait(5)
+        ctx = browser.new_context(viewport={"width": 900, "height": 700})
+        contexts.append(ctx)
+        ctx.new_page().goto(f"http://127.0.0.1:{settings.viser_port}")
+        while len(view.server.get_clients()) < 3 and time.monotonic() < deadline + 30:
+            time.sleep(0.1)
+        time.sleep(1.5)
+        assert view.session is not None and view.session.n_clients == 1
+        for client in view.server.get_clients().values():
+            np.testing.assert_allclose(client.camera.look_at, centre, atol=1e-3)
+    finally:
+        for ctx in contexts:
+            ctx.close()
+        view.stop()
+        live.stop()
 
 
 @pytest.fixture(scope="module")
