@@ -191,3 +191,106 @@ def test_teaching_numbers_come_from_the_model(app_client):
     data = app_client.get("/api/teaching").json()
     assert [f["cost"] for f in data["fig1"]] == [[8, 14], [7, 13]]
     assert [f["chosen"] for f in data["fig2"]] == [1, 3]
+
+
+def test_compare_mode_changes_the_controller_and_detection_of_one_side_and_the_demand_of_both(app_client):
+    base = {**SCENARIO, "controller": "fixed", "detection": "rvd"}
+    sid = app_client.post("/api/live", json={"scenario": base, "paused": True,
+                                             "compare": {"controller": "soc2m"}}).json()["id"]
+    session = app_client.app.state.live.get(sid)
+    with app_client.websocket_connect(f"/api/live/{sid}") as ws:
+        step(ws, 100)
+        ws.send_text(json.dumps({"cmd": "set", "controller": "sotl", "run": 1}))   # the right side only
+        receive(ws, "ack", lambda m: m["cmd"] == "set")
+        ws.send_text(json.dumps({"cmd": "set", "detection": "vsn", "run": 0}))     # the left side only
+        receive(ws, "ack", lambda m: m["cmd"] == "set")
+        # demand stays common: a q or f change for one side is refused and names the field
+        ws.send_text(json.dumps({"cmd": "set", "q": 900, "run": 1}))
+        err = receive(ws, "error")
+        assert err["loc"] == ["run"] and "common to both" in err["msg"], err
+        ws.send_text(json.dumps({"cmd": "set", "q": 900}))
+        receive(ws, "ack", lambda m: m["cmd"] == "set")
+        step(ws, 100)
+        frame = receive(ws, "frame", lambda m: m["t"] == 200)
+        assert [(r["controller"], r["detection"], r["q"]) for r in frame["runs"]] == \
+            [("fixed", "vsn", 900), ("sotl", "rvd", 900)]
+        listed = {s["id"]: s for s in app_client.get("/api/live").json()}[sid]
+        assert [s["controller"] for s in listed["scenarios"]] == ["fixed", "sotl"]
+        sims = [run.sim for run in session.runs]
+        for k, (first, change) in enumerate([("fixed", dict(controller="fixed", detection="vsn")),
+                                             ("soc2m", dict(controller="sotl"))]):
+            alone = Simulation(Scenario.from_dict({**base, "controller": first}))
+            alone.step(100)
+            alone.switch_controller(change["controller"], detection=change.get("detection"),
+                                    params=dict(alone.scenario.controller_params) if k == 0 else None)
+            alone.set_demand(q=900)
+            alone.step(100)
+            assert sims[k].result().measures == alone.result().measures, k
+        assert (sims[0].world.met.generated == sims[1].world.met.generated).all(), "the same demand on both sides"
+
+
+def test_with_a_token_set_the_websocket_needs_it_too(tmp_path):
+    from starlette.websockets import WebSocketDisconnect
+
+    settings = make_settings(tmp_path, api_token="s3cret", max_live_sessions=2, live_idle_s=0.2,
+                             live_connect_grace_s=5.0)
+    with TestClient(create_app(settings, make_executor=serial_executor)) as c:
+        assert c.post("/api/live", json={"scenario": SCENARIO, "paused": True}).status_code == 401
+        r = c.post("/api/live", json={"scenario": SCENARIO, "paused": True},
+                   headers={"Authorization": "Bearer s3cret"})
+        assert r.status_code == 201, r.text
+        sid = r.json()["id"]
+        refused = [("", {"cmd": "pause"}),                           # a command before the token
+                   ("", {"cmd": "auth", "token": "wrong"}),          # a wrong token
+                   ("", {"cmd": "auth"}),                            # no token
+                   ("?token=wrong", None)]                           # a wrong one in the query
+        for query, first in refused:
+            with c.websocket_connect(f"/api/live/{sid}{query}") as ws:
+                if first is not None:
+                    ws.send_text(json.dumps(first))
+                with pytest.raises(WebSocketDisconnect) as closed:
+                    ws.receive_text()   # nothing from the session (no hello): the close
+                assert closed.value.code == 4401, (query, first)
+        assert c.app.state.live.get(sid).n_clients == 0
+        with c.websocket_connect(f"/api/live/{sid}") as ws:              # the token as the first message
+            ws.send_text(json.dumps({"cmd": "auth", "token": "s3cret"}))
+            assert receive(ws, "hello")["id"] == sid
+            assert step(ws, 5)["t"] == 5
+        with c.websocket_connect(f"/api/live/{sid}?token=s3cret") as ws:  # or as the query parameter
+            assert receive(ws, "hello")["id"] == sid
+            ws.send_text(json.dumps({"cmd": "auth", "token": "s3cret"}))  # a repeated auth is a no-op
+            receive(ws, "ack", lambda m: m["cmd"] == "auth")
+
+
+def test_without_a_token_the_websocket_is_open_and_auth_is_a_no_op(app_client):
+    sid = app_client.post("/api/live", json={"scenario": SCENARIO, "paused": True}).json()["id"]
+    with app_client.websocket_connect(f"/api/live/{sid}") as ws:
+        assert receive(ws, "hello")["id"] == sid
+        ws.send_text(json.dumps({"cmd": "auth", "token": "anything"}))
+        receive(ws, "ack", lambda m: m["cmd"] == "auth")
+
+
+def test_teaching_steps_come_from_the_model_kernel(app_client):
+    from core.interval import lane_cost
+
+    data = app_client.get("/api/teaching").json()
+    for fig, end in zip(data["fig1"], [(8, 14), (7, 13)]):
+        e1, e2 = fig["endpoints"]
+        assert (e1["vmax"], e2["vmax"]) == (1, 2)
+        assert len(e1["steps"]) == len(e2["steps"]) == fig["horizon"] + 1
+        assert (e1["steps"][-1]["total"], e2["steps"][-1]["total"]) == end
+        assert e1["steps"][0]["cells"] == sorted(fig["cells"], reverse=True)
+        for t in range(fig["horizon"] + 1):   # every prefix is the model's cost over a shorter horizon
+            got = sorted([e1["steps"][t]["total"], e2["steps"][t]["total"]])
+            assert got == list(lane_cost(fig["cells"], stop_cell=fig["stop_cell"], horizon=t)), t
+            for e in (e1, e2):
+                s = e["steps"][t]
+                assert s["zeros"] == s["velocity"].count(0)
+                assert s["next_cells"] == [x + v for x, v in zip(s["cells"], s["velocity"])]
+                assert all(c < fig["stop_cell"] for c in s["next_cells"]), "red: nobody crosses"
+                if t:
+                    assert s["cells"] == e["steps"][t - 1]["next_cells"]
+    a, b = data["fig2"]
+    assert [(c["action"], c["result"]) for c in a["trace"]] == [(2, False), (3, False)] and a["chosen"] == 1
+    assert [(c["action"], c["result"]) for c in b["trace"]] == [(2, False), (3, True)] and b["chosen"] == 3
+    assert a["trace"][0]["possibly"] and not b["certain"]

@@ -8,7 +8,9 @@ import io
 import time
 
 import httpx
+import pytest
 
+from tests.app.conftest import LiveServer
 from tests.browser.conftest import ARTIFACTS
 
 
@@ -93,6 +95,33 @@ def test_compare_mode_shows_two_controllers_in_step(page, server):
     assert page.console_errors == []
 
 
+def test_compare_mode_what_if_changes_the_chosen_side_only(page, server):
+    page.goto(server.url + "/#compare")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    fill_small_scenario(page)
+    page.select_option("#f-compare", "soc2m")
+    page.click("#btn-start")
+    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 3", timeout=20000)
+    assert page.locator("#whatif-side").is_visible()
+    page.select_option("#whatif-side", "1")                  # the right side
+    assert page.locator("#whatif-controller").input_value() == "soc2m"
+    page.select_option("#whatif-controller", "sotl")
+    page.wait_for_function("document.querySelectorAll('.view h3')[1].textContent.startsWith('sotl')", timeout=10000)
+    assert page.locator(".view h3").first.text_content().startswith("fixed"), "the left side kept its controller"
+    page.select_option("#whatif-side", "0")
+    assert page.locator("#whatif-controller").input_value() == "fixed"
+    page.select_option("#whatif-detection", "vsn")
+    page.wait_for_function("document.querySelectorAll('.view h3')[0].textContent.includes('vsn')", timeout=10000)
+    titles = page.locator(".view h3").all_text_contents()
+    assert titles[0].startswith("fixed · vsn") and titles[1].startswith("sotl · rvd"), titles
+    # q stays common to both sides
+    page.evaluate("(() => { const el = document.getElementById('whatif-q'); el.value = '1080';"
+                  " el.dispatchEvent(new Event('input')); el.dispatchEvent(new Event('change')); })()")
+    page.wait_for_function("[...document.querySelectorAll('.view h3')].every(h => h.textContent.includes('q 1080'))",
+                           timeout=10000)
+    assert page.console_errors == []
+
+
 def test_sweep_from_the_jobs_page_reaches_100_percent(page, server):
     page.goto(server.url + "/#jobs")
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")
@@ -109,22 +138,47 @@ def test_sweep_from_the_jobs_page_reaches_100_percent(page, server):
     assert page.console_errors == []
 
 
-def test_teaching_mode_explains_fig1_and_fig2(page, server):
+def test_teaching_mode_steps_through_fig1_and_fig2(page, server):
     page.goto(server.url + "/#teaching")
     page.wait_for_function("document.querySelector('#teaching h3')")
-    assert "[8, 14]" in page.locator("#teaching").text_content()
-    page.click("#btn-teach-next")
-    assert "[7, 13]" in page.locator("#teaching").text_content()
-    page.click("#btn-teach-next")
-    assert "keeps action 1" in page.locator("#teaching").text_content()
-    page.click("#btn-teach-next")
-    assert "switches to action 3" in page.locator("#teaching").text_content()
+    text = lambda: page.locator("#teaching").text_content()
+    assert page.locator("#btn-teach-prev").is_disabled()
+    seen, counts, choices = [], [], []
+    while True:
+        seen.append(page.locator("#teaching h3").text_content())
+        if page.locator("#teach-counts").count():
+            counts.append((seen[-1].split(":")[1].split(",")[0], page.locator("#teach-counts").text_content()))
+        if page.locator("#teach-choice").count():
+            choices.append(page.locator("#teach-choice").text_content())
+        if page.locator("#btn-teach-next").is_disabled():
+            break
+        page.click("#btn-teach-next")
+    assert len(set(seen)) == len(seen) > 14, "every step is a new picture"
+    a = [c for fig, c in counts if "(a)" in fig]
+    b = [c for fig, c in counts if "(b)" in fig]
+    assert len(a) == len(b) == 7, "t = 0 … 6 for each arrangement"
+    parse = lambda s: tuple(int(x) for x in s.strip("()").split(","))
+    for series, end in ((a, (8, 14)), (b, (7, 13))):
+        values = [parse(c) for c in series]
+        assert values[-1] == end
+        assert all(p[0] <= q[0] and p[1] <= q[1] for p, q in zip(values, values[1:])), "counts accumulate"
+        assert values[0] != end
+    assert choices == ["keep action 1", "switch to action 3"]
+    # Back returns to the previous step; the last step's sentence explains the choice
+    assert "switches to action 3" in text()
+    page.click("#btn-teach-prev")
+    assert "certainly cheaper than action 1? [12, 18] < [20, 30] needs 18 < 20: yes" in text()
     assert page.console_errors == []
 
 
-def test_viser_page_connects_and_renders_a_scene(page, server):
+def _colours(png: bytes) -> int:
     from PIL import Image
 
+    img = Image.open(io.BytesIO(png)).convert("RGB").resize((300, 200))
+    return len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
+
+
+def test_viser_page_connects_and_renders_a_scene(page, browser, server):
     page.goto(server.viser_url)
     page.locator("canvas").first.wait_for(timeout=30000)
     deadline = time.monotonic() + 30
@@ -136,9 +190,97 @@ def test_viser_page_connects_and_renders_a_scene(page, server):
             break
         time.sleep(0.3)
     assert session is not None, "the viser view did not start a live session"
-    time.sleep(2.0)
-    ARTIFACTS.mkdir(exist_ok=True)
-    png = page.screenshot(path=str(ARTIFACTS / "viser.png"))
-    img = Image.open(io.BytesIO(png)).convert("RGB").resize((300, 200))
-    colours = len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
-    assert colours > 50, f"the viser page looks blank ({colours} colours)"
+    # a second visitor joins the same session and gets the camera aimed at the grid too
+    context = browser.new_context(viewport={"width": 1500, "height": 1000})
+    second = context.new_page()
+    try:
+        second.goto(server.viser_url)
+        second.locator("canvas").first.wait_for(timeout=30000)
+        time.sleep(2.0)
+        ARTIFACTS.mkdir(exist_ok=True)
+        for name, pg in (("viser", page), ("viser-second", second)):
+            colours = _colours(pg.screenshot(path=str(ARTIFACTS / f"{name}.png")))
+            assert colours > 50, f"{name}: the viser page looks blank ({colours} colours)"
+        assert len(httpx.get(server.url + "/api/live", timeout=5).json()) == 1, "both visitors share one session"
+    finally:
+        context.close()
+
+
+def test_every_viser_visitor_gets_the_camera_aimed_at_the_grid(browser, tmp_path):
+    import numpy as np
+
+    from app.live import LiveManager
+    from app.viser_view import SCALE, ViserView
+    from core.network import Network
+    from tests.app.conftest import free_port, make_settings
+
+    from core.config import Scenario
+
+    settings = make_settings(tmp_path, viser_port=free_port(), viser_host="127.0.0.1", max_duration_s=3600)
+    live = LiveManager(max_sessions=1, idle_s=1.0, connect_grace_s=60.0)
+    # the service is at its session limit: the visitors get no session (the GUI says why) but an aimed camera
+    busy = live.create([Scenario(grid=(1, 1), duration_s=600)], paused=True)
+    view = ViserView(settings, live)
+    contexts = []
+    try:
+        for _ in range(2):
+            ctx = browser.new_context(viewport={"width": 900, "height": 700})
+            contexts.append(ctx)
+            ctx.new_page().goto(f"http://127.0.0.1:{settings.viser_port}")
+        deadline = time.monotonic() + 30
+        while len(view.server.get_clients()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        clients = list(view.server.get_clients().values())
+        assert len(clients) == 2
+        time.sleep(1.5)   # the clients report their cameras back after applying the server's pose
+        # the grid's centre in scene units (x east, y north; the view draws cell (x, y) at (x, -y) × SCALE)
+        net = Network.grid(*view.scenario.grid, view.scenario.link_cells)
+        xy = net.cell_xy.astype(float) + 0.5
+        centre = np.array([xy[:, 0].max() / 2, -xy[:, 1].max() / 2, 0.0]) * SCALE
+        for client in clients:
+            np.testing.assert_allclose(client.camera.look_at, centre, atol=1e-3)
+            assert client.camera.position[2] > 1.0, "looking down from above the grid"
+        assert "max_live_sessions" in view.gui_error.value
+        # once a session can start, the next visitor starts it and is aimed like the others
+        busy.stop()
+        busy.ended.wait(5)
+        ctx = browser.new_context(viewport={"width": 900, "height": 700})
+        contexts.append(ctx)
+        ctx.new_page().goto(f"http://127.0.0.1:{settings.viser_port}")
+        while len(view.server.get_clients()) < 3 and time.monotonic() < deadline + 30:
+            time.sleep(0.1)
+        time.sleep(1.5)
+        assert view.session is not None and view.session.n_clients == 1
+        for client in view.server.get_clients().values():
+            np.testing.assert_allclose(client.camera.look_at, centre, atol=1e-3)
+    finally:
+        for ctx in contexts:
+            ctx.close()
+        view.stop()
+        live.stop()
+
+
+@pytest.fixture(scope="module")
+def token_server(tmp_path_factory):
+    srv = LiveServer(tmp_path_factory.mktemp("browser-token"), SOCSIM_API_TOKEN="s3cret", SOCSIM_WORKERS=1,
+                     SOCSIM_MAX_LIVE_SESSIONS=2, SOCSIM_LIVE_IDLE_S=1, SOCSIM_MAX_GRID=8).start()
+    yield srv
+    srv.stop()
+
+
+def test_with_a_token_the_dashboard_sends_it_on_post_and_on_the_websocket(page, token_server):
+    page.goto(token_server.url + "/")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    fill_small_scenario(page)
+    page.click("#btn-start")      # no token entered: the POST is refused
+    page.wait_for_function("document.getElementById('live-error').textContent.includes('Bearer')")
+    page.fill("#api-token", "s3cret")
+    page.dispatch_event("#api-token", "change")
+    page.click("#btn-start")      # the POST carries the header, the WebSocket the first message
+    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 2", timeout=20000)
+    assert page.locator("#views canvas").count() == 1
+    # the token stays for this tab
+    page.reload()
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    assert page.locator("#api-token").input_value() == "s3cret"
+    assert [e for e in page.console_errors if "401" not in e] == []
