@@ -97,10 +97,10 @@ def reproduce(figures: Sequence[int], runs: int, hours: float, out: str | Path, 
         if number not in PAPER_FIGURES:
             raise ConfigError("figure", f"must be one of 5, 6, 7, 8 or all (got {number!r})")
     duration_s = max(1, round(hours * 3600))
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     prov = Provenance(command=command, runs=runs, hours=hours, grid=tuple(grid), seed=seed)
     plans = {n: fig.plan(runs, grid=grid, duration_s=duration_s, seed=seed) for n, fig in PAPER_FIGURES.items()}
+    out = Path(out)  # created only once every argument has been validated (plan refuses bad runs, grid, seed)
+    out.mkdir(parents=True, exist_ok=True)
 
     own = executor is None
     if own:

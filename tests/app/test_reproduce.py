@@ -74,10 +74,12 @@ def test_reproduce_one_figure_summarizes_what_is_there(tmp_path):
     assert verdicts[1:] == ["not evaluated", "not evaluated", "not evaluated"]  # Figs. 5, 6 missing
 
 
-def test_reproduce_refuses_bad_input(capsys):
+def test_reproduce_refuses_bad_input(capsys, tmp_path):
+    out = tmp_path / "unused"
     with pytest.raises(SystemExit) as err:
-        main(["reproduce", "--figure", "5", "--runs", "0", "--out", "unused"])
+        main(["reproduce", "--figure", "5", "--runs", "0", "--out", str(out)])
     assert err.value.code == 2 and "runs: must be an integer between 1" in capsys.readouterr().err
+    assert not out.exists()  # nothing written on a refused request
     with pytest.raises(SystemExit):
         main(["reproduce", "--figure", "9"])
 
