@@ -109,25 +109,22 @@ def nasch_velocity(v, gap, vmax, p, brake_key, serial, t):
 
 
 @njit(cache=True, inline="always")
-def gap_ahead(lane_stop, lane, appr_open, pos, leader_gap, look, length, wrap):
+def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look):
     """Free cells ahead of the vehicle at ``pos``, counted up to ``look``.
 
     ``leader_gap`` is the number of free cells up to the vehicle ahead on the same lane (box
     cells hold no crossing vehicle while a stop line is open, see the module docstring).
     The count also stops at a stop line that is closed for the vehicle: ``lane_stop[lane, k]``
-    names the approach whose stop line lies just before cell k. Past the end of an open lane
-    the road is free.
+    names the approach whose stop line lies just before cell k, and
+    ``lane_stop_ahead[lane, k]`` is the distance from k to the next such cell (so only the
+    stop lines within reach are tested). Past the end of an open lane the road is free.
     """
     gap = min(leader_gap, look)
-    for d in range(1, gap + 1):
-        k = pos + d
-        if k >= length:
-            if not wrap:
-                return gap
-            k -= length
-        a = lane_stop[lane, k]
-        if a >= 0 and not appr_open[a]:
+    d = lane_stop_ahead[lane, pos]
+    while d <= gap:
+        if not appr_open[lane_stop[lane, pos + d]]:
             return d - 1
+        d += lane_stop_ahead[lane, pos + d]
     return gap
 
 
@@ -198,7 +195,7 @@ def insert_from_queues(t, tr, lane_cell, cell_link, cls_vmax):
 
 
 @njit(cache=True, inline="always")
-def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, serial, lane_stop,
+def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, serial, lane_stop, lane_stop_ahead,
                  lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax, cls_p):
     """Update and move the ``n`` vehicles of one lane, back of the queue first.
 
@@ -228,7 +225,7 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
             leader_gap += length
         c = cls[lane, r]
         vmax = cls_vmax[c]
-        gap = gap_ahead(lane_stop, lane, appr_open, x, leader_gap, vmax, length, wrap)
+        gap = gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, x, leader_gap, vmax)
         v = nasch_velocity(vel[lane, r], gap, vmax, cls_p[c], brake_key, serial[lane, r], t)
         vel[lane, r] = v
         speed_sum += v
@@ -263,7 +260,7 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
 
 
 @njit(cache=True)
-def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_wrap, cell_link):
+def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link):
     """The vehicle update of one step on every lane; returns (velocity sum, halted count)."""
     speed_sum = 0
     halted = 0
@@ -281,7 +278,7 @@ def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_wrap,
         length = lane_len[lane]
         s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
             t, lane, length, lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen,
-            lv_stopped, lv_serial, lane_stop, lane_cell, occ, appr_open, link_count, cell_link,
+            lv_stopped, lv_serial, lane_stop, lane_stop_ahead, lane_cell, occ, appr_open, link_count, cell_link,
             brake_key, cls_vmax, cls_p)
         speed_sum += s
         halted += h

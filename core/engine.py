@@ -48,7 +48,7 @@ def end_step(w):
     ca.insert_from_queues(t, tr, net.lane_cell, net.cell_link, env.cls_vmax)
     n_updated = tr.n_veh[0]
     speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net.lane_cell, net.lane_len, net.lane_stop,
-                                            net.lane_wrap, net.cell_link)
+                                            net.lane_stop_ahead, net.lane_wrap, net.cell_link)
     signals.advance_timers(sig.action, sig.setup_left, sig.green_time, sig.red_time)
     metrics.record_step(t, n_updated, tr.n_veh[0], speed_sum, halted, met.minute_acc, met.series, met.veh_steps,
                         met.generated, met.completed, tr.q_count, sig.switches)

@@ -42,6 +42,7 @@ NetArrays = namedtuple(
         "lane_cell",      # [lane, k] global cell id of the k-th cell along the lane (-1 past its end)
         "lane_len",       # [lane] number of cells
         "lane_stop",      # [lane, k] approach id whose stop line lies before cell k, else -1
+        "lane_stop_ahead",  # [lane, k] cells from k to the next stop line ahead (lane_stop >= 0), else NO_STOP
         "lane_appr",      # [lane, k] approach whose incoming link holds cell k, else -1
         "lane_apprs",     # [lane, j] the approaches along the lane in driving order, -1 padded
         "lane_axis",      # [lane] 0 NS, 1 WE
@@ -165,6 +166,7 @@ class Network:
             lane_cell=lane_cell,
             lane_len=np.array(lane_lens, np.int32),
             lane_stop=lane_stop,
+            lane_stop_ahead=stop_distances(lane_stop),
             lane_appr=lane_appr,
             lane_apprs=lane_apprs,
             lane_axis=lane_axis,
@@ -194,6 +196,7 @@ class Network:
             lane_cell=lane_cell,
             lane_len=np.full(lanes, length, np.int32),
             lane_stop=np.full((lanes, length), -1, np.int32),
+            lane_stop_ahead=np.full((lanes, length), NO_STOP, np.int32),
             lane_appr=np.full((lanes, length), -1, np.int32),
             lane_apprs=np.full((lanes, 1), -1, np.int32),
             lane_axis=np.zeros(lanes, np.int8),
@@ -207,6 +210,23 @@ class Network:
         )
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
+
+
+NO_STOP = 1 << 20  # "no stop line ahead": farther than any vehicle looks
+
+
+def stop_distances(lane_stop: np.ndarray) -> np.ndarray:
+    """For every lane cell k, the distance d ≥ 1 to the next cell k + d before which a stop
+    line lies (``lane_stop[lane, k + d] >= 0``), or NO_STOP: lets the vehicle update look
+    up the one stop line within reach instead of testing every cell ahead."""
+    out = np.full(lane_stop.shape, NO_STOP, np.int32)
+    for lane in range(lane_stop.shape[0]):
+        nxt = NO_STOP
+        for k in range(lane_stop.shape[1] - 1, -1, -1):
+            out[lane, k] = nxt - k if nxt < NO_STOP else NO_STOP
+            if lane_stop[lane, k] >= 0:
+                nxt = k
+    return out
 
 
 def _lane_xy(d: int, street: int, k: int, pitch: int, link_cells: int, width: int, height: int):
