@@ -31,6 +31,9 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
+from report import write_report  # noqa: E402
+
 import httpx
 
 HERE = Path(__file__).resolve().parent
@@ -197,11 +200,7 @@ def main() -> int:
                   "scenario": body["scenario"]},
     }
     print(json.dumps(result, indent=2))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    for name in (f"api-{stamp}.json", "latest-api-idle.json" if args.idle else "latest-api.json"):
-        (out / name).write_text(json.dumps(result, indent=2) + "\n")
+    write_report("api", result, Path(args.out), latest="latest-api-idle.json" if args.idle else "latest-api.json")
     return 0 if lat and not errors else 1
 
 

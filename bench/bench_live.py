@@ -15,13 +15,15 @@ bench/results/live-<timestamp>.json (and latest-live.json).
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
+from report import write_report  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
@@ -79,10 +81,7 @@ def main(argv=None) -> int:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     out = {"benchmark": "live", "when": stamp, "version": core.__version__, "python": platform.python_version(),
            "machine": platform.machine(), "args": vars(args), "results": results}
-    results_dir = HERE / "results"
-    results_dir.mkdir(exist_ok=True)
-    for name in (f"live-{stamp}.json", "latest-live.json"):
-        (results_dir / name).write_text(json.dumps(out, indent=2) + "\n")
+    write_report("live", out)
     return 0
 
 

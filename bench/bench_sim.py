@@ -13,12 +13,14 @@ machine. Results go to stdout and to bench/results/sim-<timestamp>.json (and lat
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
+from report import write_report  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
@@ -96,13 +98,7 @@ def main(argv=None) -> int:
         else:
             print("SUMO not found (install the bench extra: pip install -e '.[bench]'); ratio not measured")
 
-    out_dir = HERE / "results"
-    out_dir.mkdir(exist_ok=True)
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    text = json.dumps(report, indent=2)
-    (out_dir / f"sim-{stamp}.json").write_text(text)
-    (out_dir / "latest-sim.json").write_text(text)
-    print(f"wrote bench/results/sim-{stamp}.json")
+    write_report("sim", report)
     return 0
 
 

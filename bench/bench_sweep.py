@@ -21,13 +21,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import platform
 import sys
 import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
+from report import write_report  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
@@ -137,13 +139,7 @@ def main(argv=None) -> int:
     print(f"paper's full design: {PAPER_DESIGN_POINTS} points × {PAPER_RUNS_PER_POINT} runs × 3 h = {design_runs:,} runs "
           f"→ projected {projected_s / 3600:.1f} h on this machine ({workers} workers)")
 
-    out_dir = HERE / "results"
-    out_dir.mkdir(exist_ok=True)
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    text = json.dumps(report, indent=2)
-    (out_dir / f"sweep-{stamp}.json").write_text(text)
-    (out_dir / "latest-sweep.json").write_text(text)
-    print(f"wrote bench/results/sweep-{stamp}.json")
+    write_report("sweep", report)
     return 0
 
 
