@@ -75,21 +75,30 @@ def test_cancel_stops_a_run_already_executing_on_a_worker(cluster):
     from core.config import Scenario
     from core.experiments import _execute, plan_runs
 
-    (spec,) = plan_runs(Scenario(grid=(16, 16), duration_s=10800, q=540), None, 1)
-    ex = DaskExecutor(cluster.scheduler_address)
-    watch = distributed.Client(cluster.scheduler_address, set_as_default=False)  # ex closes its own client
-    outcome = []
-    consumer = threading.Thread(target=lambda: outcome.append(_drain(ex, spec)), daemon=True)
-    consumer.start()
+    # two days on 16 x 16 at q = 540: about 45 s of computing alone, against a 10 s stop window
+    (spec,) = plan_runs(Scenario(grid=(16, 16), duration_s=172800, q=540), None, 1)
+    watch = distributed.Client(cluster.scheduler_address, set_as_default=False)
 
     def executing():
         return sum(watch.run(lambda dask_worker: dask_worker.state.executing_count).values())
 
+    idle_by = time.monotonic() + 120  # runs cancelled by an earlier test may still be compiling
+    while executing() > 0:
+        assert time.monotonic() < idle_by, "the cluster never became idle before the test"
+        time.sleep(0.2)
+    ex = DaskExecutor(cluster.scheduler_address)  # it closes its own client
+    outcome = []
+    consumer = threading.Thread(target=lambda: outcome.append(_drain(ex, _execute, spec)), daemon=True)
+    consumer.start()
+
     deadline = time.monotonic() + 60
     while executing() == 0:
+        assert not outcome, f"the run ended before it was seen executing: {outcome[0]!r}"
         assert time.monotonic() < deadline, "the run never started on a worker"
         time.sleep(0.1)
     ex.close(cancel=True)
+    consumer.join(10)
+    assert outcome and not isinstance(outcome[0], list), f"the run was not cancelled: {outcome!r}"
     stopped_by = time.monotonic() + 10
     try:
         while executing() > 0:
@@ -99,8 +108,8 @@ def test_cancel_stops_a_run_already_executing_on_a_worker(cluster):
         watch.close()
 
 
-def _drain(ex, spec):
+def _drain(ex, fn, spec):
     try:
-        return list(ex.map_unordered(_execute, [spec]))
+        return list(ex.map_unordered(fn, [spec]))
     except BaseException as exc:  # cancelled futures raise here; the test watches the worker
         return exc
