@@ -11,7 +11,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.main import create_app
-from tests.app.conftest import make_settings, serial_executor, wait_status
+from tests.app.conftest import make_settings, wait_status
 
 TINY = {"grid": [1, 1], "duration_s": 300, "controller": "fixed"}
 

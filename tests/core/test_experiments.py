@@ -23,7 +23,6 @@ from core.experiments import (
     ProcessExecutor,
     RunCancelled,
     RunFailed,
-    RunSpec,
     SerialExecutor,
     paired_differences,
     plan_runs,
