@@ -10,6 +10,14 @@ experiment runner and its statistics (``experiments.py``, ``stats.py``) hold no 
 no kernel module imports them, so editing them keeps the cache.
 The folder is ``.numba_cache/`` in the checkout (git-ignored) unless ``NUMBA_CACHE_DIR``
 is set by the user.
+
+LLVM's loop vectorizer is told not to interleave (``-force-vector-interleave=1``, set here
+before any kernel compiles). By default it unrolls each vectorised loop fourfold, so a loop
+handles 16 vehicles per iteration and a lane of fewer (nearly all of ours: 40-cell links)
+runs in the scalar remainder; without interleaving 4 at a time are vectorised. The
+interval-model kernels get about 10 % faster (bench/bench_sim.py); results are unchanged,
+since only the schedule of the same integer operations differs. The option is global to the
+process's LLVM, which compiles nothing but numba kernels here.
 """
 
 from __future__ import annotations
@@ -24,10 +32,12 @@ _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 _NO_KERNELS = {"experiments.py", "stats.py"}
+LLVM_OPTIONS = ("-force-vector-interleave=1",)
 
 
 def _source_hash() -> str:
     digest = hashlib.sha1(__version__.encode())
+    digest.update(" ".join(LLVM_OPTIONS).encode())
     for path in sorted(_PACKAGE_DIR.rglob("*.py")):
         if path.relative_to(_PACKAGE_DIR).as_posix() in _NO_KERNELS:
             continue
@@ -50,4 +60,12 @@ def _configure_numba_cache() -> None:
     numba.config.CACHE_DIR = str(cache_dir)
 
 
+def _configure_llvm() -> None:
+    import llvmlite.binding as llvm
+
+    for option in LLVM_OPTIONS:
+        llvm.set_option("socsim", option)
+
+
 _configure_numba_cache()
+_configure_llvm()

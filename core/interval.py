@@ -29,17 +29,18 @@ _FAR = 1 << 30
 
 
 @njit(cache=True, inline="always")
-def endpoint_step(x, v, row, n, vmax, stop_cell, red):
+def endpoint_step(x, v, row, n, vmax, stop_cell, red, lead=_FAR):
     """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x[row]``, ``v[row]``
     (front first; 2-D arrays and a row index, so that callers need no array views).
 
     v(t) = min(v(t−1) + 1, g(t), v_max); x(t+1) = x(t) + v(t). The gap g counts the free
     cells up to the same endpoint of the vehicle ahead (its position at the start of the
-    step: parallel update) and, while ``red``, up to ``stop_cell``. Returns the number of
-    vehicles with v = 0 (eqs. 5–6).
+    step: parallel update) and, while ``red``, up to ``stop_cell``. ``lead`` is the position
+    of the vehicle ahead of the first one (none by default). Returns the number of vehicles
+    with v = 0 (eqs. 5–6).
     """
     zeros = 0
-    leader_old = _FAR
+    leader_old = lead
     for k in range(n):
         xo = x[row, k]
         gap = leader_old - xo - 1
@@ -52,6 +53,36 @@ def endpoint_step(x, v, row, n, vmax, stop_cell, red):
         if vk == 0:
             zeros += 1
     return zeros
+
+
+# -- a standing queue at the stop line, v_max = 2 ------------------------------------------
+# Vehicles that stand nose to tail from the stop line back (x_j = stop − 1 − j, v_j = 0) move
+# in closed form with v_max = 2: they stay while the line is red; from green at update g,
+# vehicle j stands through update g + j − 1, moves 1 cell at update g + j and 2 cells at every
+# update after (proof by induction on j: its leader is one update ahead on the same path, so
+# the gap is 0, then 1, then 2 for ever). The kernels below simulate only the vehicles behind
+# such a queue, with the queue's last vehicle as their leader (:func:`jam_lead`); about half
+# the vehicles SOC_M predicts at high demand stand in one. (The short horizons of SOC_2 and
+# SOC_2M gain nothing from it: their kernels step every vehicle.)
+
+@njit(cache=True, inline="always")
+def jam_length(x0, v0, row, n, vmax, stop_cell):
+    """Vehicles standing nose to tail from the stop line back (counted only for v_max = 2)."""
+    if vmax != 2:
+        return 0
+    j = 0
+    while j < n and x0[row, j] == stop_cell - 1 - j and v0[row, j] == 0:
+        j += 1
+    return j
+
+
+@njit(cache=True, inline="always")
+def jam_lead(stop_cell, jam, green_from, u):
+    """Position, at the start of update ``u``, of the last of ``jam`` vehicles standing at the
+    stop line, green from update ``green_from`` (no vehicle if ``jam`` = 0)."""
+    if jam == 0:
+        return _FAR
+    return stop_cell - jam + max(0, 2 * (u - green_from - jam + 1) - 1)
 
 
 @njit(cache=True, inline="always")
@@ -113,18 +144,35 @@ def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, 
     Red until ``green_from``, then green. Returns the number of green steps until the last
     vehicle has entered ``stop_cell`` (0 without vehicles), at most ``max_steps``.
 
-    With v_max = 1 the result comes in closed form (:func:`unit_clear_time`), otherwise
-    by stepping every vehicle with :func:`endpoint_step`.
+    With v_max = 1 the result comes in closed form (:func:`unit_clear_time`). Otherwise the
+    vehicles are stepped with :func:`endpoint_step`, except a queue standing at the line (in
+    closed form, :func:`jam_lead`), until the last vehicle crosses or every vehicle runs
+    free: at v_max with at least v_max free cells ahead, behind a vehicle that runs free
+    too, it keeps v_max for ever, and the last one's remaining time follows.
     """
     if n == 0:
         return 0
     if vmax == 1:
         return unit_clear_time(x0, row, n, stop_cell, green_from, max_steps)
-    _load(x0, v0, row, 0, n, vmax, x, v)
+    jam = jam_length(x0, v0, row, n, vmax, stop_cell)
+    if jam == n:  # the last vehicle moves at update green_from + n − 1 and crosses n // 2 updates later
+        return min(n + n // 2, max_steps)
+    m = n - jam
+    _load(x0, v0, row, jam, m, vmax, x, v)
+    last = m - 1
+    free = 0  # vehicles 0 … free − 1 run free
+    lead_free_from = green_from + jam  # the queue's last vehicle moves v_max = 2 from this update on
     for t in range(green_from + max_steps):
-        if x[0, n - 1] >= stop_cell:
+        if x[0, last] >= stop_cell:
             return max(0, t - green_from)
-        endpoint_step(x, v, 0, n, vmax, stop_cell, t < green_from)
+        lead = jam_lead(stop_cell, jam, green_from, t)
+        if t >= lead_free_from:
+            while free < m and v[0, free] + 1 >= vmax and (
+                    (lead if free == 0 else x[0, free - 1]) - x[0, free] - 1 >= vmax):
+                free += 1
+            if free == m:
+                return min(t + (stop_cell - x[0, last] + vmax - 1) // vmax - green_from, max_steps)
+        endpoint_step(x, v, 0, m, vmax, stop_cell, t < green_from, lead)
     return max_steps
 
 
@@ -133,16 +181,20 @@ def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
     """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red.
 
     With v_max = 1 the result comes in closed form (:func:`unit_red_waiting`), otherwise
-    by stepping every vehicle with :func:`endpoint_step`.
+    by stepping every vehicle with :func:`endpoint_step`, except a queue standing at the
+    line, which stands throughout.
     """
     if n == 0 or steps <= 0:
         return 0
     if vmax == 1:
         return unit_red_waiting(x0, row, n, stop_cell, steps, x, v)
-    _load(x0, v0, row, 0, n, vmax, x, v)
-    stopped = 0
+    jam = jam_length(x0, v0, row, n, vmax, stop_cell)
+    m = n - jam
+    _load(x0, v0, row, jam, m, vmax, x, v)
+    lead = jam_lead(stop_cell, jam, _FAR, 0)
+    stopped = jam
     for _ in range(steps):
-        stopped = endpoint_step(x, v, 0, n, vmax, stop_cell, True)
+        stopped = jam + endpoint_step(x, v, 0, m, vmax, stop_cell, True, lead)
         if stopped == n:
             break
     return stopped
@@ -168,7 +220,7 @@ def _first_before(x0, row, n, stop_cell):
     return k0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def unit_clear_time(x0, row, n, stop_cell, green_from, max_steps):
     """:func:`endpoint_clear_time` for v_max = 1 in closed form.
 
@@ -218,7 +270,7 @@ def _unit_red_positions(x0, row, n, stop_cell, t, k0, out, orow, dq):
         out[orow, k] = pos
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def unit_red_waiting(x0, row, n, stop_cell, steps, scratch, dq):
     """:func:`endpoint_waiting` for v_max = 1 in closed form: the vehicles whose position
     after ``steps`` updates equals the one after ``steps − 1`` (``scratch``, ``dq``: work
@@ -307,7 +359,7 @@ def possibly_less(a_lo, a_hi, b_lo, b_hi):
     return a_lo <= b_lo and a_hi <= b_hi and not interval_equal(a_lo, a_hi, b_lo, b_hi)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def algorithm2(cost_lo, cost_hi, current):
     """Paper Algorithm 2: leave the current action only for one certainly cheaper; among
     several such, pick by the uncertain order ≺. ``cost_lo/hi`` hold one row of intervals
@@ -326,7 +378,7 @@ def algorithm2(cost_lo, cost_hi, current):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def choice_is_certain(cost_lo, cost_hi, chosen):
     """A choice is certain if its cost is certainly below (or equal to) every other's."""
     for a in range(cost_lo.shape[0]):

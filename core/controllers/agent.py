@@ -152,7 +152,7 @@ def queue_arrivals(xs, row, n, stop, free_speed, horizon):
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, window, stop, tau, free_speed,
                   headway):
     """T(α) (eq. 13) for every action, with G_α from the queue model on the centres of the
@@ -169,7 +169,7 @@ def queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, wi
         window[i, action] = t_win
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_lo, cost_hi, window, stop, tau,
                      free_speed, headway):
     """SOC (§5.1.2): eq. 12 with N_α, G_α from the queue model (numbers), and T(α) (eq. 13)."""
@@ -196,7 +196,7 @@ def queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_
 
 # -- the interval microscopic model (SOC_2, SOC_M, SOC_2M) ------------------------------------
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
                    min_green, cost_lo, cost_hi, window, sx, sv, acc):
     """C(α) for both actions by simulation in the interval model (paper §4.2, SPEC §4).
@@ -236,7 +236,7 @@ def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, s
         decisions.set_cost(cost_lo, cost_hi, window, i, action, min(lo, hi), max(lo, hi), 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo, cost_hi,
                         window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.

@@ -38,14 +38,21 @@ def test_bad_input_is_refused():
         lane_cost([1, 1], 11, 6)
 
 
+def _lane(cells, queued, data):
+    """Vehicles front first on a 40-cell approach; ``queued`` of them standing nose to tail
+    at the stop line (the kernels count such a queue in closed form)."""
+    behind = sorted((c for c in cells if c < 39 - queued), reverse=True)
+    x0 = np.array([39 - j for j in range(queued)] + behind, np.int64)[None, :]
+    v0 = np.array([0] * queued + [data.draw(st.integers(0, 2)) for _ in behind], np.int64)[None, :]
+    return x0, v0, x0.shape[1]
+
+
 @settings(max_examples=300)
 @given(st.sets(st.integers(0, 39), max_size=25), st.integers(0, 12), st.integers(0, 12), st.integers(1, 2),
-       st.data())
-def test_plan_kernels_agree(cells, green_from, horizon, vmax, data):
+       st.integers(0, 20), st.data())
+def test_plan_kernels_agree(cells, green_from, horizon, vmax, queued, data):
     """The agents' kernel (red until green_from) and the explicit-plan kernel agree."""
-    x0 = np.array(sorted(cells, reverse=True), np.int64)[None, :]
-    n = x0.shape[1]
-    v0 = np.array([data.draw(st.integers(0, 2)) for _ in range(n)], np.int64)[None, :]
+    x0, v0, n = _lane(cells, queued, data)
     x = np.zeros((1, max(n, 1)), np.int64)
     v = np.zeros((1, max(n, 1)), np.int64)
     plan = np.arange(horizon + 1) < green_from
@@ -55,12 +62,28 @@ def test_plan_kernels_agree(cells, green_from, horizon, vmax, data):
 
 @settings(max_examples=200)
 @given(st.sets(st.integers(0, 39), max_size=25), st.integers(0, 11), st.integers(0, 12), st.integers(1, 2),
-       st.data())
-def test_shared_prefix_kernel_equals_two_separate_runs(cells, switch_at, horizon, vmax, data):
-    x0 = np.array(sorted(cells, reverse=True), np.int64)[None, :]
-    n = x0.shape[1]
-    v0 = np.array([data.draw(st.integers(0, 2)) for _ in range(n)], np.int64)[None, :]
+       st.integers(0, 20), st.data())
+def test_shared_prefix_kernel_equals_two_separate_runs(cells, switch_at, horizon, vmax, queued, data):
+    x0, v0, n = _lane(cells, queued, data)
     x, v = np.zeros((2, max(n, 1)), np.int64), np.zeros((2, max(n, 1)), np.int64)
     red = endpoint_zeros(x0, v0, 0, n, vmax, 40, horizon + 1, horizon, x, v)
     switch = endpoint_zeros(x0, v0, 0, n, vmax, 40, switch_at, horizon, x, v)
     assert endpoint_zeros_red_or_switch(x0, v0, 0, n, vmax, 40, switch_at, horizon, x, v) == (red, switch)
+
+
+def test_vehicles_right_behind_a_standing_queue_are_counted_as_stepped():
+    """Every short queue at the line with a vehicle close behind it, every green start and
+    horizon: the closed form for the queue and stepping the follower give the plan kernel's S."""
+    x, v = np.zeros((2, 16), np.int64), np.zeros((2, 16), np.int64)
+    for queued in range(1, 7):
+        for gap in range(4):
+            for speed in range(3):
+                x0 = np.array([[39 - j for j in range(queued)] + [39 - queued - gap, 39 - queued - gap - 2]], np.int64)
+                v0 = np.array([[0] * queued + [speed, 2]], np.int64)
+                n = x0.shape[1]
+                for green_from in range(0, 9):
+                    for horizon in range(0, 13):
+                        plan = np.arange(horizon + 1) < green_from
+                        expected = endpoint_zeros_plan(x0, v0, n, 2, 40, plan, x, v)
+                        assert endpoint_zeros(x0, v0, 0, n, 2, 40, green_from, horizon, x, v) == expected, (
+                            queued, gap, speed, green_from, horizon)

@@ -1,6 +1,7 @@
 """The closed-form kernels of SOC_M for the v_max = 1 endpoint (core/interval.py) give the
 same clear times and waiting counts as stepping every vehicle with the rule of eqs. 1–2; so
-do the dispatching kernels for every v_max."""
+do the dispatching kernels for every v_max, with their closed form for a queue standing at
+the stop line (v_max = 2) and their early end once every vehicle runs free."""
 
 import numpy as np
 from hypothesis import given, settings
@@ -30,15 +31,23 @@ def reference_waiting(x0, v0, n, vmax, stop, steps):
 
 @st.composite
 def lanes(draw):
+    """Random lanes; half of them with a queue standing nose to tail at the stop line (the
+    kernels treat one in closed form), some with vehicles already past the line."""
     stop = draw(st.integers(2, 45))
-    n = draw(st.integers(1, min(stop + 5, 40)))
-    cells = draw(st.lists(st.integers(0, stop + 5), min_size=n, max_size=n, unique=True))
-    cells = sorted(cells, reverse=True)  # front first
     vmax = draw(st.integers(1, 3))
-    speeds = draw(st.lists(st.integers(0, 3), min_size=n, max_size=n))
+    if draw(st.booleans()):
+        jam = draw(st.integers(1, min(stop, 30)))
+        behind = draw(st.lists(st.integers(0, stop - 2 - jam), max_size=min(max(stop - 1 - jam, 0), 15),
+                               unique=True)) if stop - 1 - jam > 0 else []
+        cells = [stop - 1 - j for j in range(jam)] + sorted(behind, reverse=True)
+        speeds = [0] * jam + draw(st.lists(st.integers(0, 3), min_size=len(behind), max_size=len(behind)))
+    else:
+        n = draw(st.integers(1, min(stop + 5, 40)))
+        cells = sorted(draw(st.lists(st.integers(0, stop + 5), min_size=n, max_size=n, unique=True)), reverse=True)
+        speeds = draw(st.lists(st.integers(0, 3), min_size=n, max_size=n))
     x0 = np.array([cells], np.int64)
     v0 = np.array([speeds], np.int64)
-    return x0, v0, n, vmax, stop
+    return x0, v0, len(cells), vmax, stop
 
 
 def scratch():
@@ -72,3 +81,14 @@ def test_queue_discharge_one_vehicle_every_two_steps():
     v0 = np.zeros_like(x0)
     assert unit_clear_time(x0, 0, 10, stop, 5, 200) == 19
     assert reference_clear_time(x0, v0, 10, 1, stop, 5, 200) == 19
+
+
+def test_standing_queue_discharges_as_derived():
+    """v_max = 2: vehicle j of a queue standing at the line moves at green + j, then at 2
+    cells per update; the last of 10 crosses 10 + 5 updates after the green."""
+    stop = 20
+    x0 = np.array([[stop - 1 - k for k in range(10)]], np.int64)
+    v0 = np.zeros_like(x0)
+    assert reference_clear_time(x0, v0, 10, 2, stop, 5, 200) == 15
+    assert endpoint_clear_time(x0, v0, 0, 10, 2, stop, 5, 200, *scratch()) == 15
+    assert endpoint_waiting(x0, v0, 0, 10, 2, stop, 7, *scratch()) == 10
