@@ -86,6 +86,10 @@ def test_cancel_stops_a_run_already_executing_on_a_worker(cluster):
     while executing() > 0:
         assert time.monotonic() < idle_by, "the cluster never became idle before the test"
         time.sleep(0.2)
+    # every worker loads the kernels first, so that the run below is stepping (and checking
+    # its stop event between chunks) by the time it is cancelled, not compiling
+    warmed = [watch.submit(_warm, workers=[w], pure=False) for w in watch.scheduler_info()["workers"]]
+    distributed.wait(warmed, timeout=300)
     ex = DaskExecutor(cluster.scheduler_address)  # it closes its own client
     outcome = []
     consumer = threading.Thread(target=lambda: outcome.append(_drain(ex, _execute, spec)), daemon=True)
@@ -106,6 +110,13 @@ def test_cancel_stops_a_run_already_executing_on_a_worker(cluster):
             time.sleep(0.1)
     finally:
         watch.close()
+
+
+def _warm():
+    from core.config import Scenario
+    from core.simulation import Simulation
+
+    Simulation(Scenario(grid=(1, 1), duration_s=2)).run()
 
 
 def _drain(ex, fn, spec):
