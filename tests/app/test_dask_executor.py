@@ -89,7 +89,7 @@ def test_cancel_stops_a_run_already_executing_on_a_worker(cluster):
     # every worker loads the kernels first, so that the run below is stepping (and checking
     # its stop event between chunks) by the time it is cancelled, not compiling
     warmed = [watch.submit(_warm, workers=[w], pure=False) for w in watch.scheduler_info()["workers"]]
-    distributed.wait(warmed, timeout=300)
+    watch.gather(warmed)
     ex = DaskExecutor(cluster.scheduler_address)  # it closes its own client
     outcome = []
     consumer = threading.Thread(target=lambda: outcome.append(_drain(ex, _execute, spec)), daemon=True)
