@@ -1,20 +1,22 @@
 """Sweep benchmark: throughput of 3 h runs on every core, and the paper's full design projected.
 
-Runs ``--runs`` 3 h scenarios of the paper's network (4 × 4, q = 540 veh/h, f = 0.2) through
-``core.experiments.run_sweep`` with a ``ProcessExecutor`` on ``--workers`` processes (default:
-every core), cycling through the nine (controller, detection) pairs of the paper's design
-(sotl, soc, soc2, socm, soc2m under RVD; soc, soc2, socm, soc2m under VSN) with seeds 1, 2, ….
-Every pair has 26 points in the design (20 q values + 6 f values), so this mix is the design's
-mix; the design's q values are lower on average than 540 (cheaper runs), so the projection is
-on the safe side.
+Two mixes (``--mix``):
 
-Timed in two parts: *start-up* (spawning the workers, which load the cached kernels, measured on
-one short run of every pair per worker) and the *timed batch* of ``--runs`` runs, whose
-wall-clock time gives the sweep throughput (runs per second). Projection for the paper's design,
-234 points × 100 runs × 3 h = 23 400 runs: start-up + 23 400 / throughput. Results go to stdout
-and to bench/results/sweep-<timestamp>.json (and latest-sweep.json).
+* ``design`` (default): one replication of every point of the paper's design (Figs. 5–8:
+  234 points, each its own q, f, controller and detection; 4 × 4, 3 h), so the measured
+  throughput is the design's own and the projection is 100 × this sweep.
+* ``q540``: ``--runs`` runs of the heaviest demand of the design (q = 540 veh/h, f = 0.2),
+  cycling through its nine (controller, detection) pairs: a pessimistic bound, since most of
+  the design's points have lower flows and cheaper runs.
 
-    python bench/bench_sweep.py [--runs 18] [--workers N] [--hours 3]
+Runs go through ``core.experiments.run_sweep`` with a ``ProcessExecutor`` on ``--workers``
+processes (default: every core). Timed in two parts: *start-up* (spawning the workers, which
+load the cached kernels, measured on one short run of every pair per worker) and the *timed
+batch*, whose wall-clock time gives the sweep throughput (runs per second). Projection for the
+paper's design, 234 points × 100 runs × 3 h = 23 400 runs: start-up + 23 400 / throughput.
+Results go to stdout and to bench/results/sweep-<timestamp>.json (and latest-sweep.json).
+
+    python bench/bench_sweep.py [--mix design|q540] [--runs 18] [--workers N] [--hours 3]
 """
 
 from __future__ import annotations
@@ -72,9 +74,21 @@ def mixed_specs(base: Scenario, n: int, pairs, first_point: int = 0):
     return specs
 
 
+def design_specs(hours: float):
+    """One run of every point of Figs. 5–8 (seeds differ per figure, so that the points the
+    figures share, such as q = 540 with f = 0.2, are separate runs)."""
+    specs = []
+    for fig in PAPER_FIGURES.values():
+        for spec in fig.plan(1, duration_s=round(hours * 3600), seed=1 + 1000 * fig.number):
+            specs.append(dataclasses.replace(spec, point=len(specs)))
+    return specs
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=18, help="runs in the timed batch (default 18 = 2 per pair)")
+    parser.add_argument("--mix", choices=("design", "q540"), default="design",
+                        help="design: one run of each of the 234 design points; q540: --runs runs at q = 540")
+    parser.add_argument("--runs", type=int, default=18, help="q540 mix: runs in the timed batch (default 18 = 2 per pair)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: every core)")
     parser.add_argument("--hours", type=float, default=PAPER_HOURS, help="simulated hours per run (default 3)")
     args = parser.parse_args(argv)
@@ -92,7 +106,7 @@ def main(argv=None) -> int:
         run_sweep(startup, JsonlStore(Path(tmp) / "startup.jsonl"), pool, progress=False)
         startup_s = time.perf_counter() - start
 
-        specs = mixed_specs(base, args.runs, pairs)
+        specs = design_specs(args.hours) if args.mix == "design" else mixed_specs(base, args.runs, pairs)
         start = time.perf_counter()
         rows = run_sweep(specs, JsonlStore(Path(tmp) / "timed.jsonl"), pool, progress=True)
         wall = time.perf_counter() - start
@@ -113,7 +127,8 @@ def main(argv=None) -> int:
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
                     "cores_usable": default_workers()},
         "workers": workers,
-        "scenario": base.to_dict(),
+        "scenario": base.to_dict() if args.mix == "q540" else "one run of every point of Figs. 5-8 (4x4)",
+        "mix_kind": args.mix,
         "mix": [f"{c}/{d}" for c, d in pairs],
         "runs": len(rows),
         "hours_per_run": args.hours,
@@ -131,7 +146,8 @@ def main(argv=None) -> int:
         "projected_full_design_h": projected_s / 3600,
         "projection_extrapolated_from_hours": None if scale == 1 else args.hours,
     }
-    print(f"sweep: {len(rows)} runs of {args.hours:g} h (4x4, q = 540, 9 controller/detection pairs) on "
+    what = ("the 234 design points" if args.mix == "design" else "q = 540, 9 controller/detection pairs")
+    print(f"sweep: {len(rows)} runs of {args.hours:g} h (4x4, {what}) on "
           f"{workers} workers in {wall:.1f} s = {runs_per_s:.2f} runs/s"
           + (f" ({runs_per_s / scale:.3f} runs of 3 h per s, scaled)" if scale != 1 else "")
           + f"; mean run {report['mean_run_wall_s']:.2f} s, parallel efficiency {report['parallel_efficiency']:.0%}; "
