@@ -40,7 +40,7 @@ def test_bad_input_is_refused():
 
 def _lane(cells, queued, data):
     """Vehicles front first on a 40-cell approach; ``queued`` of them standing nose to tail
-    at the stop line (the kernels count such a queue in closed form)."""
+    at the stop line, as most of the vehicles the agents predict at high demand do."""
     behind = sorted((c for c in cells if c < 39 - queued), reverse=True)
     x0 = np.array([39 - j for j in range(queued)] + behind, np.int64)[None, :]
     v0 = np.array([0] * queued + [data.draw(st.integers(0, 2)) for _ in behind], np.int64)[None, :]
@@ -70,20 +70,3 @@ def test_shared_prefix_kernel_equals_two_separate_runs(cells, switch_at, horizon
     switch = endpoint_zeros(x0, v0, 0, n, vmax, 40, switch_at, horizon, x, v)
     assert endpoint_zeros_red_or_switch(x0, v0, 0, n, vmax, 40, switch_at, horizon, x, v) == (red, switch)
 
-
-def test_vehicles_right_behind_a_standing_queue_are_counted_as_stepped():
-    """Every short queue at the line with a vehicle close behind it, every green start and
-    horizon: the closed form for the queue and stepping the follower give the plan kernel's S."""
-    x, v = np.zeros((2, 16), np.int64), np.zeros((2, 16), np.int64)
-    for queued in range(1, 7):
-        for gap in range(4):
-            for speed in range(3):
-                x0 = np.array([[39 - j for j in range(queued)] + [39 - queued - gap, 39 - queued - gap - 2]], np.int64)
-                v0 = np.array([[0] * queued + [speed, 2]], np.int64)
-                n = x0.shape[1]
-                for green_from in range(0, 9):
-                    for horizon in range(0, 13):
-                        plan = np.arange(horizon + 1) < green_from
-                        expected = endpoint_zeros_plan(x0, v0, n, 2, 40, plan, x, v)
-                        assert endpoint_zeros(x0, v0, 0, n, 2, 40, green_from, horizon, x, v) == expected, (
-                            queued, gap, speed, green_from, horizon)

@@ -92,3 +92,26 @@ def test_standing_queue_discharges_as_derived():
     assert reference_clear_time(x0, v0, 10, 2, stop, 5, 200) == 15
     assert endpoint_clear_time(x0, v0, 0, 10, 2, stop, 5, 200, *scratch()) == 15
     assert endpoint_waiting(x0, v0, 0, 10, 2, stop, 7, *scratch()) == 10
+
+
+def test_vehicles_right_behind_a_standing_queue_move_as_stepped():
+    """Every short queue at the line with two vehicles close behind it, every green start:
+    the clear time and the waiting count (closed form for the queue, stepping for the
+    followers, early end once all run free) equal stepping every vehicle."""
+    x, v = scratch()
+    for queued in range(1, 8):
+        for gap in range(4):
+            for speed in range(3):
+                stop = 30
+                x0 = np.array([[stop - 1 - j for j in range(queued)]
+                               + [stop - 1 - queued - gap, stop - 3 - queued - gap]], np.int64)
+                v0 = np.array([[0] * queued + [speed, 2]], np.int64)
+                n = x0.shape[1]
+                for green_from in range(9):
+                    for max_steps in (1, 3, 8, 60):
+                        assert endpoint_clear_time(x0, v0, 0, n, 2, stop, green_from, max_steps, x, v) == \
+                            reference_clear_time(x0, v0, n, 2, stop, green_from, max_steps), (queued, gap, speed,
+                                                                                              green_from, max_steps)
+                for steps in range(1, 16):
+                    assert endpoint_waiting(x0, v0, 0, n, 2, stop, steps, x, v) == \
+                        reference_waiting(x0, v0, n, 2, stop, steps), (queued, gap, speed, steps)
