@@ -300,6 +300,16 @@ class Claim:
     details: list = field(default_factory=list)
 
 
+def _lowest_at(fd, x, name, claim, prefix):
+    """Whether ``name`` is lowest at ``x`` (:func:`_is_lowest`) and which controller has the
+    lowest mean there, with a line of numbers added to the claim's details."""
+    outcome = _is_lowest(fd, x, name)
+    low = fd.lowest(x, fd.controllers)
+    claim.details.append(f"{prefix}{fd.label(x)}: lowest mean {low} {_s(fd.mean(x, low))}, {name} "
+                         f"{_s(fd.mean(x, name))} → {outcome}")
+    return outcome, low
+
+
 def _is_lowest(fd: FigureData, x, controller: str) -> str:
     """'for' if ``controller`` is significantly below every other controller at x, 'against'
     if some other is significantly below it, else 'undecided'."""
@@ -370,12 +380,9 @@ def _claim_soc2m_high_flow(figs: Mapping[int, FigureData]) -> Claim:
     xs = [x for x in fd.xs if x >= HIGH_FLOW_Q]
     outcomes, lowest_mean = [], 0
     for x in xs:
-        outcome = _is_lowest(fd, x, "soc2m")
-        low = fd.lowest(x, fd.controllers)
+        outcome, low = _lowest_at(fd, x, "soc2m", claim, "")
         lowest_mean += low == "soc2m"
         outcomes.append(outcome)
-        claim.details.append(f"{fd.label(x)}: lowest mean {low} {_s(fd.mean(x, low))}, soc2m "
-                             f"{_s(fd.mean(x, 'soc2m'))} → {outcome}")
     part_a = _verdict(*_count(outcomes)[:2], len(outcomes))
     x_max = max(fd.xs)
     sota = fd.lowest(x_max, list(STATE_OF_THE_ART))
@@ -416,12 +423,9 @@ def _claim_soc2_low_flow(figs: Mapping[int, FigureData]) -> Claim:
             continue
         fig_out = []
         for x in (x for x in fd.xs if x < LOW_FLOW_Q):
-            outcome = _is_lowest(fd, x, "soc2")
-            low = fd.lowest(x, fd.controllers)
+            outcome, low = _lowest_at(fd, x, "soc2", claim, f"Fig. {n}, ")
             lowest_mean += low == "soc2"
             fig_out.append(outcome)
-            claim.details.append(f"Fig. {n}, {fd.label(x)}: lowest mean {low} {_s(fd.mean(x, low))}, soc2 "
-                                 f"{_s(fd.mean(x, 'soc2'))} → {outcome}")
         outcomes += fig_out
         per_fig.append(f"Fig. {n} {'/'.join(map(str, _count(fig_out)))}")
     if not outcomes:

@@ -83,25 +83,25 @@ def test_moving_the_q_control_changes_what_the_server_simulates(page, server):
     assert page.console_errors == []
 
 
-def test_compare_mode_shows_two_controllers_in_step(page, server):
+def start_compare(page, server):
+    """Compare mode on the small scenario: fixed (left) against soc2m (right), running."""
     page.goto(server.url + "/#compare")
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")
     fill_small_scenario(page)
     page.select_option("#f-compare", "soc2m")
     page.click("#btn-start")
     page.wait_for_function("window.socsim.client && window.socsim.client.frames > 3", timeout=20000)
+
+
+def test_compare_mode_shows_two_controllers_in_step(page, server):
+    start_compare(page, server)
     titles = page.locator(".view h3").all_text_contents()
     assert len(titles) == 2 and titles[0].startswith("fixed") and titles[1].startswith("soc2m")
     assert page.console_errors == []
 
 
 def test_compare_mode_what_if_changes_the_chosen_side_only(page, server):
-    page.goto(server.url + "/#compare")
-    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
-    fill_small_scenario(page)
-    page.select_option("#f-compare", "soc2m")
-    page.click("#btn-start")
-    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 3", timeout=20000)
+    start_compare(page, server)
     assert page.locator("#whatif-side").is_visible()
     page.select_option("#whatif-side", "1")                  # the right side
     assert page.locator("#whatif-controller").input_value() == "soc2m"
