@@ -29,9 +29,9 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from core.demand import vehicle_serial
+from core.jit import inline_kernel, kernel
 from core.metrics import record_exit
 from core.rng import uniform
 from core.signals import is_green
@@ -96,7 +96,7 @@ def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: in
     )
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def nasch_velocity(v, gap, vmax, p, brake_key, serial, t):
     """Nagel–Schreckenberg: v <- min(v+1, vmax); v <- min(v, gap); v <- max(v-1, 0) with
     probability p. The braking draw ``uniform(brake_key, serial, t)`` is made only when it
@@ -108,7 +108,7 @@ def nasch_velocity(v, gap, vmax, p, brake_key, serial, t):
     return v
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look):
     """Free cells ahead of the vehicle at ``pos``, counted up to ``look``.
 
@@ -128,7 +128,7 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
     return gap
 
 
-@njit(cache=True)
+@kernel
 def stopline_open(int_box, int_appr, appr_axis, appr_lane, appr_stop, lane_cell, lane_axis,
                   occ, action, setup_left, appr_open):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules)."""
@@ -151,7 +151,7 @@ def stopline_open(int_box, int_appr, appr_axis, appr_lane, appr_stop, lane_cell,
                             and occ[exit_cell] < 0 and not crossing_in_box)
 
 
-@njit(cache=True)
+@kernel
 def push_vehicle(tr, lane_cell, cell_link, lane, pos, cls, vel, t_gen, serial):
     """Append a vehicle at the back of ``lane``'s queue, in the free cell ``pos``."""
     cap = tr.lv_pos.shape[1]
@@ -172,7 +172,7 @@ def push_vehicle(tr, lane_cell, cell_link, lane, pos, cls, vel, t_gen, serial):
     return m
 
 
-@njit(cache=True)
+@kernel
 def insert_from_queues(t, tr, lane_cell, cell_link, cls_vmax):
     """The head of each entry queue enters its lane's first cell if that cell is free.
 
@@ -194,7 +194,7 @@ def insert_from_queues(t, tr, lane_cell, cell_link, cls_vmax):
         tr.lv_stopped[e, m] = t - t_gen
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, serial, lane_stop, lane_stop_ahead,
                  lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax, cls_p):
     """Update and move the ``n`` vehicles of one lane, back of the queue first.
@@ -259,7 +259,7 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
     return speed_sum, halted, departed, exit_cls, exit_travel, exit_stopped
 
 
-@njit(cache=True)
+@kernel
 def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link):
     """The vehicle update of one step on every lane; returns (velocity sum, halted count)."""
     speed_sum = 0

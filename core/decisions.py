@@ -15,8 +15,8 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
+from core.jit import inline_kernel, kernel
 from core.signals import N_ACTIONS
 
 DecisionArrays = namedtuple(
@@ -42,13 +42,13 @@ def make_decisions(n_int: int, history_steps: int) -> DecisionArrays:
     )
 
 
-@njit(cache=True)
+@kernel
 def clear(decided):
     """Start of a step: nobody has decided yet."""
     decided[:] = False
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_window):
     """Candidate ``action`` at intersection ``i`` costs [lo, hi] and has window T = t_window."""
     cost_lo[i, action] = lo
@@ -56,7 +56,7 @@ def set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_window):
     window[i, action] = t_window
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def record(chosen, certain, decided, n_decisions, n_uncertain, i, action, is_certain):
     """Intersection ``i`` chose ``action``; ``is_certain`` is false for an uncertain choice."""
     chosen[i] = action
@@ -67,7 +67,7 @@ def record(chosen, certain, decided, n_decisions, n_uncertain, i, action, is_cer
         n_uncertain[i] += 1
 
 
-@njit(cache=True)
+@kernel
 def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided, current):
     """Copy this step's records into the history, if one is kept (``current``: the action
     served or being set up before the decisions take effect)."""

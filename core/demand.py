@@ -14,15 +14,15 @@ Queues are ring buffers; the Python layer grows them between chunks of steps
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from core.jit import inline_kernel, kernel
 from core.rng import uniform
 
 FAST, SLOW = 0, 1
 CLASS_NAMES = ("fast", "slow")
 
 
-@njit(cache=True)
+@kernel
 def generate_arrivals(t, keys, demand_prob, slow_fraction, q_gen, q_cls, q_head, q_count, generated):
     """Draw this second's arrivals at every entry and append them to the entry queues.
 
@@ -39,7 +39,7 @@ def generate_arrivals(t, keys, demand_prob, slow_fraction, q_gen, q_cls, q_head,
             generated[cls] += 1
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def vehicle_serial(t_gen, entry, n_entries):
     """A vehicle's identity across controllers: who it is depends only on where and when it
     was generated, so its braking draws are common random numbers too."""

@@ -34,9 +34,9 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from core.interval import endpoint_step
+from core.jit import inline_kernel, kernel
 
 Observation = namedtuple(
     "Observation",
@@ -72,7 +72,7 @@ def make_observation(n_approaches: int, link_cells: int, vmax=(1, 2), free_speed
     )
 
 
-@njit(cache=True)
+@kernel
 def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, obs):
     """VSN: the exact state of every incoming link. Walks every lane front to back and copies
     the vehicles on incoming links into the observation (front first per approach)."""
@@ -98,7 +98,7 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, ob
             r = r + 1 if r + 1 < cap else 0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _advance_estimate(xlo, xhi, vlo, vhi, xp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval):
     """One second of the agent's real-time model of approach ``a`` (stop line held closed)."""
     if interval:
@@ -112,7 +112,7 @@ def _advance_estimate(xlo, xhi, vlo, vhi, xp, a, n, stop, vmax_lo, vmax_hi, free
             limit = x - 1.0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _drop_front(xlo, xhi, vlo, vhi, xp, a, n, count):
     """``count`` vehicles crossed the stop line: the front ones leave the estimate."""
     count = min(count, n)
@@ -127,7 +127,7 @@ def _drop_front(xlo, xhi, vlo, vhi, xp, a, n, count):
     return n - count
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _append(xlo, xhi, vlo, vhi, xp, a, n, cell, speed, vmax_lo, vmax_hi):
     """An entry event: a vehicle at ``cell`` with ``speed`` joins the back of the estimate;
     vehicles ahead are moved up if the estimate had them behind it."""
@@ -145,7 +145,7 @@ def _append(xlo, xhi, vlo, vhi, xp, a, n, cell, speed, vmax_lo, vmax_hi):
     return n + 1
 
 
-@njit(cache=True)
+@kernel
 def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head,
                 lane_count, lv_pos, lv_vel, lv_serial, obs):
     """What the road-side detectors see, per approach: the vehicles on its incoming link and
@@ -176,7 +176,7 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                     behind += 1
 
 
-@njit(cache=True)
+@kernel
 def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                lv_pos, lv_vel, lv_serial, obs, interval):
     """RVD: advance the estimate by the second just simulated, then apply its events."""

@@ -17,14 +17,13 @@ from __future__ import annotations
 
 from collections import namedtuple
 
-from numba import njit
-
 from core import ca, decisions, demand, metrics, signals
+from core.jit import inline_kernel
 
 World = namedtuple("World", ["net", "tr", "env", "sig", "dec", "met"])
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def begin_step(w):
     """Stage 1: demand for this second, and the decision cadence (Algorithm 1, line 4)."""
     t = w.tr.clock[0]
@@ -34,7 +33,7 @@ def begin_step(w):
     decisions.clear(w.dec.decided)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def end_step(w):
     """Stage 3: execute the decisions and advance the traffic by one second."""
     t = w.tr.clock[0]

@@ -22,13 +22,14 @@ from __future__ import annotations
 from typing import Optional, Sequence
 
 import numpy as np
-from numba import njit
+
+from core.jit import inline_kernel, kernel
 
 VMAX_INTERVAL = (1, 2)
 _FAR = 1 << 30
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def endpoint_step(x, v, row, n, vmax, stop_cell, red, lead=_FAR):
     """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x[row]``, ``v[row]``
     (front first; 2-D arrays and a row index, so that callers need no array views).
@@ -65,7 +66,7 @@ def endpoint_step(x, v, row, n, vmax, stop_cell, red, lead=_FAR):
 # the vehicles SOC_M predicts at high demand stand in one. (The short horizons of SOC_2 and
 # SOC_2M gain nothing from it: their kernels step every vehicle.)
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def jam_length(x0, v0, row, n, vmax, stop_cell):
     """Vehicles standing nose to tail from the stop line back (counted only for v_max = 2)."""
     if vmax != 2:
@@ -76,7 +77,7 @@ def jam_length(x0, v0, row, n, vmax, stop_cell):
     return j
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def jam_lead(stop_cell, jam, green_from, u):
     """Position, at the start of update ``u``, of the last of ``jam`` vehicles standing at the
     stop line, green from update ``green_from`` (no vehicle if ``jam`` = 0)."""
@@ -85,7 +86,7 @@ def jam_lead(stop_cell, jam, green_from, u):
     return stop_cell - jam + max(0, 2 * (u - green_from - jam + 1) - 1)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _load(x0, v0, row, first, m, vmax, x, v):
     """Copy vehicles first … first + m − 1 of ``row`` into the scratch row, speeds clipped."""
     for k in range(m):
@@ -93,7 +94,7 @@ def _load(x0, v0, row, first, m, vmax, x, v):
         v[0, k] = min(v0[row, first + k], vmax)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
     """S for one endpoint: zero-velocity (vehicle, step) pairs over t = 0 … horizon.
 
@@ -108,7 +109,7 @@ def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
     return zeros
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def endpoint_zeros_red_or_switch(x0, v0, row, n, vmax, stop_cell, switch_at, horizon, x, v):
     """S for one endpoint under two plans that share their first ``switch_at`` red steps:
     red throughout, and red until ``switch_at`` then green. Returns (S_red, S_switch).
@@ -127,7 +128,7 @@ def endpoint_zeros_red_or_switch(x0, v0, row, n, vmax, stop_cell, switch_at, hor
     return s_red, s_switch
 
 
-@njit(cache=True)
+@kernel
 def endpoint_zeros_plan(x0, v0, n, vmax, stop_cell, red_plan, x, v):
     """As :func:`endpoint_zeros` (row 0) with an explicit red flag per step t = 0 … len(red_plan) − 1."""
     _load(x0, v0, 0, 0, n, vmax, x, v)
@@ -137,7 +138,7 @@ def endpoint_zeros_plan(x0, v0, n, vmax, stop_cell, red_plan, x, v):
     return zeros
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, x, v):
     """Green time an endpoint needs to let every vehicle cross the stop line.
 
@@ -176,7 +177,7 @@ def endpoint_clear_time(x0, v0, row, n, vmax, stop_cell, green_from, max_steps, 
     return max_steps
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
     """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red.
 
@@ -211,7 +212,7 @@ def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
 # evaluate that minimum instead of stepping; tests/core/test_interval_closed_form.py checks
 # them against endpoint_step on random lanes.
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _first_before(x0, row, n, stop_cell):
     """Index of the front-most vehicle still before the stop line (n if none)."""
     k0 = 0
@@ -220,7 +221,7 @@ def _first_before(x0, row, n, stop_cell):
     return k0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def unit_clear_time(x0, row, n, stop_cell, green_from, max_steps):
     """:func:`endpoint_clear_time` for v_max = 1 in closed form.
 
@@ -246,7 +247,7 @@ def unit_clear_time(x0, row, n, stop_cell, green_from, max_steps):
     return max_steps
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _unit_red_positions(x0, row, n, stop_cell, t, k0, out, orow, dq):
     """x_k(t) of every vehicle after t updates of red (v_max = 1), into ``out[orow]``.
 
@@ -270,7 +271,7 @@ def _unit_red_positions(x0, row, n, stop_cell, t, k0, out, orow, dq):
         out[orow, k] = pos
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def unit_red_waiting(x0, row, n, stop_cell, steps, scratch, dq):
     """:func:`endpoint_waiting` for v_max = 1 in closed form: the vehicles whose position
     after ``steps`` updates equals the one after ``steps − 1`` (``scratch``, ``dq``: work
@@ -341,25 +342,25 @@ def lane_cost(cells: Sequence[int], stop_cell: int, horizon: int, vmax: tuple[in
 
 # -- interval ordering (eqs. 7–11) and Algorithm 2 -------------------------------------------
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def certainly_less(a_lo, a_hi, b_lo, b_hi):
     """Moore (eq. 7): A < B iff a⁺ < b⁻."""
     return a_hi < b_lo
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def interval_equal(a_lo, a_hi, b_lo, b_hi):
     """Moore (eq. 8): A = B iff a⁻ = b⁻ and a⁺ = b⁺."""
     return a_lo == b_lo and a_hi == b_hi
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def possibly_less(a_lo, a_hi, b_lo, b_hi):
     """Ishibuchi–Tanaka (eqs. 9–10): A ≺ B iff a⁻ ≤ b⁻, a⁺ ≤ b⁺ and A ≠ B."""
     return a_lo <= b_lo and a_hi <= b_hi and not interval_equal(a_lo, a_hi, b_lo, b_hi)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def algorithm2(cost_lo, cost_hi, current):
     """Paper Algorithm 2: leave the current action only for one certainly cheaper; among
     several such, pick by the uncertain order ≺. ``cost_lo/hi`` hold one row of intervals
@@ -378,7 +379,7 @@ def algorithm2(cost_lo, cost_hi, current):
     return best
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def choice_is_certain(cost_lo, cost_hi, chosen):
     """A choice is certain if its cost is certainly below (or equal to) every other's."""
     for a in range(cost_lo.shape[0]):

@@ -17,9 +17,9 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from core.demand import CLASS_NAMES
+from core.jit import inline_kernel, kernel
 
 SERIES_COLUMNS = (
     "t_s",                    # end of the minute
@@ -62,7 +62,7 @@ def make_metrics(duration_s: int) -> MetricArrays:
     )
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def record_exit(met, ff_speed, cls, travel_s, stopped_s, route_cells):
     """A vehicle of class ``cls`` left after ``travel_s`` seconds on a route of ``route_cells``."""
     delay = travel_s - route_cells / ff_speed[cls]
@@ -74,7 +74,7 @@ def record_exit(met, ff_speed, cls, travel_s, stopped_s, route_cells):
     met.minute_acc[4] += delay
 
 
-@njit(cache=True)
+@kernel
 def record_step(t, n_updated, n_veh, speed_sum, halted, minute_acc, series, veh_steps, generated,
                 completed, q_count, switches):
     """End of step ``t``: ``n_updated`` vehicles were updated, ``n_veh`` are in the network now.

@@ -15,7 +15,8 @@ component; the top 53 bits become a double in [0, 1).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from core.jit import inline_kernel
 
 STREAM_ARRIVAL = 1
 STREAM_CLASS = 2
@@ -31,7 +32,7 @@ _S11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0  # 2**-53
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def mix64(z):
     """SplitMix64 finaliser: a bijective avalanche of a 64-bit word."""
     z = (z + _GOLDEN)
@@ -40,13 +41,13 @@ def mix64(z):
     return z ^ (z >> _S31)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def stream_key(seed, stream):
     """Key of one named stream of a run."""
     return mix64(mix64(np.uint64(seed)) ^ np.uint64(stream))
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def uniform(key, a, b):
     """Uniform double in [0, 1) determined by (key, a, b) alone."""
     h = mix64(mix64(key ^ np.uint64(a)) ^ np.uint64(b))

@@ -20,7 +20,8 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
+
+from core.jit import inline_kernel, kernel
 
 NS, WE = 0, 1
 N_ACTIONS = 2
@@ -52,20 +53,20 @@ def make_signals(initial_actions: np.ndarray, setup_time: int, min_green: int) -
     )
 
 
-@njit(cache=True)
+@kernel
 def open_decisions(setup_left, deciding):
     """Algorithm 1, line 4: an agent decides this step only if it is not in setup time."""
     for i in range(setup_left.shape[0]):
         deciding[i] = setup_left[i] == 0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def may_switch(green_time, timing, i):
     """True if intersection ``i``'s current green has lasted the minimum green."""
     return green_time[i] >= timing[1]
 
 
-@njit(cache=True)
+@kernel
 def apply_requests(action, setup_left, green_time, request, switches, deciding, timing):
     """Turn requests into signal changes; the only place a signal switches.
 
@@ -81,13 +82,13 @@ def apply_requests(action, setup_left, green_time, request, switches, deciding, 
             switches[i] += 1
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def is_green(action, setup_left, i, axis):
     """True if the approaches of ``axis`` at intersection ``i`` show green this step."""
     return setup_left[i] == 0 and action[i] == axis
 
 
-@njit(cache=True)
+@kernel
 def advance_timers(action, setup_left, green_time, red_time):
     """End of a step: count down the setup time, count green and red durations."""
     for i in range(action.shape[0]):

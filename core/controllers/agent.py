@@ -24,15 +24,21 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from core import decisions, engine
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
 from core.config import ConfigError, Param
 from core.controllers.base import Controller
 from core.detection import make_observation, rvd_update, vsn_observe
-from core.interval import (algorithm2, choice_is_certain, endpoint_clear_time, endpoint_waiting, endpoint_zeros,
-                           endpoint_zeros_red_or_switch)
+from core.interval import (
+    algorithm2,
+    choice_is_certain,
+    endpoint_clear_time,
+    endpoint_waiting,
+    endpoint_zeros,
+    endpoint_zeros_red_or_switch,
+)
+from core.jit import inline_kernel, kernel
 from core.signals import N_ACTIONS
 
 VSN, RVD = 0, 1
@@ -78,7 +84,7 @@ def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float 
     )
 
 
-@njit(cache=True)
+@kernel
 def observe(w, s):
     """Refresh the agent's view of every incoming link for this step (VSN: the truth; RVD:
     the estimate advanced by the last second and corrected by its detector events)."""
@@ -95,7 +101,7 @@ def observe(w, s):
 # a loop costs a reference-count update of every array of that namedtuple, which here would
 # cost more than the prediction itself. decide_frame unpacks once per step.
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def critical_action(window, i, current, t_crit):
     """Algorithm 1, lines 8–12: an action whose window reached T_crit, else -1."""
     for a in range(N_ACTIONS):
@@ -104,7 +110,7 @@ def critical_action(window, i, current, t_crit):
     return -1
 
 
-@njit(cache=True)
+@kernel
 def argmin_keep(values, current):
     """Index of the smallest value; ties keep ``current``."""
     best = current
@@ -114,7 +120,7 @@ def argmin_keep(values, current):
     return best
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def axis_count(i, axis, int_appr, appr_axis, obs_n):
     """Vehicles the agent knows on the approaches of ``axis`` at intersection ``i``."""
     count = 0
@@ -127,7 +133,7 @@ def axis_count(i, axis, int_appr, appr_axis, obs_n):
 
 # -- the queue model (SOC) ----------------------------------------------------------------
 
-@njit(cache=True)
+@kernel
 def queue_green_time(xlo, xhi, row, n, stop, free_speed, headway, green_from):
     """Green needed to discharge ``n`` vehicles (front first) at positions (xlo + xhi) / 2:
     vehicle k reaches the stop line at (stop − x_k) / v_free and departs at max(arrival,
@@ -142,7 +148,7 @@ def queue_green_time(xlo, xhi, row, n, stop, free_speed, headway, green_from):
     return dep - green_from
 
 
-@njit(cache=True)
+@kernel
 def queue_arrivals(xs, row, n, stop, free_speed, horizon):
     """Vehicles that reach the stop line within ``horizon`` seconds at free-flow speed."""
     count = 0
@@ -152,7 +158,7 @@ def queue_arrivals(xs, row, n, stop, free_speed, horizon):
     return count
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, window, stop, tau, free_speed,
                   headway):
     """T(α) (eq. 13) for every action, with G_α from the queue model on the centres of the
@@ -169,7 +175,7 @@ def queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, wi
         window[i, action] = t_win
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_lo, cost_hi, window, stop, tau,
                      free_speed, headway):
     """SOC (§5.1.2): eq. 12 with N_α, G_α from the queue model (numbers), and T(α) (eq. 13)."""
@@ -196,7 +202,7 @@ def queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_
 
 # -- the interval microscopic model (SOC_2, SOC_M, SOC_2M) ------------------------------------
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
                    min_green, cost_lo, cost_hi, window, sx, sv, acc):
     """C(α) for both actions by simulation in the interval model (paper §4.2, SPEC §4).
@@ -236,7 +242,7 @@ def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, s
         decisions.set_cost(cost_lo, cost_hi, window, i, action, min(lo, hi), max(lo, hi), 0.0)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo, cost_hi,
                         window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
@@ -280,7 +286,7 @@ COST_QUEUE_EQ12, COST_INTERVAL_SIM, COST_INTERVAL_EQ12 = 0, 1, 2
 SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def decide_frame(w, s, cost_kind, select_kind):
     """Algorithm 1 for every deciding intersection, with the agent's traffic model
     (``cost_kind``) and selection rule (``select_kind``); each decision is recorded (certain
@@ -328,7 +334,7 @@ def decide_frame(w, s, cost_kind, select_kind):
         decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, certain)
 
 
-@njit(cache=True)
+@kernel
 def run_chunk(w, s, t_end, cost_kind, select_kind):
     """The step loop of every predictive agent (see core.controllers.base); the agent's model
     and rule are run-time arguments, so the four agents share one cached kernel."""

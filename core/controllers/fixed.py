@@ -11,23 +11,23 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from core import decisions, engine
 from core.config import ConfigError, Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
+from core.jit import inline_kernel, kernel
 
 FixedState = namedtuple("FixedState", ["cycle", "offset"])
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def plan_action(t, cycle, offset):
     """The action the plan shows at second ``t``: NS in the first half-cycle, WE in the second."""
     return 0 if (t - offset) % cycle < cycle // 2 else 1
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def decide(w, s):
     t = w.tr.clock[0]
     dec = w.dec
@@ -39,7 +39,7 @@ def decide(w, s):
         decisions.record(dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, i, action, True)
 
 
-@njit(cache=True)
+@kernel
 def run_chunk(w, s, t_end):
     while w.tr.clock[0] < t_end:
         engine.begin_step(w)

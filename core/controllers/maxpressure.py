@@ -13,18 +13,18 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from core import decisions, engine
 from core.config import Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
+from core.jit import inline_kernel, kernel
 from core.signals import N_ACTIONS
 
 MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision"])
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_count):
     """Upstream minus downstream vehicles of approach ``a``."""
     link_in = appr_link_in[a]
@@ -35,7 +35,7 @@ def approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_
     return upstream - link_count[appr_link_out[a]]
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def decide(w, s):
     t = w.tr.clock[0]
     int_appr, appr_axis = w.net.int_appr, w.net.appr_axis
@@ -66,7 +66,7 @@ def decide(w, s):
         decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, best, True)
 
 
-@njit(cache=True)
+@kernel
 def run_chunk(w, s, t_end):
     while w.tr.clock[0] < t_end:
         engine.begin_step(w)

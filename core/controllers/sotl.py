@@ -11,17 +11,16 @@ exact cells under VSN, the point estimate at 1.5 cells/s under RVD. The decision
 
 from __future__ import annotations
 
-from numba import njit
-
 from core import decisions, engine
 from core.config import Param
 from core.controllers.agent import make_agent_state, observe
 from core.controllers.base import Controller
 from core.controllers.registry import register
+from core.jit import inline_kernel, kernel
 from core.signals import N_ACTIONS
 
 
-@njit(cache=True)
+@kernel
 def approaching(i, axis, cells, int_appr, appr_axis, obs_n, xp, stop):
     """Vehicles within ``cells`` of the stop line on the approaches of ``axis``."""
     count = 0
@@ -37,7 +36,7 @@ def approaching(i, axis, cells, int_appr, appr_axis, obs_n, xp, stop):
     return count
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def decide(w, s):
     observe(w, s)
     theta, mu, count_cells, platoon_cells, phi_min = s.sotl[0], s.sotl[1], s.sotl[2], s.sotl[3], s.sotl[4]
@@ -67,7 +66,7 @@ def decide(w, s):
         decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, True)
 
 
-@njit(cache=True)
+@kernel
 def run_chunk(w, s, t_end):
     while w.tr.clock[0] < t_end:
         engine.begin_step(w)

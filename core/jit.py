@@ -1,0 +1,29 @@
+"""How socsim compiles its kernels: two decorators, used by every jitted function of ``core``.
+
+* :func:`kernel` — ``numba.njit(cache=True, _nrt=False)``;
+* :func:`inline_kernel` — the same, inlined into its callers by numba (``inline="always"``).
+
+Why ``_nrt=False``: no kernel allocates; every array is made in Python and passed in, and
+every kernel returns numbers. Numba's runtime (NRT) would still count references to each
+array a kernel touches: an atomic increment whenever an array is bound to a name (an
+argument, ``xs = xlo if … else xhi``, a namedtuple field, the arguments of an inlined call)
+and a decrement when the name dies. Inside the hot loops that was a quarter of a run's time
+(perf: 27 % of the samples of a SOC_M run on the two atomic instructions of
+``NRT_incref``/``NRT_decref``). Without NRT the kernels borrow the caller's arrays, which
+stay alive for the whole call, so nothing is lost; a kernel that tried to allocate would
+fail to compile ("NRT required"), so the rule is checked, not assumed.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+
+def kernel(fn):
+    """A cached, compiled kernel that borrows its arrays (no reference counting)."""
+    return njit(cache=True, _nrt=False)(fn)
+
+
+def inline_kernel(fn):
+    """:func:`kernel`, inlined into its callers by numba."""
+    return njit(cache=True, _nrt=False, inline="always")(fn)
