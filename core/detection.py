@@ -24,6 +24,12 @@ agents and a point position ``xp`` for SOC and SOTL.
   - an entry event proves that the vehicles ahead are beyond the entry cell: endpoints
     behind it are moved up to keep the order.
 
+Between two of its events an approach's interval estimate moves by red updates of the model
+only (one per second), so the agents may reuse a prediction of its red future made earlier
+(SOC_M's waiting counts, :func:`core.controllers.agent.memo_waiting`). ``epoch[a]`` counts
+the steps at which anything else changed approach ``a``'s estimate: an entry or a crossing
+under RVD, every step under VSN (the truth is observed afresh).
+
 The events themselves are derived from the simulation state, which is how a detector sees
 it: per step, how many vehicles are on each incoming link and which vehicle is the newest on
 it (:func:`count_links`; vehicle serials grow with generation time along a lane).
@@ -53,6 +59,7 @@ Observation = namedtuple(
         "seen_speed",     # [approach] scratch: its speed
         "params",         # [3] link_cells, vmax_lo, vmax_hi
         "free_speed",     # [1] point estimate speed, cells/s
+        "epoch",          # [approach] steps at which the estimate changed other than by a red update
     ],
 )
 
@@ -69,6 +76,7 @@ def make_observation(n_approaches: int, link_cells: int, vmax=(1, 2), free_speed
         seen_cell=np.zeros(n_approaches, np.int64), seen_speed=np.zeros(n_approaches, np.int64),
         params=np.array([link_cells, vmax[0], vmax[1]], np.int64),
         free_speed=np.array([free_speed]),
+        epoch=np.zeros(n_approaches, np.int64),
     )
 
 
@@ -79,6 +87,8 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, ob
     vmax_lo, vmax_hi = obs.params[1], obs.params[2]
     xlo, xhi, vlo, vhi, xp, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.n
     count[:] = 0
+    for a in range(count.shape[0]):
+        obs.epoch[a] += 1
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
         r = lane_head[lane]
@@ -183,7 +193,7 @@ def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_
     count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                 lv_pos, lv_vel, lv_serial, obs)
     xlo, xhi, vlo, vhi, xp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp
-    est_n, last_n, last_serial = obs.n, obs.last_n, obs.last_serial
+    est_n, last_n, last_serial, epoch = obs.n, obs.last_n, obs.last_serial, obs.epoch
     seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
     stop, vmax_lo, vmax_hi, free_speed = obs.params[0], obs.params[1], obs.params[2], obs.free_speed[0]
     for a in range(est_n.shape[0]):
@@ -196,5 +206,7 @@ def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_
         if entered:
             n = _append(xlo, xhi, vlo, vhi, xp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
             last_serial[a] = seen_serial[a]
+        if entered or crossed > 0:
+            epoch[a] += 1
         est_n[a] = n
         last_n[a] = seen_n[a]

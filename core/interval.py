@@ -182,23 +182,37 @@ def endpoint_waiting(x0, v0, row, n, vmax, stop_cell, steps, x, v):
     """Vehicles of an endpoint standing (v = 0) after ``steps`` updates of red.
 
     With v_max = 1 the result comes in closed form (:func:`unit_red_waiting`), otherwise
-    by stepping every vehicle with :func:`endpoint_step`, except a queue standing at the
-    line, which stands throughout.
+    by stepping (:func:`red_updates`).
     """
     if n == 0 or steps <= 0:
         return 0
     if vmax == 1:
         return unit_red_waiting(x0, row, n, stop_cell, steps, x, v)
+    return red_updates(x0, v0, row, n, vmax, stop_cell, steps, x, v)[1]
+
+
+@inline_kernel
+def red_updates(x0, v0, row, n, vmax, stop_cell, steps, x, v, counts=None, crow=0):
+    """Up to ``steps`` updates of red for one endpoint (n ≥ 1), stepping every vehicle with
+    :func:`endpoint_step` except a queue standing at the line, which stands throughout.
+
+    Stops early once every vehicle stands: then all stand for good (each has a gap of 0 to
+    a standing leader or to the line). Returns (updates done, vehicles standing after the
+    last of them); with ``counts``, also the standing count after each update s = 1, 2, …
+    in ``counts[crow, s]``.
+    """
     jam = jam_length(x0, v0, row, n, vmax, stop_cell)
     m = n - jam
     _load(x0, v0, row, jam, m, vmax, x, v)
     lead = jam_lead(stop_cell, jam, _FAR, 0)
     stopped = jam
-    for _ in range(steps):
+    for s in range(1, steps + 1):
         stopped = jam + endpoint_step(x, v, 0, m, vmax, stop_cell, True, lead)
+        if counts is not None:
+            counts[crow, s] = stopped
         if stopped == n:
-            break
-    return stopped
+            return s, stopped
+    return steps, stopped
 
 
 # -- v_max = 1 in closed form ---------------------------------------------------------------

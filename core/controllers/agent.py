@@ -37,6 +37,7 @@ from core.interval import (
     endpoint_waiting,
     endpoint_zeros,
     endpoint_zeros_red_or_switch,
+    red_updates,
 )
 from core.jit import inline_kernel, kernel
 from core.signals import N_ACTIONS
@@ -47,7 +48,8 @@ AgentState = namedtuple(
     "AgentState",
     [
         "obs",        # core.detection.Observation
-        "mode",       # [2] detection (VSN/RVD), interval estimate (1) or point estimate (0)
+        "mode",       # [3] detection (VSN/RVD), interval estimate (1) or point estimate (0), reuse of
+                      #     recorded red runs under RVD (1, memo_waiting) or none (0: every query stepped)
         "timing",     # [4] setup time τ, minimum green, T_crit, clearing cap (s)
         "queue",      # [2] SOC queue model: free-flow speed (cells/s), saturation headway (s/veh)
         "counters",   # [n_int, 2] SOTL's κ per action (unused by the predictive agents)
@@ -56,6 +58,17 @@ AgentState = namedtuple(
         "scratch_x",  # [link_cells] work arrays for the interval model
         "scratch_v",
         "acc",        # [4] accumulators: S⁻ and S⁺ per action
+        "memo",       # WaitMemo: SOC_M's recorded red runs of the RVD estimate
+    ],
+)
+
+WaitMemo = namedtuple(
+    "WaitMemo",
+    [
+        "epoch",   # [approach · 2 + endpoint] the estimate's epoch when recorded (-1: none)
+        "t0",      # [approach · 2 + endpoint] the step at which it was recorded
+        "length",  # [approach · 2 + endpoint] red updates recorded
+        "counts",  # [approach · 2 + endpoint, s] vehicles standing after s updates of red
     ],
 )
 
@@ -72,7 +85,7 @@ def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float 
     t_crit = controller.values.get("t_crit_s", 0)
     return AgentState(
         obs=obs,
-        mode=np.array([VSN if scenario.detection == "vsn" else RVD, 1 if interval else 0], np.int64),
+        mode=np.array([VSN if scenario.detection == "vsn" else RVD, 1 if interval else 0, 1], np.int64),
         timing=np.array([scenario.setup_time_s, scenario.min_green_s, t_crit, max(t_crit, 1)], np.int64),
         queue=np.array([free_speed, headway]),
         counters=np.zeros((net.n_intersections, N_ACTIONS)),
@@ -81,6 +94,9 @@ def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float 
         scratch_x=np.zeros((2, max(net.link_cells, 1)), np.int64),
         scratch_v=np.zeros((2, max(net.link_cells, 1)), np.int64),
         acc=np.zeros(2 * N_ACTIONS),
+        memo=WaitMemo(epoch=np.full(2 * n_appr, -1, np.int64), t0=np.zeros(2 * n_appr, np.int64),
+                      length=np.zeros(2 * n_appr, np.int64),
+                      counts=np.zeros((2 * n_appr, scenario.setup_time_s + max(t_crit, 1) + 1), np.int64)),
     )
 
 
@@ -97,9 +113,10 @@ def observe(w, s):
 
 
 # -- Algorithm 1 --------------------------------------------------------------------------
-# The per-intersection kernels below take plain arrays: reading a field of a namedtuple inside
-# a loop costs a reference-count update of every array of that namedtuple, which here would
-# cost more than the prediction itself. decide_frame unpacks once per step.
+# The per-intersection kernels below take plain arrays, unpacked once per step by
+# decide_frame. (That was once needed for speed: with numba's reference counting, reading a
+# namedtuple field in a loop touched the count of every array in it. Kernels are now compiled
+# without it, core.jit, so the unpacking only keeps each kernel's inputs in its signature.)
 
 @inline_kernel
 def critical_action(window, i, current, t_crit):
@@ -244,13 +261,15 @@ def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, s
 
 @inline_kernel
 def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo, cost_hi,
-                        window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc):
+                        window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo, use_memo):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
 
     Per endpoint e (v_max⁻, v_max⁺): G^e = green until every vehicle of the served streams
     has crossed (red during τ_α first), N^e = vehicles of the waiting streams standing after
     τ_α + G^e seconds of red. G = [min G^e, max G^e], N likewise, and with all terms ≥ 0,
     C = [N_min (τ_α + G_min) + Δw, N_max (τ_α + G_max) + Δw]. T(α) uses G_max.
+    With ``use_memo`` (the RVD estimate), the stepped waiting counts come from
+    :func:`memo_waiting`.
     """
     for action in range(N_ACTIONS):
         tau_a = 0 if action == current else tau
@@ -268,7 +287,11 @@ def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, v
             for d in range(4):
                 a = int_appr[i, d]
                 if appr_axis[a] != action and obs_n[a] > 0:
-                    waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
+                    if use_memo and vmax > 1:
+                        waiting += memo_waiting(xs, vs, a, e, obs_n[a], vmax, stop, tau_a + g, t, epoch, memo, sx,
+                                                sv)
+                    else:
+                        waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
             acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
             acc[2 + e] = waiting
         dw = 0.0 if action == current else axis_count(i, current, int_appr, appr_axis, obs_n) * tau
@@ -278,6 +301,36 @@ def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, v
         if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
             t_win = red_time[i, action] + tau_a + max(acc[0], acc[1])
         decisions.set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_win)
+
+
+@inline_kernel
+def memo_waiting(xs, vs, a, e, n, vmax, stop, steps, t, epoch, memo, sx, sv):
+    """:func:`core.interval.endpoint_waiting` for endpoint ``e`` of approach ``a`` at step
+    ``t``, read from a recorded red run of the estimate where one applies.
+
+    Between two of its events the RVD estimate moves by red updates of the model only
+    (:mod:`core.detection`, ``epoch``), so its state at step t is the one recorded at t₀
+    after t − t₀ updates of red, and the count after ``steps`` more is the recorded count
+    after t − t₀ + steps. A record runs until every vehicle stands (they then stand for good)
+    or for as many updates as a query can ask (τ + T_crit). Any event starts a new record.
+    The answers are the stepped ones exactly; only the stepping is shared.
+    """
+    if n == 0 or steps <= 0:
+        return 0
+    r = 2 * a + e
+    counts = memo.counts
+    if memo.epoch[r] == epoch[a]:
+        at = t - memo.t0[r] + steps
+        length = memo.length[r]
+        if at <= length:
+            return counts[r, at]
+        if counts[r, length] == n:
+            return n
+    length = red_updates(xs, vs, a, n, vmax, stop, counts.shape[1] - 1, sx, sv, counts, r)[0]
+    memo.epoch[r] = epoch[a]
+    memo.t0[r] = t
+    memo.length[r] = length
+    return counts[r, min(steps, length)]
 
 
 # -- the frame shared by the four predictive agents ------------------------------------------
@@ -303,6 +356,8 @@ def decide_frame(w, s, cost_kind, select_kind):
     tau, min_green, t_crit, cap = s.timing[0], s.timing[1], s.timing[2], s.timing[3]
     free_speed, headway = s.queue[0], s.queue[1]
     sx, sv, acc = s.scratch_x, s.scratch_v, s.acc
+    t = w.tr.clock[0]
+    use_memo = s.mode[0] == RVD and s.mode[1] == 1 and s.mode[2] == 1
     for i in range(action.shape[0]):
         if not deciding[i]:
             continue
@@ -312,7 +367,8 @@ def decide_frame(w, s, cost_kind, select_kind):
                              tau, free_speed, headway)
         elif cost_kind == COST_INTERVAL_EQ12:
             interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo,
-                                cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc)
+                                cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, obs.epoch, s.memo,
+                                use_memo)
         else:
             interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
                            min_green, cost_lo, cost_hi, window, sx, sv, acc)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from core.config import Scenario
+from core.interval import endpoint_step
 from core.simulation import Simulation
 
 
@@ -55,3 +56,52 @@ def test_estimate_counts_match_links_in_random_traffic(detection):
                 assert obs.xlo[a, :n].tolist() == cells == obs.xhi[a, :n].tolist()
                 assert obs.vhi[a, :n].tolist() == [min(v, 2) for v in speeds]
                 assert obs.vlo[a, :n].tolist() == [min(v, 1) for v in speeds]
+
+
+@pytest.mark.parametrize("detection", ["rvd", "vsn"])
+def test_estimate_moves_by_red_updates_between_events(detection):
+    """What SOC_M's reuse of recorded red runs rests on: while ``epoch[a]`` stays the same,
+    approach a's estimate at the next step is its state now advanced by one red update of
+    the interval model (each endpoint with its own v_max); VSN starts a new epoch every step."""
+    scenario = Scenario(grid=(2, 2), q=540, slow_fraction=0.2, controller="socm", detection=detection,
+                        duration_s=900, seed=4)
+    sim = Simulation(scenario)
+    obs = sim.controller.state.obs
+    stop, vmax_lo, vmax_hi = (int(p) for p in obs.params)
+    sim.step(1)
+    same = 0
+    for _ in range(scenario.duration_s - 1):
+        before = [a.copy() for a in (obs.n, obs.epoch, obs.xlo, obs.vlo, obs.xhi, obs.vhi)]
+        sim.step(1)
+        n0, epoch0, xlo, vlo, xhi, vhi = before
+        for a in range(len(n0)):
+            if detection == "vsn":
+                assert obs.epoch[a] == epoch0[a] + 1
+                continue
+            if obs.epoch[a] != epoch0[a] or n0[a] == 0:
+                continue
+            n = n0[a]
+            assert obs.n[a] == n
+            for x, v, vmax, xs, vs in ((xlo, vlo, vmax_lo, obs.xlo, obs.vlo), (xhi, vhi, vmax_hi, obs.xhi, obs.vhi)):
+                endpoint_step(x, v, a, n, vmax, stop, True)
+                assert xs[a, :n].tolist() == x[a, :n].tolist() and vs[a, :n].tolist() == v[a, :n].tolist()
+            same += 1
+    assert detection == "vsn" or same > 2000
+
+
+def test_reusing_recorded_red_runs_changes_no_decision():
+    """SOC_M under RVD answers its waiting counts from recorded red runs (memo_waiting);
+    switched off (every query stepped afresh), every cost, window and choice is the same."""
+    histories = []
+    for memo in (1, 0):
+        scenario = Scenario(grid=(3, 3), q=540, slow_fraction=0.2, controller="socm", detection="rvd",
+                            duration_s=1800, record_decisions=True, seed=5)
+        sim = Simulation(scenario)
+        sim.controller.state.mode[2] = memo
+        sim.run()
+        histories.append(sim.decision_history())
+    with_memo, without = histories
+    assert with_memo.keys() == without.keys()
+    for key in with_memo:
+        assert np.array_equal(with_memo[key], without[key], equal_nan=True), key
+    assert (with_memo["decided"] == 1).sum() > 10000

@@ -7,7 +7,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.interval import endpoint_clear_time, endpoint_step, endpoint_waiting, unit_clear_time, unit_red_waiting
+from core.interval import (
+    endpoint_clear_time,
+    endpoint_step,
+    endpoint_waiting,
+    red_updates,
+    unit_clear_time,
+    unit_red_waiting,
+)
 
 
 def reference_clear_time(x0, v0, n, vmax, stop, green_from, max_steps):
@@ -72,6 +79,22 @@ def test_waiting_matches_stepping(lane, steps):
     assert endpoint_waiting(x0, v0, 0, n, vmax, stop, steps, *scratch()) == expected
     if vmax == 1:
         assert unit_red_waiting(x0, 0, n, stop, steps, *scratch()) == expected
+
+
+@settings(max_examples=300)
+@given(lanes(), st.integers(1, 130))
+def test_recorded_red_run_gives_every_waiting_count(lane, steps):
+    """A red run recorded once (SOC_M's memo) holds the count after every update up to its
+    end, and every vehicle stands for good after it ends early."""
+    x0, v0, n, vmax, stop = lane
+    counts = np.full((3, steps + 1), -1, np.int64)
+    done, standing = red_updates(x0, v0, 0, n, vmax, stop, steps, *scratch(), counts, 1)
+    assert 1 <= done <= steps and standing == counts[1, done]
+    for s in range(1, done + 1):
+        assert counts[1, s] == reference_waiting(x0, v0, n, vmax, stop, s)
+    if done < steps:
+        assert standing == n == reference_waiting(x0, v0, n, vmax, stop, steps)
+    assert np.all(counts[[0, 2]] == -1) and counts[1, 0] == -1 and np.all(counts[1, done + 1:] == -1)
 
 
 def test_queue_discharge_one_vehicle_every_two_steps():
