@@ -33,7 +33,7 @@ import numpy as np
 from core.demand import vehicle_serial
 from core.jit import inline_kernel, kernel
 from core.metrics import record_exit
-from core.rng import uniform
+from core.rng import draw53
 from core.signals import is_green
 
 Traffic = namedtuple(
@@ -67,6 +67,7 @@ Env = namedtuple(
         "slow_fraction",  # [1] f
         "cls_vmax",       # [class] v_max
         "cls_p",          # [class] braking probability
+        "cls_p53",        # [class] the same as a threshold on draw53 (rng.threshold53)
         "ff_speed",       # [class] mean free-flow speed v_max - p (1.8 and 1.2 cells/s)
     ],
 )
@@ -97,13 +98,15 @@ def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: in
 
 
 @inline_kernel
-def nasch_velocity(v, gap, vmax, p, brake_key, serial, t):
+def nasch_velocity(v, gap, vmax, p53, brake_key, serial, t):
     """Nagel–Schreckenberg: v <- min(v+1, vmax); v <- min(v, gap); v <- max(v-1, 0) with
-    probability p. The braking draw ``uniform(brake_key, serial, t)`` is made only when it
-    can matter (v > 0): draws are counter-based, so skipping one changes no other."""
+    probability p. The braking draw ``uniform(brake_key, serial, t) < p`` is made only when it
+    can matter (v > 0): draws are counter-based, so skipping one changes no other. It is
+    tested in integers, ``draw53(…) < p53`` with p53 = ``rng.threshold53(p)``: the same
+    comparison, exactly, without the conversion to a double."""
     v = min(v + 1, vmax)
     v = min(v, gap)
-    if v > 0 and uniform(brake_key, serial, t) < p:
+    if v > 0 and draw53(brake_key, serial, t) < p53:
         v -= 1
     return v
 
@@ -196,7 +199,7 @@ def insert_from_queues(t, tr, lane_cell, cell_link, cls_vmax):
 
 @inline_kernel
 def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, serial, lane_stop, lane_stop_ahead,
-                 lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax, cls_p):
+                 lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax, cls_p53):
     """Update and move the ``n`` vehicles of one lane, back of the queue first.
 
     ``pos`` … ``serial`` are the [lane, ring] buffers of :data:`Traffic`. Returns (velocity
@@ -226,7 +229,7 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
         c = cls[lane, r]
         vmax = cls_vmax[c]
         gap = gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, x, leader_gap, vmax)
-        v = nasch_velocity(vel[lane, r], gap, vmax, cls_p[c], brake_key, serial[lane, r], t)
+        v = nasch_velocity(vel[lane, r], gap, vmax, cls_p53[c], brake_key, serial[lane, r], t)
         vel[lane, r] = v
         speed_sum += v
         if v == 0:
@@ -265,7 +268,7 @@ def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_
     speed_sum = 0
     halted = 0
     brake_key = env.keys[2]
-    cls_vmax, cls_p, ff_speed = env.cls_vmax, env.cls_p, env.ff_speed
+    cls_vmax, cls_p53, ff_speed = env.cls_vmax, env.cls_p53, env.ff_speed
     occ, appr_open, link_count = tr.occ, tr.appr_open, tr.link_count
     lane_head, lane_count = tr.lane_head, tr.lane_count
     lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped, lv_serial = (
@@ -279,7 +282,7 @@ def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_
         s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
             t, lane, length, lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen,
             lv_stopped, lv_serial, lane_stop, lane_stop_ahead, lane_cell, occ, appr_open, link_count, cell_link,
-            brake_key, cls_vmax, cls_p)
+            brake_key, cls_vmax, cls_p53)
         speed_sum += s
         halted += h
         if departed:

@@ -9,7 +9,9 @@ braking draw at the same second under every controller, as far as it is in a sta
 the draw matters.
 
 The mixer is SplitMix64's finaliser (Steele, Lea & Flood 2014), applied once per key
-component; the top 53 bits become a double in [0, 1).
+component; the top 53 bits become a double in [0, 1). A draw compared with a fixed
+probability (braking) stays an integer: ``draw53(…) < threshold53(p)`` is exactly
+``uniform(…) < p``.
 """
 
 from __future__ import annotations
@@ -48,7 +50,19 @@ def stream_key(seed, stream):
 
 
 @inline_kernel
+def draw53(key, a, b):
+    """The 53-bit integer k behind :func:`uniform` (uniform = k · 2⁻⁵³)."""
+    h = mix64(mix64(key ^ np.uint64(a)) ^ np.uint64(b))
+    return np.int64(h >> _S11)
+
+
+@inline_kernel
 def uniform(key, a, b):
     """Uniform double in [0, 1) determined by (key, a, b) alone."""
-    h = mix64(mix64(key ^ np.uint64(a)) ^ np.uint64(b))
-    return float(np.int64(h >> _S11)) * _INV53  # via int64: one instruction, unlike uint64
+    return float(draw53(key, a, b)) * _INV53  # via int64: one instruction, unlike uint64
+
+
+def threshold53(p: float) -> int:
+    """The integer T with uniform(…) < p  ⇔  draw53(…) < T, exactly: k · 2⁻⁵³ < p ⇔ k < p · 2⁵³
+    (scaling by a power of two is exact) ⇔ k < ⌈p · 2⁵³⌉ for an integer k."""
+    return int(np.ceil(p * 9007199254740992.0))
