@@ -72,6 +72,7 @@ WaitMemo = namedtuple(
     ],
 )
 
+MEMO_MAX_UPDATES = 256  # longest red run SOC_M records (memo_waiting); a longer query is stepped afresh
 T_CRIT = Param("t_crit_s", 120, 10, 3600, "critical time window T_crit (Algorithm 1)", integer=True, unit="s")
 VMAX_LO = Param("vmax_lo", 1, 1, 5, "lower endpoint of the interval V_max", integer=True, unit="cells/s")
 VMAX_HI = Param("vmax_hi", 2, 1, 5, "upper endpoint of the interval V_max", integer=True, unit="cells/s")
@@ -83,6 +84,8 @@ def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float 
     n_appr = len(net.arrays.appr_int)
     obs = make_observation(n_appr, net.link_cells, vmax=vmax, free_speed=free_speed)
     t_crit = controller.values.get("t_crit_s", 0)
+    memo_used = getattr(controller, "cost_kind", None) == COST_INTERVAL_EQ12 and scenario.detection == "rvd" and interval
+    memo_updates = min(scenario.setup_time_s + max(t_crit, 1), MEMO_MAX_UPDATES) if memo_used else 0
     return AgentState(
         obs=obs,
         mode=np.array([VSN if scenario.detection == "vsn" else RVD, 1 if interval else 0, 1], np.int64),
@@ -96,7 +99,7 @@ def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float 
         acc=np.zeros(2 * N_ACTIONS),
         memo=WaitMemo(epoch=np.full(2 * n_appr, -1, np.int64), t0=np.zeros(2 * n_appr, np.int64),
                       length=np.zeros(2 * n_appr, np.int64),
-                      counts=np.zeros((2 * n_appr, scenario.setup_time_s + max(t_crit, 1) + 1), np.int64)),
+                      counts=np.zeros((2 * n_appr, memo_updates + 1), np.int64)),
     )
 
 
@@ -312,11 +315,14 @@ def memo_waiting(xs, vs, a, e, n, vmax, stop, steps, t, epoch, memo, sx, sv):
     (:mod:`core.detection`, ``epoch``), so its state at step t is the one recorded at t₀
     after t − t₀ updates of red, and the count after ``steps`` more is the recorded count
     after t − t₀ + steps. A record runs until every vehicle stands (they then stand for good)
-    or for as many updates as a query can ask (τ + T_crit). Any event starts a new record.
+    or for as many updates as a query can ask (τ + T_crit, at most MEMO_MAX_UPDATES; a longer
+    query is stepped afresh). Any event starts a new record.
     The answers are the stepped ones exactly; only the stepping is shared.
     """
     if n == 0 or steps <= 0:
         return 0
+    if steps >= memo.counts.shape[1]:  # longer than a record holds
+        return endpoint_waiting(xs, vs, a, n, vmax, stop, steps, sx, sv)
     r = 2 * a + e
     counts = memo.counts
     if memo.epoch[r] == epoch[a]:

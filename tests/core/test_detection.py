@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from core.config import Scenario
+from core.controllers import agent
 from core.interval import endpoint_step
 from core.simulation import Simulation
 
@@ -89,14 +90,19 @@ def test_estimate_moves_by_red_updates_between_events(detection):
     assert detection == "vsn" or same > 2000
 
 
-def test_reusing_recorded_red_runs_changes_no_decision():
+@pytest.mark.parametrize("max_updates", [None, 12])
+def test_reusing_recorded_red_runs_changes_no_decision(max_updates, monkeypatch):
     """SOC_M under RVD answers its waiting counts from recorded red runs (memo_waiting);
-    switched off (every query stepped afresh), every cost, window and choice is the same."""
+    switched off (every query stepped afresh), every cost, window and choice is the same.
+    With records of 12 updates only, longer queries are stepped and records restart often."""
+    if max_updates is not None:
+        monkeypatch.setattr(agent, "MEMO_MAX_UPDATES", max_updates)
     histories = []
     for memo in (1, 0):
         scenario = Scenario(grid=(3, 3), q=540, slow_fraction=0.2, controller="socm", detection="rvd",
                             duration_s=1800, record_decisions=True, seed=5)
         sim = Simulation(scenario)
+        assert sim.controller.state.memo.counts.shape[1] == 1 + min(125, max_updates or 256)
         sim.controller.state.mode[2] = memo
         sim.run()
         histories.append(sim.decision_history())
