@@ -325,7 +325,7 @@ def memo_waiting(xs, vs, a, e, n, vmax, stop, steps, t, epoch, memo, sx, sv):
         return endpoint_waiting(xs, vs, a, n, vmax, stop, steps, sx, sv)
     r = 2 * a + e
     counts = memo.counts
-    if memo.epoch[r] == epoch[a]:
+    if memo.epoch[r] == epoch[a] and t >= memo.t0[r]:
         at = t - memo.t0[r] + steps
         length = memo.length[r]
         if at <= length:
