@@ -31,7 +31,7 @@ from collections import namedtuple
 import numpy as np
 
 from core.demand import vehicle_serial
-from core.jit import inline_kernel, kernel
+from core.jit import inline_kernel, kernel, nonneg
 from core.metrics import record_exit
 from core.rng import draw53
 from core.signals import is_green
@@ -123,11 +123,11 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
     stop lines within reach are tested). Past the end of an open lane the road is free.
     """
     gap = min(leader_gap, look)
-    d = lane_stop_ahead[lane, pos]
+    d = lane_stop_ahead[lane, nonneg(pos)]
     while d <= gap:
-        if not appr_open[lane_stop[lane, pos + d]]:
+        if not appr_open[nonneg(lane_stop[lane, nonneg(pos + d)])]:
             return d - 1
-        d += lane_stop_ahead[lane, pos + d]
+        d += lane_stop_ahead[lane, nonneg(pos + d)]
     return gap
 
 
@@ -210,54 +210,54 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
     r = head + n - 1  # ring index of the back vehicle (no modulo in the loop: divisions are slow)
     if r >= cap:
         r -= cap
-    back_start = pos[lane, r]  # on a ring, the front vehicle's leader is the back vehicle
+    back_start = pos[lane, nonneg(r)]  # on a ring, the front vehicle's leader is the back vehicle
     speed_sum = 0
     halted = 0
     departed = False
     exit_cls, exit_travel, exit_stopped = 0, 0, 0
     for m in range(n - 1, -1, -1):
-        x = pos[lane, r]
+        x = pos[lane, nonneg(r)]
         if m > 0:
             ahead = r - 1 if r > 0 else cap - 1
-            leader_gap = pos[lane, ahead] - x - 1   # leader not moved yet: start-of-step position
+            leader_gap = pos[lane, nonneg(ahead)] - x - 1   # leader not moved yet: start-of-step position
         elif wrap:
             leader_gap = back_start - x - 1 if n > 1 else length - 1
         else:
             leader_gap = length  # nobody ahead
         if leader_gap < 0:  # only on a ring, across its seam
             leader_gap += length
-        c = cls[lane, r]
-        vmax = cls_vmax[c]
+        c = cls[lane, nonneg(r)]
+        vmax = cls_vmax[nonneg(c)]
         gap = gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, x, leader_gap, vmax)
-        v = nasch_velocity(vel[lane, r], gap, vmax, cls_p53[c], brake_key, serial[lane, r], t)
-        vel[lane, r] = v
+        v = nasch_velocity(vel[lane, nonneg(r)], gap, vmax, cls_p53[nonneg(c)], brake_key, serial[lane, nonneg(r)], t)
+        vel[lane, nonneg(r)] = v
         speed_sum += v
         if v == 0:
             halted += 1
-            stopped[lane, r] += 1
+            stopped[lane, nonneg(r)] += 1
             r = r - 1 if r > 0 else cap - 1
             continue
-        old_cell = lane_cell[lane, x]
-        occ[old_cell] = -1
-        old_link = cell_link[old_cell]
+        old_cell = lane_cell[lane, nonneg(x)]
+        occ[nonneg(old_cell)] = -1
+        old_link = cell_link[nonneg(old_cell)]
         new = x + v
         if new >= length and wrap:
             new -= length
         if new >= length:  # leaves the network; only the front vehicle can (m == 0)
             if old_link >= 0:
-                link_count[old_link] -= 1
-            exit_cls, exit_travel, exit_stopped = c, t + 1 - gen[lane, r], stopped[lane, r]
+                link_count[nonneg(old_link)] -= 1
+            exit_cls, exit_travel, exit_stopped = c, t + 1 - gen[lane, nonneg(r)], stopped[lane, nonneg(r)]
             departed = True
         else:
-            pos[lane, r] = new
-            new_cell = lane_cell[lane, new]
-            occ[new_cell] = lane
-            new_link = cell_link[new_cell]
+            pos[lane, nonneg(r)] = new
+            new_cell = lane_cell[lane, nonneg(new)]
+            occ[nonneg(new_cell)] = lane
+            new_link = cell_link[nonneg(new_cell)]
             if new_link != old_link:
                 if old_link >= 0:
-                    link_count[old_link] -= 1
+                    link_count[nonneg(old_link)] -= 1
                 if new_link >= 0:
-                    link_count[new_link] += 1
+                    link_count[nonneg(new_link)] += 1
         r = r - 1 if r > 0 else cap - 1
     return speed_sum, halted, departed, exit_cls, exit_travel, exit_stopped
 
