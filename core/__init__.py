@@ -15,9 +15,9 @@ LLVM's loop vectorizer is told not to interleave (``-force-vector-interleave=1``
 before any kernel compiles). By default it unrolls each vectorised loop fourfold, so a loop
 handles 16 vehicles per iteration and a lane of fewer (nearly all of ours: 40-cell links)
 runs in the scalar remainder; without interleaving 4 at a time are vectorised. The
-interval agents' runs get 5–10 % faster (bench/bench_sim.py); results are unchanged,
-since only the schedule of the same integer operations differs. The option is global to the
-process's LLVM, which compiles nothing but numba kernels here.
+interval agents' runs get faster (bench/bench_sim.py's run: soc2m by 13 %, socm by 2 %);
+results are unchanged, since only the schedule of the same integer operations differs. The
+option is global to the process's LLVM, which compiles nothing but numba kernels here.
 """
 
 from __future__ import annotations
