@@ -1,4 +1,5 @@
-"""How socsim compiles its kernels: two decorators, used by every jitted function of ``core``.
+"""How socsim compiles its kernels: two decorators, used by every jitted function of ``core``,
+and one index cast.
 
 * :func:`kernel` — ``numba.njit(cache=True, _nrt=False)``;
 * :func:`inline_kernel` — the same, inlined into its callers by numba (``inline="always"``);
