@@ -66,8 +66,7 @@ Env = namedtuple(
         "demand_prob",    # [entry] arrival probability per second (q / 3600)
         "slow_fraction",  # [1] f
         "cls_vmax",       # [class] v_max
-        "cls_p",          # [class] braking probability
-        "cls_p53",        # [class] the same as a threshold on draw53 (rng.threshold53)
+        "cls_p53",        # [class] braking probability p as a threshold on draw53 (rng.threshold53(p))
         "ff_speed",       # [class] mean free-flow speed v_max - p (1.8 and 1.2 cells/s)
     ],
 )
@@ -216,7 +215,8 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
     departed = False
     exit_cls, exit_travel, exit_stopped = 0, 0, 0
     for m in range(n - 1, -1, -1):
-        x = pos[lane, nonneg(r)]
+        slot = nonneg(r)  # r ≥ 0: index without wraparound (core.jit.nonneg)
+        x = pos[lane, slot]
         if m > 0:
             ahead = r - 1 if r > 0 else cap - 1
             leader_gap = pos[lane, nonneg(ahead)] - x - 1   # leader not moved yet: start-of-step position
@@ -226,15 +226,15 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
             leader_gap = length  # nobody ahead
         if leader_gap < 0:  # only on a ring, across its seam
             leader_gap += length
-        c = cls[lane, nonneg(r)]
+        c = cls[lane, slot]
         vmax = cls_vmax[nonneg(c)]
         gap = gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, x, leader_gap, vmax)
-        v = nasch_velocity(vel[lane, nonneg(r)], gap, vmax, cls_p53[nonneg(c)], brake_key, serial[lane, nonneg(r)], t)
-        vel[lane, nonneg(r)] = v
+        v = nasch_velocity(vel[lane, slot], gap, vmax, cls_p53[nonneg(c)], brake_key, serial[lane, slot], t)
+        vel[lane, slot] = v
         speed_sum += v
         if v == 0:
             halted += 1
-            stopped[lane, nonneg(r)] += 1
+            stopped[lane, slot] += 1
             r = r - 1 if r > 0 else cap - 1
             continue
         old_cell = lane_cell[lane, nonneg(x)]
@@ -246,10 +246,10 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
         if new >= length:  # leaves the network; only the front vehicle can (m == 0)
             if old_link >= 0:
                 link_count[nonneg(old_link)] -= 1
-            exit_cls, exit_travel, exit_stopped = c, t + 1 - gen[lane, nonneg(r)], stopped[lane, nonneg(r)]
+            exit_cls, exit_travel, exit_stopped = c, t + 1 - gen[lane, slot], stopped[lane, slot]
             departed = True
         else:
-            pos[lane, nonneg(r)] = new
+            pos[lane, slot] = new
             new_cell = lane_cell[lane, nonneg(new)]
             occ[nonneg(new_cell)] = lane
             new_link = cell_link[nonneg(new_cell)]

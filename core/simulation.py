@@ -68,7 +68,6 @@ class Simulation:
             demand_prob=np.full(net.n_entries, scenario.q / 3600.0),
             slow_fraction=np.array([scenario.slow_fraction]),
             cls_vmax=np.full(2, scenario.v_max, np.int64),
-            cls_p=cls_p,
             cls_p53=np.array([rng.threshold53(p) for p in cls_p], np.int64),
             ff_speed=scenario.v_max - cls_p,
         )
