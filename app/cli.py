@@ -17,20 +17,22 @@ import sys
 import time
 from typing import Optional, Sequence
 
-from core.config import DETECTIONS, ConfigError, Scenario
+from core.config import DEMANDS, DETECTIONS, ENTRIES, ConfigError, Scenario
 from core.controllers import registry
 from core.network import ACTION_NAMES
 from core.simulation import Simulation
 
 
-def _param(text: str) -> tuple[str, float]:
+def _param(text: str) -> tuple[str, float | str]:
+    """``NAME=VALUE``: a number where VALUE reads as one, else the text (a named option such as
+    ``window=queue``); the controller validates either."""
     if "=" not in text:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
     name, value = text.split("=", 1)
     try:
         number = float(value)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{name}: expected a number, got {value!r}") from None
+        return name.strip(), value.strip()
     return name.strip(), int(number) if number.is_integer() else number
 
 
@@ -65,8 +67,15 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Runs the experiments of SPEC §7 (resumable: runs are stored in "
                                      "DIR/fig<N>-runs.jsonl) and writes DIR/fig<N>.csv, DIR/fig<N>.png and "
                                      "DIR/summary.md. The paper's design: 234 points × 100 runs × 3 h.")
-    rep.add_argument("--figure", required=True, choices=["5", "6", "7", "8", "all"])
-    rep.add_argument("--runs", type=int, default=100, help="runs per point (default 100, as in the paper)")
+    rep.add_argument("--figure", choices=["5", "6", "7", "8", "all"], help="figure(s) to reproduce")
+    rep.add_argument("--ablation", action="store_true",
+                     help="instead: Figs. 5 and 6 under each open reading, one at a time (DIR/ablations.md, "
+                          "ablation.csv, ablation.png; runs in DIR/ablation-runs.jsonl)")
+    rep.add_argument("--reading", action="append", default=None, metavar="NAME",
+                     help="with --ablation: only this reading (repeatable; default every one: window, entry, "
+                          "t_crit, horizon, sotl_count, demand)")
+    rep.add_argument("--runs", type=int, default=None,
+                     help="runs per point (default 100 as in the paper; 20 with --ablation)")
     rep.add_argument("--hours", type=float, default=3.0, help="simulated hours per run (default 3)")
     rep.add_argument("--out", default="docs/results", metavar="DIR", help="output folder (default docs/results)")
     rep.add_argument("--grid", default="4x4", help="ROWSxCOLS intersections (default 4x4, the paper's)")
@@ -89,6 +98,10 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
     p.add_argument("--grid", default="4x4", help="ROWSxCOLS intersections (default 4x4)")
     p.add_argument("--link-cells", type=int, default=40, help="cells per link (default 40 = 300 m)")
     p.add_argument("--detection", default="rvd", choices=DETECTIONS, help="detection system (default rvd)")
+    p.add_argument("--entry", default="queue", choices=ENTRIES,
+                   help="a vehicle arriving at a blocked entry waits in the entry queue (default) or is not generated")
+    p.add_argument("--demand", default="per_entry", choices=DEMANDS,
+                   help="q is the demand of every entry (default) or of the whole network, split over the entries")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="controller parameter, repeatable (see `socsim controllers`)")
 
@@ -136,6 +149,8 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         controller=args.controller,
         controller_params=dict(args.param),
         detection=args.detection,
+        entry=args.entry,
+        demand=args.demand,
         record_decisions=bool(getattr(args, "decisions", None)),
     )
 
@@ -194,7 +209,12 @@ def _summary(result: dict, wall_s: float) -> str:
         f"  throughput           {fmt(result['throughput_veh_h'], ' veh/h')}",
         f"  switches             {fmt(result['switches_per_intersection_h'], ' per intersection-hour')}",
         f"  uncertain decisions  {fmt(result['uncertain_decision_share'])}",
+        f"  time in setup        {fmt(None if result['setup_share'] is None else 100 * result['setup_share'], ' %')}",
+        "  gridlock             " + ("none" if result["gridlock_s"] is None else
+                                     f"from t = {result['gridlock_s']:,} s on, no vehicle moved for 300 s"),
     ]
+    if result["vehicles_not_generated"]:
+        lines.append(f"  not generated        {fmt(result['vehicles_not_generated'])} (arrivals at a blocked entry)")
     for name, b in result["by_class"].items():
         lines.append(f"  {name:5s} vehicles        delay {fmt(b['avg_delay_s'], ' s')}, "
                      f"{fmt(b['vehicles_generated'])} generated")
@@ -301,11 +321,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return 2
     if not (args.hours > 0):
         raise ConfigError("hours", f"must be > 0 (got {args.hours!r})")
-    figures = [5, 6, 7, 8] if args.figure == "all" else [int(args.figure)]
+    if args.ablation == (args.figure is not None):
+        raise ConfigError("figure", "give either --figure 5|6|7|8|all or --ablation")
     grid = Scenario(grid=args.grid).grid  # validated by Scenario's own rule
+    if args.ablation:
+        return _ablation(args, grid)
+    if args.reading:
+        raise ConfigError("reading", "only with --ablation")
+    figures = [5, 6, 7, 8] if args.figure == "all" else [int(args.figure)]
+    runs = 100 if args.runs is None else args.runs
     executor = _executor(args.workers)
     try:
-        result = reproduce(figures, args.runs, args.hours, args.out, grid=grid, seed=args.seed,
+        result = reproduce(figures, runs, args.hours, args.out, grid=grid, seed=args.seed,
                            progress=not args.no_progress, command=args.command_line, executor=executor,
                            workers=args.workers, log=lambda text: print(text, file=sys.stderr))
     finally:
@@ -316,6 +343,27 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     print(f"summary: {result['summary']}")
     for claim in result["claims"]:
         print(f"  claim {claim.number}: {claim.verdict} — {claim.text}")
+    return 0
+
+
+def _ablation(args: argparse.Namespace, grid) -> int:
+    from app.ablation import READING_NAMES, run_ablation
+
+    readings = args.reading or list(READING_NAMES)
+    runs = 20 if args.runs is None else args.runs
+    executor = _executor(args.workers)
+    try:
+        result = run_ablation(runs, args.hours, args.out, grid=grid, seed=args.seed, readings=readings,
+                              workers=args.workers, progress=not args.no_progress, command=args.command_line,
+                              executor=executor, log=lambda text: print(text, file=sys.stderr))
+    finally:
+        if executor is not None:
+            executor.close()
+    print(f"ablation: {result['paths']['md']}, {result['paths']['csv']}, {result['paths']['png']}")
+    print(f"  {result['runs']} runs, {result['compute_s'] / 60:.1f} CPU-minutes "
+          f"({result['ran']} run now in {result['wall_s'] / 60:.1f} min)")
+    for name, claims in result["claims"].items():
+        print(f"  {name:10s} " + ", ".join(f"claim {c.number}: {c.verdict}" for c in claims))
     return 0
 
 

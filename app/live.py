@@ -178,7 +178,8 @@ class _Run:
                 "vehicles_in_network": m["vehicles_in_network"],
                 "vehicles_in_entry_queues": m["vehicles_in_entry_queues"],
                 "vehicles_generated": m["vehicles_generated"], "vehicles_completed": m["vehicles_completed"],
-                "switches": int(w.sig.switches.sum()), "uncertain_decision_share": _num(m["uncertain_decision_share"])}
+                "switches": int(w.sig.switches.sum()), "uncertain_decision_share": _num(m["uncertain_decision_share"]),
+                "gridlock_s": m["gridlock_s"]}
 
     def snapshot(self) -> dict:
         sim = self.sim

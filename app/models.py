@@ -131,17 +131,20 @@ class Run(SQLModel, table=True):
 # -- other responses -------------------------------------------------------------------------
 class Health(SQLModel):
     status: str = Field(schema_extra={"examples": ["ok"]})
-    version: str = Field(schema_extra={"examples": ["0.1.0"]})
+    version: str = Field(schema_extra={"examples": ["0.2.0"]})
 
 
 class ParamPublic(SQLModel):
+    """A numeric parameter (default, inclusive range) or a named option (default, ``choices``)."""
+
     name: str
-    default: float
-    minimum: float
-    maximum: float
+    default: float | str
+    minimum: Optional[float] = None
+    maximum: Optional[float] = None
     description: str
-    integer: bool
-    unit: str
+    integer: bool = False
+    unit: str = ""
+    choices: Optional[list[str]] = None
 
 
 class ControllerPublic(SQLModel):

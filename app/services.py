@@ -358,7 +358,7 @@ def live_public(session: LiveSession) -> LivePublic:
 
 def scenario_schema() -> dict:
     """Every scenario field with its default and, for numbers, its inclusive range."""
-    from core.config import DETECTIONS, LIMITS
+    from core.config import CHOICES, LIMITS
 
     defaults = Scenario().to_dict()
     fields = []
@@ -367,8 +367,8 @@ def scenario_schema() -> dict:
         if name in LIMITS:
             lo, hi, unit = LIMITS[name]
             entry.update(minimum=lo, maximum=hi, unit=unit)
-        if name == "detection":
-            entry["choices"] = list(DETECTIONS)
+        if name in CHOICES:
+            entry["choices"] = list(CHOICES[name])
         if name == "controller":
             entry["choices"] = registry.names()
         fields.append(entry)

@@ -26,7 +26,7 @@ import hashlib
 import os
 from pathlib import Path
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 

@@ -68,6 +68,7 @@ Env = namedtuple(
         "cls_vmax",       # [class] v_max
         "cls_p53",        # [class] braking probability p as a threshold on draw53 (rng.threshold53(p))
         "ff_speed",       # [class] mean free-flow speed v_max - p (1.8 and 1.2 cells/s)
+        "entry_drop",     # [1] 1: an arrival at a blocked entry is not generated (Scenario.entry = "drop")
     ],
 )
 
@@ -172,6 +173,23 @@ def push_vehicle(tr, lane_cell, cell_link, lane, pos, cls, vel, t_gen, serial):
     if link >= 0:
         tr.link_count[link] += 1
     return m
+
+
+@kernel
+def drop_blocked_arrivals(tr, met, lane_cell):
+    """``entry = "drop"`` (BBSS's open boundary): an arrival whose entry's first cell is occupied
+    is not generated. It leaves the entry queue (which so never holds a vehicle past its
+    second) and is counted in ``met.not_generated`` instead of ``met.generated``."""
+    cap = tr.q_gen.shape[1]
+    for e in range(tr.q_count.shape[0]):
+        if tr.q_count[e] == 0 or tr.occ[lane_cell[e, 0]] < 0:
+            continue
+        while tr.q_count[e] > 0:
+            cls = tr.q_cls[e, tr.q_head[e]]
+            met.generated[cls] -= 1
+            met.not_generated[cls] += 1
+            tr.q_head[e] = (tr.q_head[e] + 1) % cap
+            tr.q_count[e] -= 1
 
 
 @kernel

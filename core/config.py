@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 DETECTIONS = ("rvd", "vsn")
+ENTRIES = ("queue", "drop")          # a vehicle arriving at a blocked entry: waits in the entry queue / is not generated
+DEMANDS = ("per_entry", "network")   # q is the demand at every entry / of the whole network, split over the entries
 MAX_DECISION_HISTORY = 5_000_000  # intersection-steps kept by record_decisions (40 bytes each)
 
 
@@ -57,6 +59,30 @@ class Param:
         return dataclasses.asdict(self)
 
 
+@dataclass(frozen=True)
+class Choice:
+    """One named-option parameter of a controller (a reading the paper leaves open): name,
+    default, the allowed values, meaning. Kernels get the option's index (:meth:`index`)."""
+
+    name: str
+    default: str
+    choices: tuple
+    description: str
+
+    def validate(self, value: Any, prefix: str = "controller_params") -> str:
+        if not isinstance(value, str) or value not in self.choices:
+            raise ConfigError(f"{prefix}.{self.name}", f"must be one of {', '.join(self.choices)} (got {value!r})")
+        return value
+
+    def index(self, value: str) -> int:
+        return self.choices.index(value)
+
+    def to_dict(self) -> dict:
+        out = dataclasses.asdict(self)
+        out["choices"] = list(self.choices)
+        return out
+
+
 def _fmt(x: float) -> str:
     return str(int(x)) if float(x).is_integer() else repr(x)
 
@@ -74,6 +100,13 @@ LIMITS: dict[str, tuple[float, float, str]] = {
     "seed": (0, 2**63 - 1, ""),
     "setup_time_s": (0, 60, "s"),
     "min_green_s": (1, 600, "s"),
+}
+
+# Fields with named values: one table, used by validation and by the docs/API.
+CHOICES: dict[str, tuple[str, ...]] = {
+    "detection": DETECTIONS,
+    "entry": ENTRIES,
+    "demand": DEMANDS,
 }
 
 
@@ -100,6 +133,8 @@ class Scenario:
     setup_time_s: int = 5                    # intergreen τ, all red
     min_green_s: int = 5
     record_decisions: bool = False           # keep every decision record of every step
+    entry: str = "queue"                     # blocked entry: "queue" (SPEC §1) or "drop" (BBSS's open boundary)
+    demand: str = "per_entry"                # q at every entry, or "network": q for the network, split equally
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -108,8 +143,10 @@ class Scenario:
             set_(self, name, _check_number(name, getattr(self, name), integer=True))
         for name in ("q", "slow_fraction", "p_fast", "p_slow"):
             set_(self, name, _check_number(name, getattr(self, name), integer=False))
-        if not isinstance(self.detection, str) or self.detection not in DETECTIONS:
-            raise ConfigError("detection", f"must be one of {', '.join(DETECTIONS)} (got {self.detection!r})")
+        for name, allowed in CHOICES.items():
+            value = getattr(self, name)
+            if not isinstance(value, str) or value not in allowed:
+                raise ConfigError(name, f"must be one of {', '.join(allowed)} (got {value!r})")
         for name in ("p_fast", "p_slow"):
             if getattr(self, name) >= self.v_max:
                 raise ConfigError(name, f"must be below v_max = {self.v_max}, or vehicles would never move "
@@ -142,6 +179,13 @@ class Scenario:
     @property
     def n_entries(self) -> int:
         return 2 * (self.grid[0] + self.grid[1])
+
+    @property
+    def entry_probability(self) -> float:
+        """Probability of an arrival per entry and second: q / 3600 with q per entry, q / 3600
+        / (number of entries) with q for the whole network (``demand``)."""
+        per_entry = self.q if self.demand == "per_entry" else self.q / self.n_entries
+        return per_entry / 3600.0
 
     def replace(self, **changes: Any) -> "Scenario":
         """A new validated scenario with some fields changed."""

@@ -51,6 +51,7 @@ Observation = namedtuple(
         "xlo", "xhi",     # [approach, k] position interval, front first, link cells
         "vlo", "vhi",     # [approach, k] velocity pair
         "xp",             # [approach, k] point estimate (float) for SOC and SOTL
+        "vp",             # [approach, k] its speed: the measured speed (VSN, entry event), else the last advance
         "last_n",         # [approach] RVD: vehicles counted on the link one step earlier
         "last_serial",    # [approach] RVD: newest vehicle seen entering the link
         "seen_n",         # [approach] scratch: vehicles on the link now (detector count)
@@ -71,6 +72,7 @@ def make_observation(n_approaches: int, link_cells: int, vmax=(1, 2), free_speed
     z = lambda dtype=np.int64: np.zeros((n_approaches, cap), dtype)  # noqa: E731
     return Observation(
         n=np.zeros(n_approaches, np.int64), xlo=z(), xhi=z(), vlo=z(), vhi=z(), xp=z(np.float64),
+        vp=z(np.float64),
         last_n=np.zeros(n_approaches, np.int64), last_serial=np.full(n_approaches, -1, np.int64),
         seen_n=np.zeros(n_approaches, np.int64), seen_serial=np.full(n_approaches, -1, np.int64),
         seen_cell=np.zeros(n_approaches, np.int64), seen_speed=np.zeros(n_approaches, np.int64),
@@ -104,13 +106,15 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, ob
                 vlo[a, k] = min(v, vmax_lo)
                 vhi[a, k] = min(v, vmax_hi)
                 xp[a, k] = cell
+                obs.vp[a, k] = v
                 count[a] = k + 1
             r = r + 1 if r + 1 < cap else 0
 
 
 @inline_kernel
-def _advance_estimate(xlo, xhi, vlo, vhi, xp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval):
-    """One second of the agent's real-time model of approach ``a`` (stop line held closed)."""
+def _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval):
+    """One second of the agent's real-time model of approach ``a`` (stop line held closed).
+    The point estimate's speed ``vp`` is the distance it advanced (0: it stands)."""
     if interval:
         endpoint_step(xlo, vlo, a, n, vmax_lo, stop, True)
         endpoint_step(xhi, vhi, a, n, vmax_hi, stop, True)
@@ -118,12 +122,13 @@ def _advance_estimate(xlo, xhi, vlo, vhi, xp, a, n, stop, vmax_lo, vmax_hi, free
         limit = stop - 1.0
         for k in range(n):
             x = min(xp[a, k] + free_speed, limit)
+            vp[a, k] = x - xp[a, k]
             xp[a, k] = x
             limit = x - 1.0
 
 
 @inline_kernel
-def _drop_front(xlo, xhi, vlo, vhi, xp, a, n, count):
+def _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, count):
     """``count`` vehicles crossed the stop line: the front ones leave the estimate."""
     count = min(count, n)
     if count <= 0:
@@ -134,11 +139,12 @@ def _drop_front(xlo, xhi, vlo, vhi, xp, a, n, count):
         vlo[a, k] = vlo[a, k + count]
         vhi[a, k] = vhi[a, k + count]
         xp[a, k] = xp[a, k + count]
+        vp[a, k] = vp[a, k + count]
     return n - count
 
 
 @inline_kernel
-def _append(xlo, xhi, vlo, vhi, xp, a, n, cell, speed, vmax_lo, vmax_hi):
+def _append(xlo, xhi, vlo, vhi, xp, vp, a, n, cell, speed, vmax_lo, vmax_hi):
     """An entry event: a vehicle at ``cell`` with ``speed`` joins the back of the estimate;
     vehicles ahead are moved up if the estimate had them behind it."""
     if n >= xlo.shape[1]:
@@ -148,6 +154,7 @@ def _append(xlo, xhi, vlo, vhi, xp, a, n, cell, speed, vmax_lo, vmax_hi):
     vlo[a, n] = min(speed, vmax_lo)
     vhi[a, n] = min(speed, vmax_hi)
     xp[a, n] = cell
+    vp[a, n] = speed
     for k in range(n - 1, -1, -1):
         xlo[a, k] = max(xlo[a, k], xlo[a, k + 1] + 1)
         xhi[a, k] = max(xhi[a, k], xhi[a, k + 1] + 1)
@@ -192,19 +199,19 @@ def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_
     """RVD: advance the estimate by the second just simulated, then apply its events."""
     count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                 lv_pos, lv_vel, lv_serial, obs)
-    xlo, xhi, vlo, vhi, xp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp
+    xlo, xhi, vlo, vhi, xp, vp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp
     est_n, last_n, last_serial, epoch = obs.n, obs.last_n, obs.last_serial, obs.epoch
     seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
     stop, vmax_lo, vmax_hi, free_speed = obs.params[0], obs.params[1], obs.params[2], obs.free_speed[0]
     for a in range(est_n.shape[0]):
         n = est_n[a]
         if n > 0:
-            _advance_estimate(xlo, xhi, vlo, vhi, xp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
+            _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
         entered = seen_n[a] > 0 and seen_serial[a] > last_serial[a]
         crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
-        n = _drop_front(xlo, xhi, vlo, vhi, xp, a, n, crossed)
+        n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, crossed)
         if entered:
-            n = _append(xlo, xhi, vlo, vhi, xp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
+            n = _append(xlo, xhi, vlo, vhi, xp, vp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
             last_serial[a] = seen_serial[a]
         if entered or crossed > 0:
             epoch[a] += 1

@@ -44,11 +44,14 @@ def end_step(w):
                            sig.deciding, sig.timing)
     ca.stopline_open(net.int_box, net.int_appr, net.appr_axis, net.appr_lane, net.appr_stop,
                      net.lane_cell, net.lane_axis, tr.occ, sig.action, sig.setup_left, tr.appr_open)
+    if env.entry_drop[0]:
+        ca.drop_blocked_arrivals(tr, met, net.lane_cell)
     ca.insert_from_queues(t, tr, net.lane_cell, net.cell_link, env.cls_vmax)
     n_updated = tr.n_veh[0]
     speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net.lane_cell, net.lane_len, net.lane_stop,
                                             net.lane_stop_ahead, net.lane_wrap, net.cell_link)
-    signals.advance_timers(sig.action, sig.setup_left, sig.green_time, sig.red_time)
+    signals.advance_timers(sig.action, sig.setup_left, sig.green_time, sig.red_time, sig.setup_steps)
     metrics.record_step(t, n_updated, tr.n_veh[0], speed_sum, halted, met.minute_acc, met.series, met.veh_steps,
                         met.generated, met.completed, tr.q_count, sig.switches)
+    metrics.record_stillness(t, n_updated, speed_sum, met.still)
     tr.clock[0] = t + 1

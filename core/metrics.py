@@ -10,6 +10,10 @@ counts its whole route; a vehicle still in the network at the end counts the del
 so far (elapsed time − free-flow time of the cells it covered), one still in an entry queue
 its whole waiting time. Average delay per vehicle = total delay / vehicles generated, so a
 controller that jams the network is not rewarded by leaving vehicles out.
+
+Gridlock is measured, never silent (SPEC §5): ``gridlock_s`` is the first second after which
+no vehicle moved for :data:`GRIDLOCK_WINDOW_S` seconds while vehicles were in the network
+(:func:`record_stillness`), None if that never happened.
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ SERIES_COLUMNS = (
     "switches",               # cumulative, all intersections
 )
 
+GRIDLOCK_WINDOW_S = 300  # seconds without any movement, vehicles in the network: a gridlock
+
 MetricArrays = namedtuple(
     "MetricArrays",
     [
@@ -45,6 +51,8 @@ MetricArrays = namedtuple(
         "veh_steps",     # [1] vehicle updates performed
         "minute_acc",    # [5] speed sum, vehicle-steps, stopped vehicle-steps, exits, exit delay sum
         "series",        # [minute, len(SERIES_COLUMNS)]
+        "not_generated",  # [class] arrivals dropped at a blocked entry (Scenario.entry = "drop")
+        "still",         # [2] first second of the current stretch without movement (-1: moving), gridlock_s (-1: none)
     ],
 )
 
@@ -59,6 +67,8 @@ def make_metrics(duration_s: int) -> MetricArrays:
         veh_steps=np.zeros(1, np.int64),
         minute_acc=np.zeros(5),
         series=np.full((duration_s // 60, len(SERIES_COLUMNS)), np.nan),
+        not_generated=np.zeros(2, np.int64),
+        still=np.full(2, -1, np.int64),
     )
 
 
@@ -99,6 +109,21 @@ def record_step(t, n_updated, n_veh, speed_sum, halted, minute_acc, series, veh_
         acc[:] = 0.0
 
 
+@kernel
+def record_stillness(t, n_updated, speed_sum, still):
+    """End of step ``t``: a step in which vehicles were in the network and none moved (every
+    velocity 0) extends the current still stretch; any movement, or an empty network, ends
+    it. The first stretch to last :data:`GRIDLOCK_WINDOW_S` seconds sets gridlock_s to its
+    first second (``still[1]``)."""
+    if n_updated > 0 and speed_sum == 0:
+        if still[0] < 0:
+            still[0] = t
+        if still[1] < 0 and t - still[0] + 1 >= GRIDLOCK_WINDOW_S:
+            still[1] = still[0]
+    else:
+        still[0] = -1
+
+
 def lane_queue_mask(head: np.ndarray, count: np.ndarray, cap: int) -> np.ndarray:
     """[lane, ring] mask of the ring-buffer entries that hold a vehicle."""
     offset = (np.arange(cap)[None, :] - head[:, None]) % cap
@@ -137,6 +162,7 @@ def summarize(net, tr, env, met, sig, dec, t_now: int, n_intersections: int) -> 
         stopped_total = met.stopped_done[c] + stopped_net[in_net].sum() + q_elapsed[in_q].sum()
         by_class[name] = {
             "vehicles_generated": gen,
+            "vehicles_not_generated": int(met.not_generated[c]),
             "vehicles_completed": done,
             "vehicles_in_network": int(in_net.sum()),
             "vehicles_in_entry_queues": int(in_q.sum()),
@@ -158,12 +184,16 @@ def summarize(net, tr, env, met, sig, dec, t_now: int, n_intersections: int) -> 
         "avg_travel_time_s": _mean(met.travel_done.sum(), done),
         "avg_delay_completed_s": _mean(met.delay_done.sum(), done),
         "vehicles_generated": gen,
+        "vehicles_not_generated": int(met.not_generated.sum()),
         "vehicles_completed": done,
         "vehicles_in_network": n,
         "vehicles_in_entry_queues": int(tr.q_count.sum()),
         "throughput_veh_h": done / hours if hours > 0 else None,
         "switches_per_intersection_h": (float(sig.switches.sum()) / (n_intersections * hours)
                                         if n_intersections > 0 and hours > 0 else None),
+        "setup_share": (float(sig.setup_steps.sum()) / (n_intersections * t_now)
+                        if n_intersections > 0 and t_now > 0 else None),
+        "gridlock_s": int(met.still[1]) if met.still[1] >= 0 else None,
         "decisions": decisions,
         "uncertain_decision_share": _mean(dec.n_uncertain.sum(), decisions),
         "vehicle_updates": int(met.veh_steps[0]),

@@ -28,9 +28,9 @@ N_ACTIONS = 2
 
 SignalArrays = namedtuple(
     "SignalArrays",
-    ["action", "setup_left", "green_time", "red_time", "request", "switches", "deciding", "timing"],
+    ["action", "setup_left", "green_time", "red_time", "request", "switches", "deciding", "timing", "setup_steps"],
 )
-# timing = [setup_time τ, minimum green] in seconds
+# timing = [setup_time τ, minimum green] in seconds; setup_steps = seconds spent in setup time (all red)
 
 
 def make_signals(initial_actions: np.ndarray, setup_time: int, min_green: int) -> SignalArrays:
@@ -50,6 +50,7 @@ def make_signals(initial_actions: np.ndarray, setup_time: int, min_green: int) -
         switches=np.zeros(n, np.int64),
         deciding=np.ones(n, np.bool_),
         timing=np.array([setup_time, min_green], np.int32),
+        setup_steps=np.zeros(n, np.int64),
     )
 
 
@@ -89,8 +90,9 @@ def is_green(action, setup_left, i, axis):
 
 
 @kernel
-def advance_timers(action, setup_left, green_time, red_time):
-    """End of a step: count down the setup time, count green and red durations."""
+def advance_timers(action, setup_left, green_time, red_time, setup_steps):
+    """End of a step: count down the setup time, count green and red durations and the
+    seconds spent in setup time."""
     for i in range(action.shape[0]):
         green = setup_left[i] == 0
         for a in range(red_time.shape[1]):
@@ -102,3 +104,4 @@ def advance_timers(action, setup_left, green_time, red_time):
             green_time[i] += 1
         else:
             setup_left[i] -= 1
+            setup_steps[i] += 1

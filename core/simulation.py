@@ -65,11 +65,12 @@ class Simulation:
         cls_p = np.array([scenario.p_fast, scenario.p_slow])
         env = Env(
             keys=keys,
-            demand_prob=np.full(net.n_entries, scenario.q / 3600.0),
+            demand_prob=np.full(net.n_entries, scenario.entry_probability),
             slow_fraction=np.array([scenario.slow_fraction]),
             cls_vmax=np.full(2, scenario.v_max, np.int64),
             cls_p53=np.array([rng.threshold53(p) for p in cls_p], np.int64),
             ff_speed=scenario.v_max - cls_p,
+            entry_drop=np.array([scenario.entry == "drop"], np.bool_),
         )
         self.world = World(
             net=net.arrays,
@@ -122,7 +123,8 @@ class Simulation:
 
     # -- what-if changes mid-run (live views) ----------------------------------------------
     def set_demand(self, q: Optional[float] = None, slow_fraction: Optional[float] = None) -> None:
-        """Change the demand from the next step on: ``q`` (veh/h at every entry) and/or the
+        """Change the demand from the next step on: ``q`` (veh/h, read as the scenario's
+        ``demand`` says: at every entry or for the network) and/or the
         slow fraction ``f``. Validated with the scenario's limits (:class:`ConfigError` naming
         the field); ``self.scenario`` is replaced so that it always describes what runs.
         Arrivals keep their random streams, so the same seed still gives the same draws."""
@@ -134,7 +136,7 @@ class Simulation:
         if not changes:
             return
         scenario = self.scenario.replace(**changes)
-        self.world.env.demand_prob[:] = scenario.q / 3600.0
+        self.world.env.demand_prob[:] = scenario.entry_probability
         self.world.env.slow_fraction[0] = scenario.slow_fraction
         self.scenario = scenario
 

@@ -16,7 +16,10 @@ otherwise; G_α = green time needed until every detected vehicle of S(α) has cr
 one decision step (1 s); N_α = vehicles of W(α) expected to be waiting by the end of α's
 execution (τ_α + G_α); Δw_α = (vehicles detected on the current action's streams) × τ for a
 switch, 0 for the current action; T(α) = r_α + τ_α + G_α for another action with vehicles to
-serve, 0 otherwise (T(α^C) = 0 as in the paper).
+serve, 0 otherwise (T(α^C) = 0 as in the paper). G_α of T(α) comes from the agent's own traffic model
+(Algorithm 1 line 7): the queue model for SOC, the interval model's clear time for SOC_2,
+SOC_M and SOC_2M (:func:`interval_green_needed`, per endpoint, the larger one). The readings
+the paper leaves open are named options (:data:`WINDOW`, :data:`HORIZON`, ``t_crit_s = 0``).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import numpy as np
 
 from core import decisions, engine
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
-from core.config import ConfigError, Param
+from core.config import Choice, ConfigError, Param
 from core.controllers.base import Controller
 from core.detection import make_observation, rvd_update, vsn_observe
 from core.interval import (
@@ -48,13 +51,14 @@ AgentState = namedtuple(
     "AgentState",
     [
         "obs",        # core.detection.Observation
-        "mode",       # [3] detection (VSN/RVD), interval estimate (1) or point estimate (0), reuse of
-                      #     recorded red runs under RVD (1, memo_waiting) or none (0: every query stepped)
-        "timing",     # [4] setup time τ, minimum green, T_crit, clearing cap (s)
+        "mode",       # [5] detection (VSN/RVD), interval estimate (1) or point estimate (0), reuse of
+                      #     recorded red runs under RVD (1, memo_waiting) or none (0: every query stepped),
+                      #     T(α)'s traffic model (WINDOW_INTERVAL / WINDOW_QUEUE), horizons (HORIZON_*)
+        "timing",     # [4] setup time τ, minimum green, T_crit (0: none), clearing cap (s)
         "queue",      # [2] SOC queue model: free-flow speed (cells/s), saturation headway (s/veh)
         "counters",   # [n_int, 2] SOTL's κ per action (unused by the predictive agents)
         "prev_action",  # [n_int] SOTL: action at the previous step
-        "sotl",       # [5] SOTL: θ, μ, count cells, platoon cells, φ_min
+        "sotl",       # [6] SOTL: θ, μ, count cells, platoon cells, φ_min, platoon count (sotl.COUNT_*)
         "scratch_x",  # [link_cells] work arrays for the interval model
         "scratch_v",
         "acc",        # [4] accumulators: S⁻ and S⁺ per action
@@ -73,23 +77,38 @@ WaitMemo = namedtuple(
 )
 
 MEMO_MAX_UPDATES = 256  # longest red run SOC_M records (memo_waiting); a longer query is stepped afresh
-T_CRIT = Param("t_crit_s", 120, 10, 3600, "critical time window T_crit (Algorithm 1)", integer=True, unit="s")
+T_CRIT = Param("t_crit_s", 120, 0, 3600, "critical time window T_crit (Algorithm 1); 0 = none", integer=True,
+               unit="s")
+NO_T_CRIT_CAP = 3600  # clear times are capped at T_crit (a longer window is critical anyway); without T_crit, 1 h
+WINDOW = Choice("window", "interval", ("interval", "queue"),
+                "traffic model of T(α)'s green time G_α (eq. 13): the interval model's clear time (Algorithm 1 "
+                "line 7, Tab. 1) or SOC's queue model at the measured saturation flow")
+HORIZON = Choice("horizon", "stream", ("stream", "common"),
+                 "prediction horizon of the cost intervals (§4.2): per stream (green now: min green; red now: "
+                 "setup + min green) or one common horizon τ + min green for every stream")
+WINDOW_INTERVAL, WINDOW_QUEUE = 0, 1
+HORIZON_STREAM, HORIZON_COMMON = 0, 1
 VMAX_LO = Param("vmax_lo", 1, 1, 5, "lower endpoint of the interval V_max", integer=True, unit="cells/s")
 VMAX_HI = Param("vmax_hi", 2, 1, 5, "upper endpoint of the interval V_max", integer=True, unit="cells/s")
+SIMULATED_COST_PARAMS = (T_CRIT, VMAX_LO, VMAX_HI, WINDOW, HORIZON)  # SOC_2 and SOC_2M
 
 
 def make_agent_state(controller, interval: bool, vmax=(1, 2), free_speed: float = 1.5, headway: float = 0.0,
-                     sotl=(0, 0, 0, 0, 0)) -> AgentState:
+                     sotl=(0, 0, 0, 0, 0, 0)) -> AgentState:
     scenario, net = controller.scenario, controller.network
     n_appr = len(net.arrays.appr_int)
     obs = make_observation(n_appr, net.link_cells, vmax=vmax, free_speed=free_speed)
     t_crit = controller.values.get("t_crit_s", 0)
     memo_used = getattr(controller, "cost_kind", None) == COST_INTERVAL_EQ12 and scenario.detection == "rvd" and interval
-    memo_updates = min(scenario.setup_time_s + max(t_crit, 1), MEMO_MAX_UPDATES) if memo_used else 0
+    cap = t_crit if t_crit > 0 else NO_T_CRIT_CAP
+    memo_updates = min(scenario.setup_time_s + cap, MEMO_MAX_UPDATES) if memo_used else 0
+    values = controller.values
     return AgentState(
         obs=obs,
-        mode=np.array([VSN if scenario.detection == "vsn" else RVD, 1 if interval else 0, 1], np.int64),
-        timing=np.array([scenario.setup_time_s, scenario.min_green_s, t_crit, max(t_crit, 1)], np.int64),
+        mode=np.array([VSN if scenario.detection == "vsn" else RVD, 1 if interval else 0, 1,
+                       WINDOW.index(values.get("window", WINDOW.default)),
+                       HORIZON.index(values.get("horizon", HORIZON.default))], np.int64),
+        timing=np.array([scenario.setup_time_s, scenario.min_green_s, t_crit, cap], np.int64),
         queue=np.array([free_speed, headway]),
         counters=np.zeros((net.n_intersections, N_ACTIONS)),
         prev_action=np.zeros(net.n_intersections, np.int64),
@@ -123,7 +142,10 @@ def observe(w, s):
 
 @inline_kernel
 def critical_action(window, i, current, t_crit):
-    """Algorithm 1, lines 8–12: an action whose window reached T_crit, else -1."""
+    """Algorithm 1, lines 8–12: an action whose window reached T_crit, else -1 (always -1
+    without a critical window, ``t_crit`` = 0)."""
+    if t_crit <= 0:
+        return -1
     for a in range(N_ACTIONS):
         if a != current and window[i, a] >= t_crit:
             return a
@@ -224,13 +246,14 @@ def queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_
 
 @inline_kernel
 def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
-                   min_green, cost_lo, cost_hi, window, sx, sv, acc):
+                   min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon):
     """C(α) for both actions by simulation in the interval model (paper §4.2, SPEC §4).
 
     A stream green now is simulated for the minimum green, a stream red now for setup time +
-    minimum green; under α its streams get green (after the setup time if α switches), the
-    others stay red. S± sums the zero-velocity pairs of every vehicle on the four approaches;
-    C(α) = [min(S⁻, S⁺), max(S⁻, S⁺)] (eqs. 3–6).
+    minimum green (with ``common_horizon``, the ablation's reading: every stream for setup
+    time + minimum green); under α its streams get green (after the setup time if α
+    switches), the others stay red. S± sums the zero-velocity pairs of every vehicle on the
+    four approaches; C(α) = [min(S⁻, S⁺), max(S⁻, S⁺)] (eqs. 3–6).
     """
     acc[:] = 0.0  # S⁻ of each action, then S⁺ of each action
     for d in range(4):
@@ -241,7 +264,7 @@ def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, s
         other = 1 - current
         if appr_axis[a] == current:
             # green now, horizon = minimum green: stays green if kept, red if the agent switches
-            horizon = min_green
+            horizon = tau + min_green if common_horizon else min_green
             for action in range(N_ACTIONS):
                 green_from = 0 if action == current else horizon + 1
                 acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv)
@@ -263,6 +286,37 @@ def interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, s
 
 
 @inline_kernel
+def interval_green_needed(i, action, int_appr, appr_axis, obs_n, xs, vs, vmax, stop, tau_a, cap, sx, sv):
+    """G^e of one endpoint (v_max = ``vmax``): green steps until every vehicle the agent knows
+    on the streams of ``action`` has crossed, red for ``tau_a`` first, at least one decision
+    step (1 s), at most ``cap`` (:func:`core.interval.endpoint_clear_time`)."""
+    g = 0
+    for d in range(4):
+        a = int_appr[i, d]
+        if appr_axis[a] == action and obs_n[a] > 0:
+            g = max(g, endpoint_clear_time(xs, vs, a, obs_n[a], vmax, stop, tau_a, cap, sx, sv))
+    return max(g, 1)
+
+
+@inline_kernel
+def interval_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, window, stop, vmax_lo,
+                     vmax_hi, tau, cap, sx, sv):
+    """T(α) (eq. 13) of SOC_2 and SOC_2M from their own traffic model, the interval model
+    (Algorithm 1 line 7, Tab. 1): r_α + τ + G_α with G_α the larger endpoint's clear time
+    (:func:`interval_green_needed`, as SOC_M's window), for another action with vehicles to
+    serve, else 0."""
+    for action in range(N_ACTIONS):
+        t_win = 0.0
+        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
+            g_lo = interval_green_needed(i, action, int_appr, appr_axis, obs_n, xlo, vlo, vmax_lo, stop, tau, cap,
+                                         sx, sv)
+            g_hi = interval_green_needed(i, action, int_appr, appr_axis, obs_n, xhi, vhi, vmax_hi, stop, tau, cap,
+                                         sx, sv)
+            t_win = red_time[i, action] + tau + max(g_lo, g_hi)
+        window[i, action] = t_win
+
+
+@inline_kernel
 def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo, cost_hi,
                         window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo, use_memo):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
@@ -280,12 +334,7 @@ def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, v
             xs = xlo if e == 0 else xhi
             vs = vlo if e == 0 else vhi
             vmax = vmax_lo if e == 0 else vmax_hi
-            g = 0
-            for d in range(4):
-                a = int_appr[i, d]
-                if appr_axis[a] == action and obs_n[a] > 0:
-                    g = max(g, endpoint_clear_time(xs, vs, a, obs_n[a], vmax, stop, tau_a, cap, sx, sv))
-            g = max(g, 1)
+            g = interval_green_needed(i, action, int_appr, appr_axis, obs_n, xs, vs, vmax, stop, tau_a, cap, sx, sv)
             waiting = 0
             for d in range(4):
                 a = int_appr[i, d]
@@ -364,6 +413,8 @@ def decide_frame(w, s, cost_kind, select_kind):
     sx, sv, acc = s.scratch_x, s.scratch_v, s.acc
     t = w.tr.clock[0]
     use_memo = s.mode[0] == RVD and s.mode[1] == 1 and s.mode[2] == 1
+    queue_window = s.mode[3] == WINDOW_QUEUE
+    common_horizon = s.mode[4] == HORIZON_COMMON
     for i in range(action.shape[0]):
         if not deciding[i]:
             continue
@@ -377,9 +428,13 @@ def decide_frame(w, s, cost_kind, select_kind):
                                 use_memo)
         else:
             interval_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
-                           min_green, cost_lo, cost_hi, window, sx, sv, acc)
-            queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, window, stop, tau,
-                          free_speed, headway)
+                           min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon)
+            if queue_window:
+                queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, window, stop, tau,
+                              free_speed, headway)
+            else:
+                interval_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi, red_time, window, stop,
+                                 vmax_lo, vmax_hi, tau, cap, sx, sv)
         forced = critical_action(window, i, current, t_crit)
         if forced >= 0:
             chosen = forced

@@ -5,7 +5,7 @@ Algorithm 1 frame, traffic models and selection rules: :mod:`core.controllers.ag
 
 from __future__ import annotations
 
-from core.controllers.agent import COST_INTERVAL_SIM, SELECT_MIN_CENTRE, PredictiveAgent
+from core.controllers.agent import COST_INTERVAL_SIM, SIMULATED_COST_PARAMS, SELECT_MIN_CENTRE, PredictiveAgent
 from core.controllers.registry import register
 
 
@@ -13,5 +13,6 @@ from core.controllers.registry import register
 class Soc2(PredictiveAgent):
     name = "soc2"
     description = "SOC_2 (§5.1.3): cost intervals by simulation in the interval microscopic model; the action with the lowest interval centre."
+    params = SIMULATED_COST_PARAMS
     cost_kind = COST_INTERVAL_SIM
     select_kind = SELECT_MIN_CENTRE

@@ -5,7 +5,7 @@ Algorithm 1 frame, traffic models and selection rules: :mod:`core.controllers.ag
 
 from __future__ import annotations
 
-from core.controllers.agent import COST_INTERVAL_SIM, SELECT_ALGORITHM2, PredictiveAgent
+from core.controllers.agent import COST_INTERVAL_SIM, SIMULATED_COST_PARAMS, SELECT_ALGORITHM2, PredictiveAgent
 from core.controllers.registry import register
 
 
@@ -13,5 +13,6 @@ from core.controllers.registry import register
 class Soc2M(PredictiveAgent):
     name = "soc2m"
     description = "SOC_2M (§5.1.5): cost intervals by simulation in the interval model; Algorithm 2 (switch only when certainly better)."
+    params = SIMULATED_COST_PARAMS
     cost_kind = COST_INTERVAL_SIM
     select_kind = SELECT_ALGORITHM2

@@ -6,6 +6,7 @@ const LABELS = {
   grid: 'grid (rows × cols)', link_cells: 'link (cells)', q: 'q (veh/h per entry)', slow_fraction: 'f (slow share)',
   p_fast: 'p fast', p_slow: 'p slow', v_max: 'v_max (cells/s)', duration_s: 'duration (s)', seed: 'seed',
   controller: 'controller', detection: 'detection', setup_time_s: 'setup time τ (s)', min_green_s: 'min green (s)',
+  entry: 'blocked entry', demand: 'q applies to',
 };
 const SKIP = new Set(['controller_params', 'record_decisions']);
 
@@ -77,9 +78,17 @@ export class Builder {
       const row = document.createElement('div');
       row.className = 'field';
       row.innerHTML = `<label for="p-${p.name}" title="${p.description}">${p.name}${p.unit ? ` (${p.unit})` : ''}</label>`;
-      const input = document.createElement('input');
-      Object.assign(input, { type: 'number', id: `p-${p.name}`, value: p.default, min: p.minimum, max: p.maximum,
-        step: p.integer ? 1 : 'any', title: `${p.description}: ${p.minimum} … ${p.maximum}` });
+      let input;
+      if (p.choices) {  // a named option (a reading the paper leaves open)
+        input = document.createElement('select');
+        for (const c of p.choices) input.append(new Option(c, c, false, c === p.default));
+        Object.assign(input, { id: `p-${p.name}`, title: p.description });
+        input.dataset.choice = '1';
+      } else {
+        input = document.createElement('input');
+        Object.assign(input, { type: 'number', id: `p-${p.name}`, value: p.default, min: p.minimum, max: p.maximum,
+          step: p.integer ? 1 : 'any', title: `${p.description}: ${p.minimum} … ${p.maximum}` });
+      }
       input.dataset.param = p.name;
       const err = document.createElement('span');
       err.className = 'error';
@@ -103,7 +112,9 @@ export class Builder {
         out[field.name] = el.value === '' ? el.value : Number(el.value);
       }
     }
-    for (const el of this.form.querySelectorAll('[data-param]')) out.controller_params[el.dataset.param] = Number(el.value);
+    for (const el of this.form.querySelectorAll('[data-param]')) {
+      out.controller_params[el.dataset.param] = el.dataset.choice ? el.value : Number(el.value);
+    }
     return out;
   }
 

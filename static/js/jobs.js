@@ -2,11 +2,19 @@
 // Events as a progress bar, then its results with 95 % intervals and the runner's figure.
 import { api, ApiError } from './api.js';
 
-const MEASURES = ['avg_delay_s', 'avg_stopped_s', 'throughput_veh_h'];
+const MEASURES = ['avg_delay_s', 'avg_stopped_s', 'throughput_veh_h', 'switches_per_intersection_h'];
 
 function parseValues(field, text) {
   return text.split(',').map((s) => s.trim()).filter((s) => s !== '')
     .map((s) => (['controller', 'detection'].includes(field) ? s : Number(s)));
+}
+
+// runs of a point that gridlocked (gridlock_s defined), and from which second on at the earliest
+function gridlockCell(p) {
+  const iv = p.measures.gridlock_s || { n: 0 };
+  const cls = iv.n > 0 ? ' class="gridlock"' : '';
+  const since = iv.n > 0 && iv.mean !== null ? ` (mean from ${Math.round(iv.mean)} s)` : '';
+  return `<td${cls} data-gridlocked="${iv.n}">${iv.n} of ${p.n}${since}</td>`;
 }
 
 export class JobsPage {
@@ -67,10 +75,11 @@ export class JobsPage {
   async results(id, box) {
     const res = await api('GET', `/api/jobs/${id}/results`);
     const varied = res.points.length ? Object.keys(res.points[0].values) : [];
-    const head = `<tr>${varied.map((v) => `<th>${v}</th>`).join('')}<th>n</th>${MEASURES.map((m) => `<th>${m} (95 % CI)</th>`).join('')}</tr>`;
+    const head = `<tr>${varied.map((v) => `<th>${v}</th>`).join('')}<th>n</th>${MEASURES.map((m) => `<th>${m} (95 % CI)</th>`).join('')}<th title="runs in which no vehicle moved for 300 s while vehicles were in the network (gridlock_s)">gridlocked runs</th></tr>`;
     const fmt = (x) => (x === null || x === undefined ? '–' : Number(x).toFixed(1));
     const rows = res.points.map((p) => `<tr>${varied.map((v) => `<td>${p.values[v]}</td>`).join('')}<td>${p.n}</td>` +
-      MEASURES.map((m) => { const iv = p.measures[m] || {}; return `<td>${fmt(iv.mean)} [${fmt(iv.ci_lo)}, ${fmt(iv.ci_hi)}]</td>`; }).join('') + '</tr>').join('');
+      MEASURES.map((m) => { const iv = p.measures[m] || {}; return `<td>${fmt(iv.mean)} [${fmt(iv.ci_lo)}, ${fmt(iv.ci_hi)}]</td>`; }).join('') +
+      gridlockCell(p) + '</tr>').join('');
     const out = box.querySelector('.job-results');
     out.innerHTML = `<table class="results"><thead>${head}</thead><tbody>${rows}</tbody></table>`;
     const fig = await fetch(`/api/jobs/${id}/figure.png`);

@@ -149,7 +149,8 @@ export class LiveView {
     this.title.textContent = `${run.controller} · ${run.detection} · q ${run.q} veh/h · f ${run.slow_fraction}`;
     this.measures.textContent = `t ${frame.t} s · vehicles ${m.vehicles_in_network} (+${m.vehicles_in_entry_queues} queued) · ` +
       `halted ${m.halted_vehicles} · avg delay ${m.avg_delay_s ?? '–'} s · switches ${m.switches} · ` +
-      `uncertain ${m.uncertain_decision_share === null ? '–' : (100 * m.uncertain_decision_share).toFixed(1) + ' %'}`;
+      `uncertain ${m.uncertain_decision_share === null ? '–' : (100 * m.uncertain_decision_share).toFixed(1) + ' %'}` +
+      (m.gridlock_s === null || m.gridlock_s === undefined ? '' : ` · ⚠ gridlock since ${m.gridlock_s} s`);
   }
 
   pick(ev) {

@@ -35,6 +35,28 @@ def test_controllers_list_names_descriptions_and_parameter_defaults(client):
     fixed = next(c for c in body if c["name"] == "fixed")
     assert fixed["description"]
     assert {"name", "default", "minimum", "maximum", "description", "unit", "integer"} <= set(fixed["params"][0])
+    soc2m = {p["name"]: p for p in next(c for c in body if c["name"] == "soc2m")["params"]}
+    assert soc2m["window"]["choices"] == ["interval", "queue"] and soc2m["window"]["default"] == "interval"
+    assert soc2m["horizon"]["choices"] == ["stream", "common"]
+    sotl = {p["name"]: p for p in next(c for c in body if c["name"] == "sotl")["params"]}
+    assert sotl["platoon_count"]["default"] == "moving"
+
+
+def test_scenario_schema_names_the_readings_with_their_choices(client):
+    fields = {f["name"]: f for f in client.get("/api/scenario").json()["fields"]}
+    assert fields["entry"]["choices"] == ["queue", "drop"] and fields["entry"]["default"] == "queue"
+    assert fields["demand"]["choices"] == ["per_entry", "network"] and fields["demand"]["default"] == "per_entry"
+
+
+def test_results_report_gridlock_and_setup_share(client):
+    r = submit(client, {"scenario": {**TINY, "q": 360}, "runs": 2})
+    assert r.status_code == 202, r.text
+    job_id = r.json()["id"]
+    assert wait_status(client, job_id)["status"] == "done"
+    points = client.get(f"/api/jobs/{job_id}/results").json()["points"]
+    measures = points[0]["measures"]
+    assert measures["gridlock_s"]["n"] == 0 and measures["gridlock_s"]["n_missing"] == 2  # no run gridlocked
+    assert 0 < measures["setup_share"]["mean"] < 1
 
 
 def test_single_run_job_runs_to_done_with_results(client):
@@ -119,6 +141,9 @@ BAD = [
     ({"scenario": {**TINY, "controller": "nope"}}, 422, ["body", "scenario", "controller"], "unknown controller"),
     ({"scenario": {**TINY, "controller_params": {"cycle_s": 1}}}, 422,
      ["body", "scenario", "controller_params", "cycle_s"], "between"),
+    ({"scenario": {**TINY, "controller": "soc2m", "controller_params": {"window": "guess"}}}, 422,
+     ["body", "scenario", "controller_params", "window"], "must be one of interval, queue"),
+    ({"scenario": {**TINY, "entry": "vanish"}}, 422, ["body", "scenario", "entry"], "must be one of queue, drop"),
     ({"scenario": TINY, "runs": 0}, 422, ["body", "runs"], "greater than or equal to 1"),
     ({"scenario": TINY, "runs": "3"}, 422, ["body", "runs"], "integer"),
     ({"scenario": TINY, "runs": 2.5}, 422, ["body", "runs"], "integer"),

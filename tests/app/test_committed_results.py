@@ -16,10 +16,16 @@ from core.simulation import Simulation
 
 RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 FIGURES = (5, 6, 7, 8)
+MEASURES = ("avg_delay_s", "vehicles_generated", "vehicles_completed", "switches_per_intersection_h",
+            "uncertain_decision_share", "setup_share", "gridlock_s", "vehicles_not_generated")
 
 
 def _rows(figure):
-    path = RESULTS / f"fig{figure}-runs.jsonl"
+    return _store(f"fig{figure}-runs.jsonl")
+
+
+def _store(name):
+    path = RESULTS / name
     assert path.exists(), f"{path} is missing: docs/results must hold the committed run stores"
     rows = []
     for line in path.read_text().splitlines():
@@ -45,7 +51,42 @@ def test_committed_runs_reproduce_exactly(figure):
     picks = _sample(figure)
     assert len(picks) == 2, f"fig{figure}-runs.jsonl lacks the first seed of its end points"
     for row in picks:
-        result = Simulation(Scenario.from_dict(row["scenario"])).run().to_dict()
-        for name in ("avg_delay_s", "vehicles_generated", "vehicles_completed", "switches_per_intersection_h",
-                     "uncertain_decision_share"):
-            assert result[name] == row["measures"][name], (figure, row["values"], row["seed"], name)
+        _reproduces(row)
+
+
+def _reproduces(row):
+    result = Simulation(Scenario.from_dict(row["scenario"])).run().to_dict()
+    for name in MEASURES:
+        assert result[name] == row["measures"][name], (row["values"], row["seed"], name)
+
+
+def test_committed_design_has_the_papers_100_runs_per_point():
+    from core.experiments import PAPER_FIGURES
+
+    for figure in FIGURES:
+        rows = _rows(figure)
+        assert len(rows) == PAPER_FIGURES[figure].n_points * 100, figure
+        assert {r["rep"] for r in rows} == set(range(100))
+
+
+def test_every_reading_of_the_committed_ablation_reproduces():
+    """One run per alternative reading (first seed, the highest q of Fig. 5, the first
+    controller it concerns) from ablation-runs.jsonl, run again from its stored scenario."""
+    from app.ablation import READINGS
+
+    rows = _store("ablation-runs.jsonl")
+    text = (RESULTS / "ablations.md").read_text()
+    for reading in READINGS:
+        assert f"`{reading.name}`" in text
+        controller = reading.controllers[0]
+        alt = reading.apply({"controller_params": {}})
+
+        def is_alternative(row):
+            sc = row["scenario"]
+            return all(sc["controller_params"].get(k) == v for k, v in alt["controller_params"].items()) and \
+                all(sc[k] == v for k, v in alt.items() if k != "controller_params")
+
+        picks = [r for r in rows if r["seed"] == 1 and r["scenario"]["controller"] == controller
+                 and r["scenario"]["q"] == 720.0 and r["scenario"]["slow_fraction"] == 0.2 and is_alternative(r)]
+        assert len(picks) == 1, reading.name
+        _reproduces(picks[0])

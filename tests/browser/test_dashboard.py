@@ -134,7 +134,27 @@ def test_sweep_from_the_jobs_page_reaches_100_percent(page, server):
     assert page.locator(".job progress").evaluate("p => p.value") == 1
     page.locator(".job table.results tbody tr").nth(1).wait_for(timeout=20000)
     assert "[" in page.locator(".job table.results tbody tr").first.text_content()   # the interval
+    assert page.locator(".job table.results th", has_text="gridlocked runs").count() == 1
+    assert page.locator(".job table.results td[data-gridlocked]").first.text_content().startswith("0 of 2")
     page.locator(".job img").wait_for(timeout=20000)
+    assert page.console_errors == []
+
+
+def test_a_reading_option_is_a_choice_and_reaches_the_server(page, server):
+    """The soc2m window reading is offered as a select with the API's choices, and a live run
+    started with the alternative reports it back in its scenario."""
+    page.goto(server.url + "/")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    page.select_option("#f-controller", "soc2m")
+    options = page.locator("#p-window option").all_text_contents()
+    assert options == ["interval", "queue"] and page.locator("#p-window").input_value() == "interval"
+    assert page.locator("#f-entry option").all_text_contents() == ["queue", "drop"]
+    page.select_option("#p-window", "queue")
+    fill_small_scenario(page)
+    page.click("#btn-start")
+    page.wait_for_function("window.socsim.client && window.socsim.client.frames > 2", timeout=20000)
+    sessions = httpx.get(server.url + "/api/live").json()
+    assert any(sc["controller_params"].get("window") == "queue" for s in sessions for sc in s["scenarios"]), sessions
     assert page.console_errors == []
 
 

@@ -10,7 +10,12 @@ def test_registry_lists_controllers_with_parameters():
     specs = {s["name"]: s for s in registry.describe_all()}
     assert set(specs) == {"fixed", "maxpressure", "sotl", "soc", "soc2", "socm", "soc2m"}
     assert {p["name"] for p in specs["fixed"]["params"]} == {"cycle_s", "offset_we_s", "offset_ns_s"}
-    assert all(p["minimum"] <= p["default"] <= p["maximum"] for s in specs.values() for p in s["params"])
+    numeric = [p for s in specs.values() for p in s["params"] if "choices" not in p]
+    options = [p for s in specs.values() for p in s["params"] if "choices" in p]
+    assert all(p["minimum"] <= p["default"] <= p["maximum"] for p in numeric)
+    assert all(p["default"] in p["choices"] for p in options)
+    assert {p["name"] for p in specs["soc2m"]["params"]} >= {"window", "horizon", "t_crit_s"}
+    assert {p["name"] for p in specs["sotl"]["params"]} >= {"platoon_count"}
 
 
 def test_fixed_offsets_make_a_green_wave():
