@@ -173,6 +173,28 @@ def axis_count(i, axis, int_appr, appr_axis, obs_n):
     return count
 
 
+# -- eq. 13 and Δw, shared by every model ------------------------------------------------------
+
+@inline_kernel
+def has_window(i, action, current, int_appr, appr_axis, obs_n):
+    """Whether T(α) is defined: another action than the current one, with vehicles to serve
+    (T(α^C) = 0, and an action with nothing to serve has no deadline)."""
+    return action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0
+
+
+@inline_kernel
+def eq13_window(red_time, i, action, tau_a, g):
+    """Eq. 13: T(α) = r_α + τ_α + G_α (r_α the preceding red time, ``red_time``)."""
+    return red_time[i, action] + tau_a + g
+
+
+@inline_kernel
+def switch_back_delay(i, action, current, int_appr, appr_axis, obs_n, tau):
+    """Δw_α of eq. 12: the vehicles known on the current action's streams each lose one more
+    setup time when the agent switches back; 0 for the current action."""
+    return 0.0 if action == current else axis_count(i, current, int_appr, appr_axis, obs_n) * tau
+
+
 # -- the queue model (SOC) ----------------------------------------------------------------
 
 @kernel
@@ -207,13 +229,13 @@ def queue_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, red_time, wi
     position estimates: r_α + τ + G_α for another action with vehicles to serve, else 0."""
     for action in range(N_ACTIONS):
         t_win = 0.0
-        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
+        if has_window(i, action, current, int_appr, appr_axis, obs_n):
             g = 0.0
             for d in range(4):
                 a = int_appr[i, d]
                 if appr_axis[a] == action:
                     g = max(g, queue_green_time(xlo, xhi, a, obs_n[a], stop, free_speed, headway, tau))
-            t_win = red_time[i, action] + tau + max(g, 1.0)
+            t_win = eq13_window(red_time, i, action, tau, max(g, 1.0))
         window[i, action] = t_win
 
 
@@ -234,11 +256,11 @@ def queue_eq12_costs(i, current, int_appr, appr_axis, obs_n, xp, red_time, cost_
             a = int_appr[i, d]
             if appr_axis[a] != action:
                 waiting += queue_arrivals(xp, a, obs_n[a], stop, free_speed, tau_a + g)
-        dw = 0.0 if action == current else axis_count(i, current, int_appr, appr_axis, obs_n) * tau
+        dw = switch_back_delay(i, action, current, int_appr, appr_axis, obs_n, tau)
         cost = waiting * (tau_a + g) + dw
         t_win = 0.0
-        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
-            t_win = red_time[i, action] + tau_a + g
+        if has_window(i, action, current, int_appr, appr_axis, obs_n):
+            t_win = eq13_window(red_time, i, action, tau_a, g)
         decisions.set_cost(cost_lo, cost_hi, window, i, action, cost, cost, t_win)
 
 
@@ -307,12 +329,12 @@ def interval_windows(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, vhi,
     serve, else 0."""
     for action in range(N_ACTIONS):
         t_win = 0.0
-        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
+        if has_window(i, action, current, int_appr, appr_axis, obs_n):
             g_lo = interval_green_needed(i, action, int_appr, appr_axis, obs_n, xlo, vlo, vmax_lo, stop, tau, cap,
                                          sx, sv)
             g_hi = interval_green_needed(i, action, int_appr, appr_axis, obs_n, xhi, vhi, vmax_hi, stop, tau, cap,
                                          sx, sv)
-            t_win = red_time[i, action] + tau + max(g_lo, g_hi)
+            t_win = eq13_window(red_time, i, action, tau, max(g_lo, g_hi))
         window[i, action] = t_win
 
 
@@ -346,12 +368,12 @@ def interval_eq12_costs(i, current, int_appr, appr_axis, obs_n, xlo, xhi, vlo, v
                         waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
             acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
             acc[2 + e] = waiting
-        dw = 0.0 if action == current else axis_count(i, current, int_appr, appr_axis, obs_n) * tau
+        dw = switch_back_delay(i, action, current, int_appr, appr_axis, obs_n, tau)
         lo = min(acc[2], acc[3]) * (tau_a + min(acc[0], acc[1])) + dw
         hi = max(acc[2], acc[3]) * (tau_a + max(acc[0], acc[1])) + dw
         t_win = 0.0
-        if action != current and axis_count(i, action, int_appr, appr_axis, obs_n) > 0:
-            t_win = red_time[i, action] + tau_a + max(acc[0], acc[1])
+        if has_window(i, action, current, int_appr, appr_axis, obs_n):
+            t_win = eq13_window(red_time, i, action, tau_a, max(acc[0], acc[1]))
         decisions.set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_win)
 
 

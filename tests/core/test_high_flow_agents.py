@@ -109,7 +109,8 @@ def test_stillness_needs_300_still_seconds_with_vehicles_in_the_network():
     assert still[0] == -1 and still[1] == -1
     for t in range(1000, 1000 + GRIDLOCK_WINDOW_S):
         record_stillness(t, 0 if t < 1100 else 4, 0, still)  # empty network first: no stretch
-    assert still[1] == -1
+    assert still[1] == -1 and still[0] == 1100  # 200 s still so far, not yet a gridlock
+    record_stillness(1999, 4, 2, still)
     for t in range(2000, 2000 + GRIDLOCK_WINDOW_S):
         record_stillness(t, 4, 0, still)
     assert still[1] == 2000
