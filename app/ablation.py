@@ -299,7 +299,8 @@ def plot_ablation(rows: Mapping[str, Mapping[int, Sequence[Mapping]]], path: Pat
             if c in reading.controllers:
                 xs, ys = series(rows[name].get(5, []), c)
                 ax.plot(xs, ys, marker=marker, linestyle="-", color=colour, markersize=3, linewidth=1.3, label=label)
-        ax.set_title(f"{name}: {reading.alternative} (dashed: default)", fontsize=9)
+        value = reading.param[1] if reading.param is not None else reading.field[1]
+        ax.set_title(f"{name} = {value} (dashed: default {reading.default})", fontsize=9)
         ax.set_xlabel("q [veh/h]", fontsize=8)
         ax.set_ylabel("average delay [s]", fontsize=8)
         ax.tick_params(labelsize=7)

@@ -22,7 +22,9 @@ def _csv(path):
 
 
 def _claim_rows(text):
-    return [line for line in text.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    """The rows of the claims table (the tables after "## Criteria" are the behaviour tables)."""
+    head = text.split("## Criteria")[0]
+    return [line for line in head.splitlines() if line.startswith("| ") and line[2].isdigit()]
 
 
 def test_reproduce_all_writes_csv_png_and_summary(tmp_path, capsys):
@@ -54,6 +56,7 @@ def test_reproduce_all_writes_csv_png_and_summary(tmp_path, capsys):
     assert len(claims) == 4 and [c.split("|")[1].strip() for c in claims] == ["1", "2", "3", "4"]
     assert all(c.split("|")[4].strip().strip("*") in VERDICTS for c in claims)
     assert "State of the art" in summary and "## Criteria" in summary
+    assert "## How the controllers behave" in summary and "| q [veh/h] | sotl | soc |" in summary
     assert "summary:" in capsys.readouterr().out
 
     # run again: everything is stored, nothing is redone or duplicated
