@@ -117,3 +117,20 @@ def test_stillness_needs_300_still_seconds_with_vehicles_in_the_network():
     for t in range(3000, 3000 + 2 * GRIDLOCK_WINDOW_S):
         record_stillness(t, 4, 0, still)
     assert still[1] == 2000  # the first gridlock is reported
+
+
+def test_sotl_platoon_rule_counts_only_approaching_vehicles_within_25_m():
+    """Front first: a standing vehicle at the line and a moving one 2 cells back are within the
+    3 platoon cells; one 5 cells back is not. Moving only: 1; every vehicle: 2."""
+    from core.controllers.sotl import approaching
+
+    int_appr = np.array([[0, 1, 2, 3]])
+    appr_axis = np.array([0, 0, 1, 1])            # approaches 0, 1 serve NS
+    obs_n = np.array([3, 0, 0, 0])
+    xp = np.zeros((4, 40))
+    vp = np.zeros((4, 40))
+    xp[0, :3] = [39.0, 37.0, 35.0]                 # stop cell 40: cells 37 … 39 are within 3 cells
+    vp[0, :3] = [0.0, 1.5, 1.5]
+    assert approaching(0, 0, 3, int_appr, appr_axis, obs_n, xp, vp, 40, True) == 1
+    assert approaching(0, 0, 3, int_appr, appr_axis, obs_n, xp, vp, 40, False) == 2
+    assert approaching(0, 1, 3, int_appr, appr_axis, obs_n, xp, vp, 40, False) == 0
