@@ -70,9 +70,7 @@ class Choice:
     description: str
 
     def validate(self, value: Any, prefix: str = "controller_params") -> str:
-        if not isinstance(value, str) or value not in self.choices:
-            raise ConfigError(f"{prefix}.{self.name}", f"must be one of {', '.join(self.choices)} (got {value!r})")
-        return value
+        return check_choice(f"{prefix}.{self.name}", value, self.choices)
 
     def index(self, value: str) -> int:
         return self.choices.index(value)
@@ -81,6 +79,13 @@ class Choice:
         out = dataclasses.asdict(self)
         out["choices"] = list(self.choices)
         return out
+
+
+def check_choice(name: str, value: Any, allowed: tuple) -> str:
+    """``value`` if it is one of ``allowed``, else ConfigError naming the field and the choices."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ConfigError(name, f"must be one of {', '.join(allowed)} (got {value!r})")
+    return value
 
 
 def _fmt(x: float) -> str:
@@ -144,9 +149,7 @@ class Scenario:
         for name in ("q", "slow_fraction", "p_fast", "p_slow"):
             set_(self, name, _check_number(name, getattr(self, name), integer=False))
         for name, allowed in CHOICES.items():
-            value = getattr(self, name)
-            if not isinstance(value, str) or value not in allowed:
-                raise ConfigError(name, f"must be one of {', '.join(allowed)} (got {value!r})")
+            check_choice(name, getattr(self, name), allowed)
         for name in ("p_fast", "p_slow"):
             if getattr(self, name) >= self.v_max:
                 raise ConfigError(name, f"must be below v_max = {self.v_max}, or vehicles would never move "
