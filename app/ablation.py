@@ -92,7 +92,7 @@ def plan_ablation(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1
     specs with the alternative applied to the controllers it concerns."""
     unknown = [r for r in readings if r not in READING_NAMES]
     if unknown:
-        raise ConfigError("ablation", f"unknown reading {unknown[0]!r}; readings: {', '.join(READING_NAMES)}")
+        raise ConfigError("reading", f"unknown reading {unknown[0]!r}; readings: {', '.join(READING_NAMES)}")
     default = {n: PAPER_FIGURES[n].plan(runs, grid=grid, duration_s=duration_s, seed=seed) for n in ABLATION_FIGURES}
     plans = {"default": default}
     for reading in READINGS:
@@ -184,7 +184,8 @@ def _f(x: Optional[float], digits: int = 0, pct: bool = False) -> str:
 
 def ablation_markdown(claims: Mapping[str, Sequence], rows: Mapping[str, Mapping[int, Sequence[Mapping]]],
                       prov, compute_s: float, n_runs: int, wall_s: float, ran: int) -> str:
-    from app.reproduce import CRITERIA, point_behaviour
+    from app.behaviour import behaviour
+    from app.reproduce import CRITERIA
 
     names = list(claims)
     by_name = {r.name: r for r in READINGS}
@@ -214,18 +215,18 @@ def ablation_markdown(claims: Mapping[str, Sequence], rows: Mapping[str, Mapping
             label = "default" if n == "default" else f"`{n}` = {by_name[n].alternative}"
             out.append(f"- {label}: **{claims[n][k].verdict}** — {claims[n][k].numbers}")
         out.append("")
-    for figure, q in ((5, 540.0), (5, 720.0), (5, 360.0)):
+    fig5 = {n: behaviour(rows[n].get(5, []), PAPER_FIGURES[5]) for n in names}
+    for q in (540.0, 720.0, 360.0):
         out += [f"## Behaviour at q = {q:g} veh/h (Fig. 5, f = 20 %)", "",
                 "Mean over the runs of: average delay (s) / switches per intersection-hour / share of time in "
                 "setup / runs with a gridlock"
                 + (" / vehicles not generated" if "entry" in names else "") + ".", "",
                 "| controller | " + " | ".join("default" if n == "default" else f"`{n}`" for n in names) + " |",
                 "|---|" + "---|" * len(names)]
-        table = {n: point_behaviour(rows[n].get(figure, []), PAPER_FIGURES[figure], q) for n in names}
-        for c in PAPER_FIGURES[figure].controllers:
+        for c in PAPER_FIGURES[5].controllers:
             cells = []
             for n in names:
-                b = table[n].get(c)
+                b = fig5[n].get((q, c))
                 if b is None:
                     cells.append("n/a")
                     continue
@@ -246,7 +247,7 @@ CSV_COLUMNS = ["reading", "value", "figure", "controller", "q_veh_h", "slow_frac
 
 
 def ablation_csv(rows: Mapping[str, Mapping[int, Sequence[Mapping]]], prov) -> str:
-    from app.reproduce import point_behaviour
+    from app.behaviour import behaviour
 
     by_name = {r.name: r for r in READINGS}
     buf = io.StringIO()
@@ -259,9 +260,10 @@ def ablation_csv(rows: Mapping[str, Mapping[int, Sequence[Mapping]]], prov) -> s
         value = "default" if name == "default" else by_name[name].alternative
         for number, fig_rows in sorted(by_fig.items()):
             design = PAPER_FIGURES[number]
+            table = behaviour(fig_rows, design)
             for p in summarize_points(fig_rows):
                 v = p["values"]
-                b = point_behaviour(fig_rows, design, v[design.axis])[v["controller"]]
+                b = table[(v[design.axis], v["controller"])]
                 q = v.get("q", design.fixed.get("q"))
                 f = v.get("slow_fraction", design.fixed.get("slow_fraction"))
                 writer.writerow([name, value, number, v["controller"], f"{q:g}", f"{f:g}", p["n"],

@@ -33,7 +33,6 @@ from core.experiments import (
     run_sweep,
     summarize_points,
 )
-from core.stats import measure_value
 
 INTERVAL_METHODS = ("soc2", "socm", "soc2m")
 STATE_OF_THE_ART = ("sotl", "soc")
@@ -516,56 +515,6 @@ below 0. With one run per point there are no intervals and nothing is significan
 """
 
 
-def _mean_of(rows: Sequence[Mapping], measure: str) -> Optional[float]:
-    values = [v for v in (measure_value(r, measure) for r in rows) if v is not None]
-    return sum(values) / len(values) if values else None
-
-
-def point_behaviour(rows: Sequence[Mapping], design: FigureDesign, x) -> dict:
-    """Per controller at one point (axis value ``x``) of a figure: means over its runs of the
-    average delay, switches per intersection-hour, share of time in setup and vehicles not
-    generated, the runs and the gridlocked runs (``gridlock_s`` set)."""
-    out = {}
-    for c in design.controllers:
-        rs = [r for r in rows if r["values"]["controller"] == c and r["values"].get(design.axis) == x]
-        if rs:
-            out[c] = {"delay": _mean_of(rs, "avg_delay_s"), "switches": _mean_of(rs, "switches_per_intersection_h"),
-                      "setup": _mean_of(rs, "setup_share"), "not_generated": _mean_of(rs, "vehicles_not_generated"),
-                      "n": len(rs), "gridlocked": sum(1 for r in rs if r["measures"].get("gridlock_s") is not None)}
-    return out
-
-
-def behaviour_markdown(rows_by_fig: Mapping[int, Sequence[Mapping]]) -> list[str]:
-    """Why the curves differ: per figure, axis value and controller, the mean switches per
-    intersection-hour, share of time in setup (all red) and the runs that gridlocked."""
-    out = ["## How the controllers behave", "",
-           "Per point: mean switches per intersection-hour · share of time in setup (all red) over the runs; "
-           "⚠ k = runs with a gridlock (no vehicle moved for 300 s while vehicles were in the network, "
-           "`gridlock_s`). A switch costs τ = 5 s of all red, so 360 switches per hour is half the time in setup.",
-           ""]
-    for number, rows in sorted(rows_by_fig.items()):
-        design = PAPER_FIGURES[number]
-        label = "q [veh/h]" if design.axis == "q" else "f [%]"
-        out += [f"### Fig. {number} ({design.detection.upper()})", "",
-                f"| {label} | " + " | ".join(design.controllers) + " |", "|---|" + "---|" * len(design.controllers)]
-        for x in design.axis_values:
-            b = point_behaviour(rows, design, x)
-            cells = []
-            for c in design.controllers:
-                if c not in b:
-                    cells.append("n/a")
-                    continue
-                cell = (f"{b[c]['switches']:.0f} · {100 * b[c]['setup']:.0f} %"
-                        if b[c]["switches"] is not None and b[c]["setup"] is not None else "n/a")
-                if b[c]["gridlocked"]:
-                    cell += f" ⚠ {b[c]['gridlocked']}"
-                cells.append(cell)
-            xs = f"{x:g}" if design.axis == "q" else f"{100 * x:g}"
-            out.append(f"| {xs} | " + " | ".join(cells) + " |")
-        out.append("")
-    return out
-
-
 def summary_markdown(claims: Sequence[Claim], prov: Provenance, commands: Mapping[int, Sequence[str]],
                      rows_by_fig: Optional[Mapping[int, Sequence[Mapping]]] = None) -> str:
     """``summary.md``: provenance, one table row per claim, the criteria, the controllers'
@@ -582,6 +531,8 @@ def summary_markdown(claims: Sequence[Claim], prov: Provenance, commands: Mappin
         out.append(f"| {c.number} | {c.text} | {c.data} | **{c.verdict}** | {c.numbers.replace('|', '/')} |")
     out += ["", "## Criteria", "", CRITERIA]
     if rows_by_fig:
+        from app.behaviour import behaviour_markdown
+
         out += behaviour_markdown(rows_by_fig)
     out += ["## Details", ""]
     for c in claims:
