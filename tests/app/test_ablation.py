@@ -30,8 +30,9 @@ def test_a_reading_changes_only_the_runs_of_the_controllers_it_concerns():
 
 
 def test_unknown_reading_is_refused():
-    with pytest.raises(ConfigError, match="unknown reading 'colour'"):
+    with pytest.raises(ConfigError, match="unknown reading 'colour'") as err:
         plan_ablation(runs=1, readings=["colour"])
+    assert err.value.field == "reading"
 
 
 def test_ablation_writes_its_tables_reusing_the_figure_runs(tmp_path):
