@@ -253,7 +253,7 @@ def cmd_controllers(_args: argparse.Namespace) -> int:
 
 
 def _executor(workers: Optional[int]):
-    from core.experiments import ProcessExecutor, SerialExecutor
+    from app.lab.executors import ProcessExecutor, SerialExecutor
 
     if workers is None:
         return None  # run_sweep's default: every core when more than one run is pending
@@ -268,7 +268,7 @@ def _fmt_values(values: dict) -> str:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from core.experiments import JsonlStore, paired_differences, plan_runs, run_sweep, summarize_points
+    from app.lab import JsonlStore, paired_differences, plan_runs, run_sweep, summarize_points
 
     base = _scenario(args)
     vary: dict = {}
@@ -311,7 +311,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from app.reproduce import reproduce
+    from app.lab.reproduce import reproduce
 
     try:
         import matplotlib  # noqa: F401  (checked before hours of runs, not after)
@@ -347,7 +347,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _ablation(args: argparse.Namespace, grid) -> int:
-    from app.ablation import READING_NAMES, run_ablation
+    from app.lab.ablation import READING_NAMES, run_ablation
 
     readings = args.reading or list(READING_NAMES)
     runs = 20 if args.runs is None else args.runs
@@ -380,7 +380,7 @@ def cmd_serve(_args: argparse.Namespace) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    from core.experiments import RunCancelled, RunFailed
+    from core.run import RunCancelled, RunFailed
 
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)

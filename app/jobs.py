@@ -1,6 +1,6 @@
 """Job execution: the database result store, the Dask executor and the job manager.
 
-The sweep itself is :func:`core.experiments.run_sweep`; this module only wires it to the
+The sweep itself is :func:`app.lab.sweep.run_sweep`; this module only wires it to the
 service:
 
 * :class:`DatabaseStore` is the runner's ``ResultStore`` over the ``run`` table: one row per
@@ -9,7 +9,7 @@ service:
   it already has.
 * :class:`DaskExecutor` is the runner's ``Executor`` interface over a Dask distributed cluster
   (``SOCSIM_DASK_SCHEDULER``); otherwise a job's runs go to the runner's
-  :class:`~core.experiments.ProcessExecutor` (spawned workers, numba's disk cache), its
+  :class:`~app.lab.executors.ProcessExecutor` (spawned workers, numba's disk cache), its
   workers niced so that the API stays responsive while every core simulates.
 * :class:`JobManager` is one dispatcher thread plus one thread per running job. It never runs
   simulation code itself (the event loop never does either): it claims queued jobs up to
@@ -25,7 +25,6 @@ from __future__ import annotations
 import functools
 import inspect
 import logging
-import math
 import threading
 import traceback
 import uuid
@@ -41,22 +40,11 @@ from app.models import FINISHED, Job, JobStatus, Run, utcnow
 from app.settings import Settings
 from app.worker import niced, warm
 from core.config import Scenario
-from core.experiments import Executor, ProcessExecutor, RunCancelled, RunFailed, plan_runs, run_sweep
+from app.lab.executors import Executor, ProcessExecutor
+from app.lab.sweep import plan_runs, run_sweep
+from core.run import RunCancelled, RunFailed, json_plain
 
 log = logging.getLogger("socsim.jobs")
-
-def json_safe(value: Any) -> Any:
-    """The value with non-finite floats as None (JSON, and PostgreSQL's JSON, have no NaN)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if hasattr(value, "item") and callable(value.item):  # numpy scalars
-        return json_safe(value.item())
-    return value
-
 
 # -- result store ----------------------------------------------------------------------------
 class DatabaseStore:
@@ -75,7 +63,7 @@ class DatabaseStore:
 
         A row whose key is already stored is ignored (the runner never hands one over twice,
         but a run is never stored twice even if it did)."""
-        row = json_safe(dict(row))
+        row = json_plain(dict(row))
         with Session(self.engine) as session:
             session.add(Run(job_id=self.job_id, key=str(row["key"]), point=int(row["point"]),
                             rep=int(row["rep"]), row=row))

@@ -20,7 +20,8 @@ from sqlmodel import Session, select
 
 import core
 from app.errors import Conflict, FieldError, NotFound, Unavailable, from_config_error
-from app.jobs import DatabaseStore, JobManager, json_safe
+from app.jobs import DatabaseStore, JobManager
+from core.run import json_plain
 from app.live import CommandError, LiveManager, LiveSession, SessionLimit, parse_speed
 from app.models import LiveCreate, LivePublic
 from app.models import FINISHED, Interval, Job, JobCreate, JobPublic, JobsPublic, JobStatus, PointResult, \
@@ -28,7 +29,8 @@ from app.models import FINISHED, Interval, Job, JobCreate, JobPublic, JobsPublic
 from app.settings import Settings
 from core.config import ConfigError, Scenario
 from core.controllers import registry
-from core.experiments import plan_runs, summarize_points, sweep_points
+from app.lab.sweep import plan_runs, sweep_points
+from core.stats import summarize_points
 
 
 def health() -> dict:
@@ -104,7 +106,7 @@ def create_job(session: Session, body: JobCreate, settings: Settings, manager: O
         raise FieldError(["body"], f"{queued} jobs are waiting already, the limit max_queued_jobs = "
                                    f"{settings.max_queued_jobs} (SOCSIM_MAX_QUEUED_JOBS); try again later",
                          429, "limit_exceeded")
-    job = Job(scenario=json_safe(body.scenario), vary=json_safe(body.vary) if body.vary else None,
+    job = Job(scenario=json_plain(body.scenario), vary=json_plain(body.vary) if body.vary else None,
               runs=body.runs, points=points, total_runs=len(specs))
     session.add(job)
     session.commit()
@@ -223,9 +225,9 @@ _figure_lock = threading.Lock()
 
 
 def figure_design(job: Job):
-    """The runner's :class:`~core.experiments.FigureDesign` for this job's sweep: average delay
+    """The runner's :class:`~app.lab.designs.FigureDesign` for this job's sweep: average delay
     against q or f, one line per controller. Conflict when the sweep is not of that shape."""
-    from core.experiments import FigureDesign
+    from app.lab.designs import FigureDesign
 
     vary = job.vary or {}
     axes = [f for f in FIGURE_AXES if f in vary]
@@ -246,7 +248,7 @@ def figure_design(job: Job):
 
 
 def job_figure(engine: Engine, session: Session, job_id: int) -> bytes:
-    """The runner's plot (:func:`app.figures.plot_figure`) of the job's finished points, PNG."""
+    """The runner's plot (:func:`app.lab.figures.plot_figure`) of the job's finished points, PNG."""
     job = _job(session, job_id)
     design, base = figure_design(job)
     rows = DatabaseStore(engine, job_id).rows()
@@ -258,7 +260,7 @@ def job_figure(engine: Engine, session: Session, job_id: int) -> bytes:
             _figure_cache.move_to_end(cache_key)
             return _figure_cache[cache_key]
     try:
-        from app import figures
+        from app.lab import figures
     except ImportError as err:  # matplotlib is the 'plots' extra
         raise Unavailable(f"figures need the 'plots' extra (matplotlib): {err}") from None
     points = summarize_points(rows, measure="avg_delay_s")
@@ -352,7 +354,7 @@ def create_live(body: LiveCreate, settings: Settings, live: LiveManager) -> Live
 def live_public(session: LiveSession) -> LivePublic:
     runs = list(session.runs)
     return LivePublic(id=session.id, ws=f"/api/live/{session.id}", compare=len(runs) == 2,
-                      scenarios=[json_safe(r.sim.scenario.to_dict()) for r in runs], t=session.t,
+                      scenarios=[json_plain(r.sim.scenario.to_dict()) for r in runs], t=session.t,
                       clients=session.n_clients, speed=session.speed, paused=session.paused)
 
 
@@ -363,7 +365,7 @@ def scenario_schema() -> dict:
     defaults = Scenario().to_dict()
     fields = []
     for name, default in defaults.items():
-        entry = {"name": name, "default": json_safe(default)}
+        entry = {"name": name, "default": json_plain(default)}
         if name in LIMITS:
             lo, hi, unit = LIMITS[name]
             entry.update(minimum=lo, maximum=hi, unit=unit)

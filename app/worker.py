@@ -36,7 +36,7 @@ def niced(fn: Callable, item: Any) -> Any:
 
 def warm(pairs: list) -> int:
     """Load (or compile, once) the kernels of these (controller, detection) pairs."""
-    from core.experiments import warm_kernels
+    from core.run import warm_kernels
 
     lower_priority()
     warm_kernels(tuple(p) for p in pairs)

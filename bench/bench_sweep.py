@@ -9,7 +9,7 @@ Two mixes (``--mix``):
   cycling through its nine (controller, detection) pairs: a pessimistic bound, since most of
   the design's points have lower flows and cheaper runs.
 
-Runs go through ``core.experiments.run_sweep`` with a ``ProcessExecutor`` on ``--workers``
+Runs go through ``app.lab.sweep.run_sweep`` with a ``ProcessExecutor`` on ``--workers``
 processes (default: every core). Timed in two parts: *start-up* (spawning the workers, which
 load the cached kernels, measured on one short run of every pair per worker) and the *timed
 batch*, whose wall-clock time gives the sweep throughput (runs per second). Projection for the
@@ -38,7 +38,7 @@ sys.path.insert(0, str(HERE.parent))
 
 import core  # noqa: E402
 from core.config import Scenario  # noqa: E402
-from core.experiments import (  # noqa: E402
+from app.lab import (  # noqa: E402
     CORE_HASH,
     PAPER_DESIGN_POINTS,
     PAPER_FIGURES,

@@ -8,88 +8,18 @@ the field and the allowed range, e.g. ``q: must be between 0 and 3600 veh/h (got
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
+
+from core.params import Choice, ConfigError, Param, check_choice, check_number
+
+__all__ = ["Scenario", "LIMITS", "CHOICES", "ConfigError", "Param", "Choice", "check_choice", "DETECTIONS",
+           "ENTRIES", "DEMANDS", "MAX_DECISION_HISTORY"]
 
 DETECTIONS = ("rvd", "vsn")
 ENTRIES = ("queue", "drop")          # a vehicle arriving at a blocked entry: waits in the entry queue / is not generated
 DEMANDS = ("per_entry", "network")   # q is the demand at every entry / of the whole network, split over the entries
 MAX_DECISION_HISTORY = 5_000_000  # intersection-steps kept by record_decisions (40 bytes each)
-
-
-class ConfigError(ValueError):
-    """A scenario or controller parameter is invalid.
-
-    ``field`` is the dotted name of the offending field (``q``,
-    ``controller_params.cycle_s``); ``str(err)`` is a full sentence naming it.
-    """
-
-    def __init__(self, field_name: str, message: str):
-        self.field = field_name
-        self.message = message
-        super().__init__(f"{field_name}: {message}")
-
-
-@dataclass(frozen=True)
-class Param:
-    """One numeric parameter of a controller: name, default, inclusive range, meaning."""
-
-    name: str
-    default: float
-    minimum: float
-    maximum: float
-    description: str
-    integer: bool = False
-    unit: str = ""
-
-    def validate(self, value: Any, prefix: str = "controller_params") -> float:
-        name = f"{prefix}.{self.name}"
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(name, f"must be a number (got {value!r})")
-        if self.integer and math.isfinite(value) and float(value) != int(value):
-            raise ConfigError(name, f"must be an integer (got {value!r})")
-        if not math.isfinite(value) or not (self.minimum <= value <= self.maximum):
-            raise ConfigError(
-                name, f"must be between {_fmt(self.minimum)} and {_fmt(self.maximum)}"
-                f"{' ' + self.unit if self.unit else ''} (got {value!r})")
-        return int(value) if self.integer else float(value)
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-
-@dataclass(frozen=True)
-class Choice:
-    """One named-option parameter of a controller (a reading the paper leaves open): name,
-    default, the allowed values, meaning. Kernels get the option's index (:meth:`index`)."""
-
-    name: str
-    default: str
-    choices: tuple
-    description: str
-
-    def validate(self, value: Any, prefix: str = "controller_params") -> str:
-        return check_choice(f"{prefix}.{self.name}", value, self.choices)
-
-    def index(self, value: str) -> int:
-        return self.choices.index(value)
-
-    def to_dict(self) -> dict:
-        out = dataclasses.asdict(self)
-        out["choices"] = list(self.choices)
-        return out
-
-
-def check_choice(name: str, value: Any, allowed: tuple) -> str:
-    """``value`` if it is one of ``allowed``, else ConfigError naming the field and the choices."""
-    if not isinstance(value, str) or value not in allowed:
-        raise ConfigError(name, f"must be one of {', '.join(allowed)} (got {value!r})")
-    return value
-
-
-def _fmt(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else repr(x)
 
 
 # Field limits: (minimum, maximum, unit). One table, used by validation and by the docs/API.
@@ -230,14 +160,7 @@ class _FrozenParams(dict):
 
 def _check_number(name: str, value: Any, integer: bool) -> float | int:
     lo, hi, unit = LIMITS[name]
-    kind = "an integer" if integer else "a number"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, f"must be {kind} (got {value!r})")
-    if integer and (isinstance(value, float) and not value.is_integer()):
-        raise ConfigError(name, f"must be an integer (got {value!r})")
-    if not math.isfinite(value) or not (lo <= value <= hi):
-        raise ConfigError(name, f"must be between {_fmt(lo)} and {_fmt(hi)}{' ' + unit if unit else ''} (got {value!r})")
-    return int(value) if integer else float(value)
+    return check_number(name, value, lo, hi, unit, integer)
 
 
 def _check_grid(value: Any) -> tuple[int, int]:

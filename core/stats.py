@@ -36,7 +36,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from core.config import ConfigError
+from core.params import ConfigError
 
 __all__ = ["t_quantile", "t_interval", "summarize_points", "paired_differences", "measure_value"]
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from core import decisions, engine
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
-from core.config import Choice, ConfigError, Param
+from core.params import Choice, ConfigError, Param
 from core.controllers.base import Controller
 from core.detection import make_observation, rvd_update, vsn_observe
 from core.interval import (

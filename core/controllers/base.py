@@ -23,7 +23,7 @@ plus, in its own module, two jitted functions over plain arrays:
   every step with the whole world.
 
 ``s`` is the controller's own state: a namedtuple of arrays built by :meth:`make_state`.
-Parameters are declared as :class:`core.config.Param` (name, default, range, meaning) and
+Parameters are declared as :class:`core.params.Param` (name, default, range, meaning) and
 validated when a :class:`core.config.Scenario` is built.
 """
 
@@ -33,7 +33,7 @@ from typing import Any, Callable, ClassVar, Mapping
 
 import numpy as np
 
-from core.config import ConfigError, Param
+from core.params import ConfigError, Param
 
 
 class Controller:

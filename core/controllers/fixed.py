@@ -13,7 +13,7 @@ from collections import namedtuple
 import numpy as np
 
 from core import decisions, engine
-from core.config import ConfigError, Param
+from core.params import ConfigError, Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.jit import inline_kernel, kernel

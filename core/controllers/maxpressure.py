@@ -15,7 +15,7 @@ from collections import namedtuple
 import numpy as np
 
 from core import decisions, engine
-from core.config import Param
+from core.params import Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.jit import inline_kernel, kernel

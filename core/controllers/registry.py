@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from core.config import ConfigError
+from core.params import ConfigError
 
 _REGISTRY: dict = {}
 

@@ -8,7 +8,7 @@ Algorithm 1 frame and the queue model: :mod:`core.controllers.agent`.
 from __future__ import annotations
 
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
-from core.config import Param
+from core.params import Param
 from core.controllers.agent import COST_QUEUE_EQ12, SELECT_MIN, T_CRIT, PredictiveAgent
 from core.controllers.registry import register
 

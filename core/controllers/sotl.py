@@ -16,7 +16,7 @@ more urgent).
 from __future__ import annotations
 
 from core import decisions, engine
-from core.config import Choice, Param
+from core.params import Choice, Param
 from core.controllers.agent import make_agent_state, observe
 from core.controllers.base import Controller
 from core.controllers.registry import register

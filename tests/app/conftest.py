@@ -26,7 +26,7 @@ def make_settings(tmp_path, **overrides):
 
 
 def serial_executor(_n_runs):
-    from core.experiments import SerialExecutor
+    from app.lab.executors import SerialExecutor
 
     return SerialExecutor()
 

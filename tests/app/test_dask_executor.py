@@ -73,7 +73,8 @@ def test_cancel_stops_a_run_already_executing_on_a_worker(cluster):
     import time
 
     from core.config import Scenario
-    from core.experiments import _execute, plan_runs
+    from app.lab.executors import execute as _execute
+    from app.lab.sweep import plan_runs
 
     # two days on 16 x 16 at q = 540: about 45 s of computing alone, against a 10 s stop window
     (spec,) = plan_runs(Scenario(grid=(16, 16), duration_s=172800, q=540), None, 1)

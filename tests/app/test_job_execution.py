@@ -105,7 +105,7 @@ def test_alembic_migrates_an_empty_database_to_head_idempotently(tmp_path):
 def test_jobs_beyond_max_concurrent_jobs_wait_in_order(tmp_path):
     import threading
 
-    from core.experiments import SerialExecutor
+    from app.lab.executors import SerialExecutor
 
     release = threading.Event()
 

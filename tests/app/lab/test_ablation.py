@@ -5,9 +5,9 @@ import json
 
 import pytest
 
-from app.ablation import READING_NAMES, READINGS, plan_ablation, run_ablation
+from app.lab.ablation import READING_NAMES, READINGS, plan_ablation, run_ablation
 from app.cli import main
-from app.reproduce import reproduce
+from app.lab.reproduce import reproduce
 from core.config import ConfigError, Scenario
 
 

@@ -16,7 +16,7 @@ import pytest
 
 import core
 from core.config import ConfigError, Scenario
-from core.experiments import (
+from app.lab import (
     PAPER_DESIGN_POINTS,
     PAPER_FIGURES,
     JsonlStore,
@@ -35,7 +35,7 @@ from core.experiments import (
     t_quantile,
 )
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 TINY = Scenario(grid=(1, 1), duration_s=300, q=300)
 TINY_VARY = {"q": [200, 400], "controller": ["soc", "soc2"]}
 
@@ -149,7 +149,7 @@ def test_a_row_equals_a_direct_simulation():
 
 _KILL_SCRIPT = """
 import json, sys, time
-from core.experiments import JsonlStore, RunSpec, SerialExecutor, run_sweep
+from app.lab import JsonlStore, RunSpec, SerialExecutor, run_sweep
 specs = [RunSpec(**d) for d in json.load(open(sys.argv[1]))]
 # pace the sweep (after every stored row) so that the parent can kill it in the middle
 run_sweep(specs, JsonlStore(sys.argv[2]), SerialExecutor(), progress=lambda done, total: time.sleep(0.3))

@@ -2,7 +2,7 @@
 
 Fresh measurements use seeds 101-105, disjoint from the calibration's seeds 1-10, so they
 are independent estimates; both are deterministic, so these tests fail only if the model's
-discharge changes (then re-run ``python -m core.calibration`` and update the constant).
+discharge changes (then re-run ``python -m app.lab.calibration`` and update the constant).
 """
 
 from functools import lru_cache
@@ -11,8 +11,8 @@ import math
 
 import pytest
 
-from core.calibration import (SOC_SATURATION_FLOW_CI95, SOC_SATURATION_FLOW_VEH_S,
-                              measure_saturation_flow)
+from app.lab.calibration import measure_saturation_flow
+from core.calibration import SOC_SATURATION_FLOW_CI95, SOC_SATURATION_FLOW_VEH_S
 
 SEEDS = range(101, 106)
 

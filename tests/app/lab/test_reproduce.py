@@ -8,8 +8,9 @@ import math
 import pytest
 
 from app.cli import main
-from app.reproduce import CSV_COLUMNS, evaluate_claims
-from core.experiments import PAPER_FIGURES
+from app.lab.claims import evaluate_claims
+from app.lab.reproduce import CSV_COLUMNS
+from app.lab.designs import PAPER_FIGURES
 
 VERDICTS = {"supported", "not supported", "mixed", "mixed (inconclusive: nothing significant)", "not evaluated"}
 

@@ -13,7 +13,7 @@ import textwrap
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from core.experiments import FigureDesign
+from app.lab.designs import FigureDesign
 
 HIGH_FLOW_Q = 432.0  # paper §5.3: "in case of high flow volumes (q ≥ 432 vehs/h)"
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Mapping, Sequence
 
-from core.experiments import PAPER_FIGURES, FigureDesign
+from app.lab.designs import PAPER_FIGURES, FigureDesign
 from core.stats import summarize_points
 
 MEASURES = {"delay": "avg_delay_s", "switches": "switches_per_intersection_h", "setup": "setup_share",

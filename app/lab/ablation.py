@@ -4,7 +4,7 @@ The paper leaves some rules open; ``docs/model.md`` argues a default reading for
 text and keeps the others as named options. This module re-runs Fig. 5 and Fig. 6 (RVD, the
 paper's main figures) with one reading at a time switched to its alternative, everything else
 at the default, and rates the four claims with exactly the criteria of ``summary.md``
-(:func:`app.reproduce.evaluate_claims`; claims 1 and 3 on the figures run here, Figs. 5 and 6).
+(:func:`app.lab.claims.evaluate_claims`; claims 1 and 3 on the figures run here, Figs. 5 and 6).
 
 A reading changes the scenario of the controllers it concerns only (``window`` concerns SOC_2
 and SOC_2M, …); the other controllers' runs are the default runs, so every comparison is
@@ -29,17 +29,12 @@ from pathlib import Path
 from typing import Callable, Mapping, Optional, Sequence
 
 from core.config import ConfigError
-from core.experiments import (
-    PAPER_FIGURES,
-    Executor,
-    JsonlStore,
-    ProcessExecutor,
-    RunSpec,
-    SerialExecutor,
-    run_sweep,
-    scenario_key,
-    summarize_points,
-)
+from app.lab.designs import PAPER_FIGURES
+from app.lab.executors import Executor, ProcessExecutor, SerialExecutor
+from app.lab.store import JsonlStore
+from app.lab.sweep import run_sweep
+from core.run import RunSpec, scenario_key
+from core.stats import summarize_points
 
 ABLATION_FIGURES = (5, 6)
 DEFAULT_RUNS = 20
@@ -133,7 +128,9 @@ def run_ablation(runs: int, hours: float, out: str | Path, *, grid=(4, 4), seed:
                  log: Callable[[str], None] = lambda text: None) -> dict:
     """Run (or resume) the ablation and write ``ablations.md``, ``ablation.csv`` and
     ``ablation.png`` into ``out``; return their paths, the verdicts and the compute time."""
-    from app.reproduce import Provenance, _bar, evaluate_claims
+    from app.lab.claims import evaluate_claims
+    from app.lab.reproduce import Provenance
+    from app.lab.sweep import progress_bar
 
     if not (isinstance(hours, (int, float)) and hours > 0):
         raise ConfigError("hours", f"must be > 0 (got {hours!r})")
@@ -154,7 +151,7 @@ def run_ablation(runs: int, hours: float, out: str | Path, *, grid=(4, 4), seed:
         executor = SerialExecutor() if workers == 1 or left <= 1 else ProcessExecutor(workers)
     start = time.perf_counter()
     try:
-        run_sweep(every, store, executor, progress=_bar("ablation") if progress else False)
+        run_sweep(every, store, executor, progress=progress_bar("ablation") if progress else False)
     finally:
         if own:
             executor.close()
@@ -184,8 +181,8 @@ def _f(x: Optional[float], digits: int = 0, pct: bool = False) -> str:
 
 def ablation_markdown(claims: Mapping[str, Sequence], rows: Mapping[str, Mapping[int, Sequence[Mapping]]],
                       prov, compute_s: float, n_runs: int, wall_s: float, ran: int) -> str:
-    from app.behaviour import behaviour
-    from app.reproduce import CRITERIA
+    from app.lab.behaviour import behaviour
+    from app.lab.claims import CRITERIA
 
     names = list(claims)
     by_name = {r.name: r for r in READINGS}
@@ -247,7 +244,7 @@ CSV_COLUMNS = ["reading", "value", "figure", "controller", "q_veh_h", "slow_frac
 
 
 def ablation_csv(rows: Mapping[str, Mapping[int, Sequence[Mapping]]], prov) -> str:
-    from app.behaviour import behaviour
+    from app.lab.behaviour import behaviour
 
     by_name = {r.name: r for r in READINGS}
     buf = io.StringIO()
@@ -277,7 +274,7 @@ def plot_ablation(rows: Mapping[str, Mapping[int, Sequence[Mapping]]], path: Pat
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from app.figures import STYLE
+    from app.lab.figures import STYLE
 
     by_name = {r.name: r for r in READINGS}
     names = [n for n in rows if n != "default"]

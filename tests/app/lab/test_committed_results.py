@@ -14,7 +14,7 @@ import pytest
 from core.config import Scenario
 from core.simulation import Simulation
 
-RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
+RESULTS = Path(__file__).resolve().parents[3] / "docs" / "results"
 FIGURES = (5, 6, 7, 8)
 MEASURES = ("avg_delay_s", "vehicles_generated", "vehicles_completed", "switches_per_intersection_h",
             "uncertain_decision_share", "setup_share", "gridlock_s", "vehicles_not_generated")
@@ -61,7 +61,7 @@ def _reproduces(row):
 
 
 def test_committed_design_has_the_papers_100_runs_per_point():
-    from core.experiments import PAPER_FIGURES
+    from app.lab.designs import PAPER_FIGURES
 
     for figure in FIGURES:
         rows = _rows(figure)
@@ -72,7 +72,7 @@ def test_committed_design_has_the_papers_100_runs_per_point():
 def test_every_reading_of_the_committed_ablation_reproduces():
     """One run per alternative reading (first seed, the highest q of Fig. 5, the first
     controller it concerns) from ablation-runs.jsonl, run again from its stored scenario."""
-    from app.ablation import READINGS
+    from app.lab.ablation import READINGS
 
     rows = _store("ablation-runs.jsonl")
     text = (RESULTS / "ablations.md").read_text()
