@@ -41,13 +41,27 @@ SessionDep = Annotated[Session, Depends(get_session)]
 _bearer = HTTPBearer(auto_error=False, description="needed on mutating routes when SOCSIM_API_TOKEN is set")
 
 
+def token_matches(settings: Settings, presented: object) -> bool:
+    """Whether ``presented`` is the service's token (``SOCSIM_API_TOKEN``; any value when none is
+    set). Constant-time; a value that is not text (or not encodable) never matches. The one
+    comparison behind the bearer header of the routes and the live WebSocket's token."""
+    if not settings.api_token:
+        return True
+    if not isinstance(presented, str):
+        return False
+    try:
+        given = presented.encode()
+    except UnicodeEncodeError:
+        return False
+    return secrets.compare_digest(given, settings.api_token.encode())
+
+
 async def require_token(settings: SettingsDep,
                   credentials: Annotated[Optional[HTTPAuthorizationCredentials], Depends(_bearer)]) -> None:
     """Mutating routes: ``Authorization: Bearer <SOCSIM_API_TOKEN>`` when a token is set."""
     if not settings.api_token:
         return
-    if credentials is None or not secrets.compare_digest(credentials.credentials.encode(),
-                                                          settings.api_token.encode()):
+    if credentials is None or not token_matches(settings, credentials.credentials):
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, "a valid 'Authorization: Bearer <token>' header is needed",
                             headers={"WWW-Authenticate": "Bearer"})
 

@@ -1,6 +1,6 @@
 from fastapi import APIRouter
 
-from app import services
+from app.services import catalog
 from app.models import Health
 
 router = APIRouter(tags=["health"])
@@ -8,4 +8,4 @@ router = APIRouter(tags=["health"])
 
 @router.get("/health", response_model=Health, summary="Service status and version")
 def health() -> dict:
-    return services.health()
+    return catalog.health()

@@ -9,7 +9,8 @@ import anyio
 from fastapi import APIRouter, Path, Query, Request, Response, status
 from fastapi.responses import PlainTextResponse, StreamingResponse
 
-from app import services
+from app.services import events, results
+from app.services import jobs
 from app.deps import EngineDep, ManagerDep, SessionDep, SettingsDep, TokenDep
 from app.errors import ERROR_RESPONSES
 from app.models import JobCreate, JobPublic, JobsPublic, JobStatus, ResultsPublic
@@ -28,7 +29,7 @@ def _responses(*codes: int) -> dict:
              responses=_responses(400, 401, 413, 422, 429))
 def create_job(body: JobCreate, session: SessionDep, settings: SettingsDep, manager: ManagerDep,
                response: Response) -> JobPublic:
-    job = services.create_job(session, body, settings, manager)
+    job = jobs.create_job(session, body, settings, manager)
     response.headers["Location"] = f"/api/jobs/{job.id}"
     return job
 
@@ -37,7 +38,7 @@ def create_job(body: JobCreate, session: SessionDep, settings: SettingsDep, mana
 def list_jobs(session: SessionDep, offset: Annotated[int, Query(ge=0, le=2**62)] = 0,
               limit: Annotated[int, Query(ge=1, le=200)] = 50,
               status_: Annotated[Optional[JobStatus], Query(alias="status")] = None) -> JobsPublic:
-    return services.list_jobs(session, offset, limit, status_)
+    return jobs.list_jobs(session, offset, limit, status_)
 
 
 @router.get("/{job_id}", response_model=JobPublic, summary="One job: status, progress, timestamps, error",
@@ -45,14 +46,14 @@ def list_jobs(session: SessionDep, offset: Annotated[int, Query(ge=0, le=2**62)]
 async def get_job(job_id: JobId, engine: EngineDep) -> JobPublic:
     # The route clients poll: one hop to a worker thread (a SessionDep would cost two more,
     # to open and to close the session), the query and its serialization done there.
-    return await anyio.to_thread.run_sync(services.read_job, engine, job_id)
+    return await anyio.to_thread.run_sync(jobs.read_job, engine, job_id)
 
 
 @router.delete("/{job_id}", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic,
                dependencies=[TokenDep], summary="Cancel a queued or running job",
                responses=_responses(401, 404, 409, 422))
 def cancel_job(job_id: JobId, session: SessionDep, manager: ManagerDep) -> JobPublic:
-    return services.cancel_job(session, job_id, manager)
+    return jobs.cancel_job(session, job_id, manager)
 
 
 @router.get("/{job_id}/events", summary="Progress as Server-Sent Events (`progress`, then `end`)",
@@ -63,8 +64,8 @@ def cancel_job(job_id: JobId, session: SessionDep, manager: ManagerDep) -> JobPu
                       "description": "an event whenever the job changes; the stream ends with `end`"},
                 **_responses(404, 422)})
 async def job_events(job_id: JobId, request: Request, engine: EngineDep) -> StreamingResponse:
-    await anyio.to_thread.run_sync(services.get_job_exists, engine, job_id)
-    return StreamingResponse(services.job_events(engine, job_id, request.is_disconnected),
+    await anyio.to_thread.run_sync(events.get_job_exists, engine, job_id)
+    return StreamingResponse(events.job_events(engine, job_id, request.is_disconnected),
                              media_type="text/event-stream",
                              headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 
@@ -76,9 +77,9 @@ async def job_events(job_id: JobId, request: Request, engine: EngineDep) -> Stre
 def job_results(job_id: JobId, session: SessionDep, engine: EngineDep,
                 format: Annotated[Literal["json", "csv"], Query()] = "json"):
     if format == "csv":
-        return PlainTextResponse(services.job_results_csv(engine, session, job_id), media_type="text/csv",
+        return PlainTextResponse(results.job_results_csv(engine, session, job_id), media_type="text/csv",
                                  headers={"Content-Disposition": f'attachment; filename="job-{job_id}.csv"'})
-    return services.job_results(engine, session, job_id)
+    return results.job_results(engine, session, job_id)
 
 
 @router.get("/{job_id}/figure.png",
@@ -88,4 +89,4 @@ def job_results(job_id: JobId, session: SessionDep, engine: EngineDep,
             response_class=Response,
             responses={200: {"content": {"image/png": {}}, "description": "PNG"}, **_responses(404, 409, 422, 503)})
 def job_figure(job_id: JobId, session: SessionDep, engine: EngineDep) -> Response:
-    return Response(services.job_figure(engine, session, job_id), media_type="image/png")
+    return Response(results.job_figure(engine, session, job_id), media_type="image/png")

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import asyncio
 import json
-import secrets
 from collections import deque
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Path, Request, Response, WebSocket, WebSocketDisconnect, status
 
-from app import services
-from app.deps import SettingsDep, TokenDep
+from app.services import live as live_service
+from app.services import teaching as teaching_service
+from app.deps import SettingsDep, TokenDep, token_matches
 from app.errors import ERROR_RESPONSES, NotFound
 from app.live import CommandError, Frame, LiveManager
 from app.models import LiveCreate, LivePublic
@@ -32,14 +32,14 @@ SessionId = Annotated[str, Path(max_length=64, description="live session id")]
              summary="Start a live session (one scenario, or two controllers side by side with `compare`)",
              responses={c: ERROR_RESPONSES[c] for c in (400, 401, 422, 429)})
 def create_live(body: LiveCreate, settings: SettingsDep, live: LiveDep, response: Response) -> LivePublic:
-    session = services.create_live(body, settings, live)
+    session = live_service.create_live(body, settings, live)
     response.headers["Location"] = f"/api/live/{session.id}"
-    return services.live_public(session)
+    return live_service.live_public(session)
 
 
 @router.get("/live", response_model=list[LivePublic], summary="The live sessions running now")
 def list_live(live: LiveDep) -> list[LivePublic]:
-    return [services.live_public(s) for s in (live.get(i) for i in live.ids()) if s is not None]
+    return [live_service.live_public(s) for s in (live.get(i) for i in live.ids()) if s is not None]
 
 
 @router.delete("/live/{session_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[TokenDep],
@@ -56,15 +56,11 @@ def end_live(session_id: SessionId, live: LiveDep) -> Response:
 @router.get("/teaching", summary="The guided example: the paper's Fig. 1 cost intervals and Fig. 2 decisions, "
                                  "computed by the model")
 def teaching() -> dict:
-    return services.teaching()
+    return teaching_service.teaching()
 
 
 AUTH_TIMEOUT_S = 10.0
 WS_UNAUTHORIZED = 4401   # close code: SOCSIM_API_TOKEN is set and the token is missing or wrong
-
-
-def _token_ok(settings, token) -> bool:
-    return isinstance(token, str) and secrets.compare_digest(token.encode(), settings.api_token.encode())
 
 
 async def _authorized(websocket: WebSocket) -> bool:
@@ -77,7 +73,7 @@ async def _authorized(websocket: WebSocket) -> bool:
         return True
     query = websocket.query_params.get("token")
     if query is not None:
-        ok = _token_ok(settings, query)
+        ok = token_matches(settings, query)
     else:
         try:
             message = json.loads(await asyncio.wait_for(websocket.receive_text(), AUTH_TIMEOUT_S))
@@ -85,7 +81,7 @@ async def _authorized(websocket: WebSocket) -> bool:
             return False
         except (asyncio.TimeoutError, ValueError, KeyError, RuntimeError):
             message = None
-        ok = isinstance(message, dict) and message.get("cmd") == "auth" and _token_ok(settings, message.get("token"))
+        ok = isinstance(message, dict) and message.get("cmd") == "auth" and token_matches(settings, message.get("token"))
     if not ok:
         await websocket.close(code=WS_UNAUTHORIZED, reason="a valid token is needed: send {\"cmd\": \"auth\", "
                                                            "\"token\": ...} first, or ?token=")

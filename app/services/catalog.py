@@ -1,0 +1,39 @@
+"""The catalogue: health, the controllers and their parameters, the scenario schema (from
+``core.config.LIMITS`` / ``CHOICES``)."""
+
+from __future__ import annotations
+
+
+
+import core
+from core.run import json_plain
+from core.config import Scenario
+from core.controllers import registry
+
+
+
+def health() -> dict:
+    return {"status": "ok", "version": core.__version__}
+
+
+def controllers() -> list[dict]:
+    return registry.describe_all()
+
+
+def scenario_schema() -> dict:
+    """Every scenario field with its default and, for numbers, its inclusive range."""
+    from core.config import CHOICES, LIMITS
+
+    defaults = Scenario().to_dict()
+    fields = []
+    for name, default in defaults.items():
+        entry = {"name": name, "default": json_plain(default)}
+        if name in LIMITS:
+            lo, hi, unit = LIMITS[name]
+            entry.update(minimum=lo, maximum=hi, unit=unit)
+        if name in CHOICES:
+            entry["choices"] = list(CHOICES[name])
+        if name == "controller":
+            entry["choices"] = registry.names()
+        fields.append(entry)
+    return {"fields": fields}

@@ -1,0 +1,141 @@
+"""Jobs: submission with its limits (validated and planned once), reading, listing, cancel."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Engine
+from sqlmodel import Session, select
+
+from app.errors import Conflict, FieldError, NotFound, from_config_error
+from app.jobs import JobManager
+from core.run import json_plain
+from app.models import FINISHED, Job, JobCreate, JobPublic, JobsPublic, JobStatus, utcnow
+from app.settings import Settings
+from core.config import ConfigError, Scenario
+from app.lab.sweep import plan_runs
+
+
+
+# -- submission ------------------------------------------------------------------------------
+def _limit_loc(field: str, vary: Optional[dict]) -> list:
+    return ["body", "vary", field] if vary and field in vary else ["body", "scenario", field]
+
+
+def check_limits(scenario: dict, settings: Settings, vary: Optional[dict]) -> None:
+    """A point's scenario against the service's grid and duration limits."""
+    if scenario.get("record_decisions"):
+        raise FieldError(_limit_loc("record_decisions", vary),
+                         "record_decisions: the service keeps measures only; record decisions with the "
+                         "command line (socsim run --decisions FILE)")
+    rows, cols = scenario["grid"]
+    if max(rows, cols) > settings.max_grid:
+        raise FieldError(_limit_loc("grid", vary),
+                         f"grid: {rows}x{cols} is larger than this service's limit max_grid = "
+                         f"{settings.max_grid} (SOCSIM_MAX_GRID) rows and columns", 422, "limit_exceeded")
+    if scenario["duration_s"] > settings.max_duration_s:
+        raise FieldError(_limit_loc("duration_s", vary),
+                         f"duration_s: {scenario['duration_s']} s is longer than this service's limit "
+                         f"max_duration_s = {settings.max_duration_s} s (SOCSIM_MAX_DURATION_S)", 422,
+                         "limit_exceeded")
+
+
+def plan(body: JobCreate, settings: Settings):
+    """Validate a submission completely (scenario, vary, runs, limits) and plan its runs."""
+    try:
+        base = Scenario.from_dict(body.scenario)
+    except ConfigError as err:
+        raise from_config_error(err) from None
+    check_limits(base.to_dict(), settings, None)
+    if body.vary:
+        planned = body.runs
+        for name, values in body.vary.items():
+            planned *= len(values)
+    else:
+        planned = body.runs
+    if planned > settings.max_runs_per_job:
+        raise FieldError(["body", "runs"],
+                         f"runs: the job has {planned} runs (points × runs), more than this service's limit "
+                         f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
+                         "limit_exceeded")
+    try:
+        specs = plan_runs(base, body.vary or None, body.runs)
+    except ConfigError as err:
+        raise from_config_error(err, body.vary) from None
+    if len(specs) > settings.max_runs_per_job:  # the planner's own count is the one that counts
+        raise FieldError(["body", "runs"],
+                         f"runs: the job has {len(specs)} runs (points × runs), more than this service's limit "
+                         f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
+                         "limit_exceeded")
+    seen = set()
+    for spec in specs:
+        if spec.point not in seen:
+            seen.add(spec.point)
+            check_limits(spec.scenario, settings, body.vary)
+    return base, specs, len(seen)
+
+
+def create_job(session: Session, body: JobCreate, settings: Settings, manager: Optional[JobManager]) -> JobPublic:
+    base, specs, points = plan(body, settings)
+    queued = session.exec(select(sa.func.count()).select_from(Job).where(Job.status == JobStatus.queued)).one()
+    if queued >= settings.max_queued_jobs:
+        raise FieldError(["body"], f"{queued} jobs are waiting already, the limit max_queued_jobs = "
+                                   f"{settings.max_queued_jobs} (SOCSIM_MAX_QUEUED_JOBS); try again later",
+                         429, "limit_exceeded")
+    job = Job(scenario=json_plain(body.scenario), vary=json_plain(body.vary) if body.vary else None,
+              runs=body.runs, points=points, total_runs=len(specs))
+    session.add(job)
+    session.commit()
+    session.refresh(job)
+    if manager is not None:
+        manager.wake()
+    return JobPublic.of(job)
+
+
+# -- reading ---------------------------------------------------------------------------------
+def job_row(session: Session, job_id: int) -> Job:
+    job = session.get(Job, job_id)
+    if job is None:
+        raise NotFound(f"job {job_id}")
+    return job
+
+
+def get_job(session: Session, job_id: int) -> JobPublic:
+    return JobPublic.of(job_row(session, job_id))
+
+
+def read_job(engine: Engine, job_id: int) -> JobPublic:
+    """:func:`get_job` with its own short session (the polled route)."""
+    with Session(engine) as session:
+        return get_job(session, job_id)
+
+
+def list_jobs(session: Session, offset: int, limit: int, status: Optional[JobStatus] = None) -> JobsPublic:
+    query = select(Job)
+    count = select(sa.func.count()).select_from(Job)
+    if status is not None:
+        query = query.where(Job.status == status)
+        count = count.where(Job.status == status)
+    jobs = session.exec(query.order_by(Job.id.desc()).offset(offset).limit(limit)).all()
+    return JobsPublic(data=[JobPublic.of(j) for j in jobs], count=session.exec(count).one(),
+                      offset=offset, limit=limit)
+
+
+def cancel_job(session: Session, job_id: int, manager: Optional[JobManager]) -> JobPublic:
+    """Queued: cancelled at once. Running: flagged, and its workers stopped within seconds."""
+    job = job_row(session, job_id)
+    if job.status in FINISHED:
+        raise Conflict(f"job {job_id} is {job.status.value if hasattr(job.status, 'value') else job.status} "
+                       "already; nothing to cancel")
+    now = utcnow()
+    # One statement each, conditional on the status, so a job finishing meanwhile stays finished.
+    session.exec(sa.update(Job).where(Job.id == job_id, Job.status == JobStatus.queued)
+                 .values(status=JobStatus.cancelled, cancel_requested=True, finished_at=now, updated_at=now))
+    session.exec(sa.update(Job).where(Job.id == job_id, Job.status == JobStatus.running)
+                 .values(cancel_requested=True, updated_at=now))
+    session.commit()
+    if manager is not None:
+        manager.cancel(job_id)
+    session.refresh(job)
+    return JobPublic.of(job)
