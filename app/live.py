@@ -33,7 +33,6 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from core.config import ConfigError, Scenario
-from core.metrics import summarize
 from core.network import ACTION_NAMES
 from core.simulation import Simulation
 
@@ -173,7 +172,7 @@ class _Run:
 
     def measures(self) -> dict:
         w = self.sim.world
-        m = summarize(w.net, w.tr, w.env, w.met, w.sig, w.dec, self.sim.t, self.sim.network.n_intersections)
+        m = self.sim.measures()
         return {"avg_delay_s": _num(m["avg_delay_s"]), "avg_stopped_s": _num(m["avg_stopped_s"]),
                 "vehicles_in_network": m["vehicles_in_network"],
                 "vehicles_in_entry_queues": m["vehicles_in_entry_queues"],

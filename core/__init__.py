@@ -1,13 +1,16 @@
 """socsim core: the road-network simulator, its signals and controllers.
 
-This package imports numpy and numba only; the web and UI layers live in ``app/``.
+The model and one run of it: this package imports numpy and numba only (and the standard
+library); experiments, the web service and the UI layers live in ``app/``, and nothing here
+imports them (tests/test_layout.py).
 
 Compiled kernels are cached on disk (``cache=True``). Numba invalidates a cached kernel
 only when *its own* source file changes, not when a function it calls in another file
 does, so the cache folder is keyed by a hash of the source files of this package: any
-edit to ``core/`` starts a fresh cache instead of silently running stale machine code. The
-experiment runner and its statistics (``experiments.py``, ``stats.py``) hold no kernels and
-no kernel module imports them, so editing them keeps the cache.
+edit to ``core/`` starts a fresh cache instead of silently running stale machine code. One
+run's orchestration and the statistics (``run.py``, ``stats.py``, the deprecated
+``experiments.py``) hold no kernels and no kernel module imports them, so editing them keeps
+the cache.
 The folder is ``.numba_cache/`` in the checkout (git-ignored) unless ``NUMBA_CACHE_DIR``
 is set by the user.
 
@@ -31,7 +34,7 @@ __version__ = "0.2.0"
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
-_NO_KERNELS = {"experiments.py", "stats.py"}
+_NO_KERNELS = {"experiments.py", "run.py", "stats.py"}
 LLVM_OPTIONS = ("-force-vector-interleave=1",)
 
 

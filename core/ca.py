@@ -132,7 +132,7 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
 
 
 @kernel
-def stopline_open(int_box, int_appr, appr_axis, appr_lane, appr_stop, lane_cell, lane_axis,
+def stopline_open(int_box, int_appr, appr_axis, appr_serving, appr_lane, appr_stop, lane_cell, lane_axis,
                   occ, action, setup_left, appr_open):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules)."""
     for i in range(int_box.shape[0]):
@@ -150,7 +150,7 @@ def stopline_open(int_box, int_appr, appr_axis, appr_lane, appr_stop, lane_cell,
             axis = appr_axis[a]
             exit_cell = lane_cell[appr_lane[a], appr_stop[a] + 2]
             crossing_in_box = box_axis_we if axis == 0 else box_axis_ns
-            appr_open[a] = (is_green(action, setup_left, i, axis)
+            appr_open[a] = (is_green(action, setup_left, appr_serving, i, a)
                             and occ[exit_cell] < 0 and not crossing_in_box)
 
 

@@ -7,7 +7,15 @@ not used), then calls :func:`record` with the chosen action and whether the choi
 certain. The arrays hold the latest record; ``decided[i]`` says whether intersection ``i``
 decided this step. Counters of decisions and uncertain decisions are always kept; with
 ``history`` allocated (``Scenario.record_decisions``), every step's records are also copied
-into it (float32, one row of :data:`HISTORY_FIELDS` per step and intersection).
+into it (float32, one row of :func:`record_fields` per step and intersection). The history
+is a ring: step t goes to row ``t % len(history)`` — with one row per step of the run
+(``record_decisions``) that is every step; a live view keeps the last few hundred
+(``Simulation(..., decision_log_s=...)``) and reads them with :func:`read_records`.
+
+The record schema is written once, here: :func:`record_fields` names the columns for a
+network's actions (today ``NS``, ``WE``), :func:`read_records` turns history rows into
+named columns, and :func:`record_dicts` into one dict per decision — what the CLI's
+``--decisions`` CSV, the live view's history panel and tests all read.
 """
 
 from __future__ import annotations
@@ -17,28 +25,38 @@ from collections import namedtuple
 import numpy as np
 
 from core.jit import inline_kernel, kernel
-from core.signals import N_ACTIONS
 
 DecisionArrays = namedtuple(
     "DecisionArrays",
     ["cost_lo", "cost_hi", "window", "chosen", "certain", "decided", "n_decisions", "n_uncertain", "history"],
 )
 
-HISTORY_FIELDS = ("decided", "chosen", "certain", "cost_lo_NS", "cost_hi_NS", "cost_lo_WE", "cost_hi_WE",
-                  "window_NS", "window_WE", "current")
+def record_fields(action_names) -> tuple:
+    """The columns of a history row for a network whose actions are ``action_names``:
+    ``decided, chosen, certain``, then ``cost_lo_<α>, cost_hi_<α>`` per action, ``window_<α>``
+    per action, and ``current`` (the action served or set up before the decision took effect).
+    The kernel :func:`archive` writes them in this order."""
+    costs = tuple(f"cost_{end}_{a}" for a in action_names for end in ("lo", "hi"))
+    return ("decided", "chosen", "certain") + costs + tuple(f"window_{a}" for a in action_names) + ("current",)
 
 
-def make_decisions(n_int: int, history_steps: int) -> DecisionArrays:
+#: The columns for the grid's two actions (NS, WE).
+HISTORY_FIELDS = record_fields(("NS", "WE"))
+
+
+def make_decisions(n_int: int, history_steps: int, n_actions: int = 2) -> DecisionArrays:
+    """Records for ``n_int`` intersections of at most ``n_actions`` actions each, with a ring of
+    ``history_steps`` steps (0: none)."""
     return DecisionArrays(
-        cost_lo=np.full((n_int, N_ACTIONS), np.nan),
-        cost_hi=np.full((n_int, N_ACTIONS), np.nan),
-        window=np.full((n_int, N_ACTIONS), np.nan),
+        cost_lo=np.full((n_int, n_actions), np.nan),
+        cost_hi=np.full((n_int, n_actions), np.nan),
+        window=np.full((n_int, n_actions), np.nan),
         chosen=np.zeros(n_int, np.int8),
         certain=np.ones(n_int, np.bool_),
         decided=np.zeros(n_int, np.bool_),
         n_decisions=np.zeros(n_int, np.int64),
         n_uncertain=np.zeros(n_int, np.int64),
-        history=np.zeros((history_steps, n_int, len(HISTORY_FIELDS)), np.float32),
+        history=np.zeros((history_steps, n_int, 4 + 3 * n_actions), np.float32),
     )
 
 
@@ -69,22 +87,60 @@ def record(chosen, certain, decided, n_decisions, n_uncertain, i, action, is_cer
 
 @kernel
 def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided, current):
-    """Copy this step's records into the history, if one is kept (``current``: the action
-    served or being set up before the decisions take effect)."""
-    if t >= history.shape[0]:
+    """Copy step ``t``'s records into row ``t % len(history)`` of the ring, if one is kept
+    (columns: :func:`record_fields`; ``current``: the action served or being set up before
+    the decisions take effect)."""
+    if history.shape[0] == 0:
         return
+    m = cost_lo.shape[1]
+    last = 3 + 3 * m
+    slot = history[t % history.shape[0]]
     for i in range(chosen.shape[0]):
-        row = history[t, i]
+        row = slot[i]
         row[0] = 1.0 if decided[i] else 0.0
-        row[9] = current[i]
+        row[last] = current[i]
         if decided[i]:
             row[1] = chosen[i]
             row[2] = 1.0 if certain[i] else 0.0
-            row[3] = cost_lo[i, 0]
-            row[4] = cost_hi[i, 0]
-            row[5] = cost_lo[i, 1]
-            row[6] = cost_hi[i, 1]
-            row[7] = window[i, 0]
-            row[8] = window[i, 1]
+            for a in range(m):
+                row[3 + 2 * a] = cost_lo[i, a]
+                row[4 + 2 * a] = cost_hi[i, a]
+                row[3 + 2 * m + a] = window[i, a]
         else:
-            row[1:9] = np.nan
+            row[1:last] = np.nan
+
+
+def read_records(history: np.ndarray, t_now: int, since: int, action_names) -> dict:
+    """The records of steps ``max(since, oldest kept)`` … ``t_now`` − 1 from a ring ``history``:
+    ``{"t": steps, column: array [step, intersection] for every column of record_fields}``."""
+    fields = record_fields(action_names)
+    size = history.shape[0]
+    first = max(int(since), int(t_now) - size, 0)
+    steps = np.arange(first, int(t_now), dtype=np.int64)
+    rows = history[steps % size] if size else np.zeros((0, 0, len(fields)), np.float32)
+    out = {"t": steps}
+    out.update({name: rows[:, :, k] for k, name in enumerate(fields)})
+    return out
+
+
+def record_dicts(records: dict, intersection: int, action_names) -> list[dict]:
+    """The decisions one intersection took in ``records`` (:func:`read_records`), oldest first:
+    ``{"t", "current", "chosen", "certain", "cost": {α: [lo, hi]}, "window": {α: T}}``; an
+    undefined number (NaN) is None."""
+    def num(x):
+        x = float(x)
+        return None if x != x else x
+
+    out = []
+    decided = records["decided"][:, intersection]
+    for k in np.flatnonzero(decided > 0):
+        out.append({
+            "t": int(records["t"][k]),
+            "current": action_names[int(records["current"][k, intersection])],
+            "chosen": action_names[int(records["chosen"][k, intersection])],
+            "certain": bool(records["certain"][k, intersection]),
+            "cost": {a: [num(records[f"cost_lo_{a}"][k, intersection]), num(records[f"cost_hi_{a}"][k, intersection])]
+                     for a in action_names},
+            "window": {a: num(records[f"window_{a}"][k, intersection]) for a in action_names},
+        })
+    return out

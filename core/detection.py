@@ -26,7 +26,7 @@ agents and a point position ``xp`` for SOC and SOTL.
 
 Between two of its events an approach's interval estimate moves by red updates of the model
 only (one per second), so the agents may reuse a prediction of its red future made earlier
-(SOC_M's waiting counts, :func:`core.controllers.agent.memo_waiting`). ``epoch[a]`` counts
+(SOC_M's waiting counts, :func:`core.controllers.interval_model.memo_waiting`). ``epoch[a]`` counts
 the steps at which anything else changed approach ``a``'s estimate: an entry or a crossing
 under RVD, every step under VSN (the truth is observed afresh).
 
@@ -58,16 +58,19 @@ Observation = namedtuple(
         "seen_serial",    # [approach] scratch: newest vehicle on the link now
         "seen_cell",      # [approach] scratch: its cell
         "seen_speed",     # [approach] scratch: its speed
-        "params",         # [3] link_cells, vmax_lo, vmax_hi
-        "free_speed",     # [1] point estimate speed, cells/s
         "epoch",          # [approach] steps at which the estimate changed other than by a red update
+        "stop",           # link cells: the stop cell's index in link coordinates
+        "vmax_lo",        # v_max of the interval estimate's lower endpoint, cells/s
+        "vmax_hi",        # ... of its upper endpoint
+        "free_speed",     # the point estimate's speed, cells/s
     ],
 )
 
-POINT_FREE_SPEED = 1.5  # cells/s: mean of the two classes' free-flow speeds (paper §5.2)
 
-
-def make_observation(n_approaches: int, link_cells: int, vmax=(1, 2), free_speed=POINT_FREE_SPEED) -> Observation:
+def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed: float) -> Observation:
+    """An empty view of ``n_approaches`` incoming links of ``link_cells`` cells. ``vmax`` (the
+    interval endpoints' v_max) and ``free_speed`` (the point estimate's speed) come from the
+    controller's parameters (their defaults: :mod:`core.controllers.agent`)."""
     cap = link_cells
     z = lambda dtype=np.int64: np.zeros((n_approaches, cap), dtype)  # noqa: E731
     return Observation(
@@ -76,17 +79,28 @@ def make_observation(n_approaches: int, link_cells: int, vmax=(1, 2), free_speed
         last_n=np.zeros(n_approaches, np.int64), last_serial=np.full(n_approaches, -1, np.int64),
         seen_n=np.zeros(n_approaches, np.int64), seen_serial=np.full(n_approaches, -1, np.int64),
         seen_cell=np.zeros(n_approaches, np.int64), seen_speed=np.zeros(n_approaches, np.int64),
-        params=np.array([link_cells, vmax[0], vmax[1]], np.int64),
-        free_speed=np.array([free_speed]),
         epoch=np.zeros(n_approaches, np.int64),
+        stop=int(link_cells), vmax_lo=int(vmax[0]), vmax_hi=int(vmax[1]), free_speed=float(free_speed),
     )
+
+
+@kernel
+def observe(net, tr, obs, vsn, interval):
+    """Refresh the view of every incoming link for this step: VSN (``vsn``) the truth; RVD
+    the estimate advanced by the last second and corrected by its detector events (the
+    interval estimate with ``interval``, else the point estimate)."""
+    if vsn:
+        vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, obs)
+    else:
+        rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
+                   tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_serial, obs, interval)
 
 
 @kernel
 def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, obs):
     """VSN: the exact state of every incoming link. Walks every lane front to back and copies
     the vehicles on incoming links into the observation (front first per approach)."""
-    vmax_lo, vmax_hi = obs.params[1], obs.params[2]
+    vmax_lo, vmax_hi = obs.vmax_lo, obs.vmax_hi
     xlo, xhi, vlo, vhi, xp, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.n
     count[:] = 0
     for a in range(count.shape[0]):
@@ -202,7 +216,7 @@ def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_
     xlo, xhi, vlo, vhi, xp, vp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp
     est_n, last_n, last_serial, epoch = obs.n, obs.last_n, obs.last_serial, obs.epoch
     seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
-    stop, vmax_lo, vmax_hi, free_speed = obs.params[0], obs.params[1], obs.params[2], obs.free_speed[0]
+    stop, vmax_lo, vmax_hi, free_speed = obs.stop, obs.vmax_lo, obs.vmax_hi, obs.free_speed
     for a in range(est_n.shape[0]):
         n = est_n[a]
         if n > 0:

@@ -42,7 +42,7 @@ def end_step(w):
                       dec.decided, sig.action)
     signals.apply_requests(sig.action, sig.setup_left, sig.green_time, sig.request, sig.switches,
                            sig.deciding, sig.timing)
-    ca.stopline_open(net.int_box, net.int_appr, net.appr_axis, net.appr_lane, net.appr_stop,
+    ca.stopline_open(net.int_box, net.int_appr, net.appr_axis, net.appr_serving, net.appr_lane, net.appr_stop,
                      net.lane_cell, net.lane_axis, tr.occ, sig.action, sig.setup_left, tr.appr_open)
     if env.entry_drop[0]:
         ca.drop_blocked_arrivals(tr, met, net.lane_cell)

@@ -134,7 +134,7 @@ def _mean(total: float, n: int):
     return float(total) / n if n > 0 else None
 
 
-def summarize(net, tr, env, met, sig, dec, t_now: int, n_intersections: int) -> dict:
+def summarize(tr, env, met, sig, dec, t_now: int, n_intersections: int) -> dict:
     """The measures of SPEC §6 at time ``t_now``, overall and per class."""
     n = int(tr.n_veh[0])
     in_net = lane_queue_mask(tr.lane_head, tr.lane_count, tr.lv_pos.shape[1])

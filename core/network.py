@@ -59,6 +59,12 @@ NetArrays = namedtuple(
         "appr_link_out",  # [approach] link right after the box
         "int_box",        # [intersection, 4] global ids of the box cells (NW, NE, SW, SE)
         "int_appr",       # [intersection, 4] approach ids by direction
+        # The actions of each intersection and what they serve (network data, so that a network
+        # with more actions per intersection changes no kernel's shape):
+        "int_n_actions",  # [intersection] number of actions m_i (the grid: 2, NS and WE)
+        "act_appr",       # [intersection, action, k] approaches green under the action, -1 padded
+        "act_wait",       # [intersection, action, k] approaches red under the action, -1 padded
+        "appr_serving",   # [approach, action] True if the action (of the approach's intersection) serves it
     ],
 )
 
@@ -72,6 +78,12 @@ class Network:
     link_cells: int
     arrays: NetArrays
     cell_xy: np.ndarray  # [cell, 2] drawing coordinates in cells (x east, y south)
+    action_names: tuple = ACTION_NAMES  # name of each action index
+
+    @property
+    def max_actions(self) -> int:
+        """The most actions any intersection has (the width of per-action arrays)."""
+        return int(self.arrays.act_appr.shape[1])
 
     @property
     def n_lanes(self) -> int:
@@ -183,6 +195,7 @@ class Network:
             appr_link_out=appr[:, 5].copy(),
             int_box=int_box,
             int_appr=int_appr,
+            **action_tables(int_appr, appr[:, 1]),
         )
         return cls(rows, cols, link_cells, arrays, cell_xy)
 
@@ -207,9 +220,30 @@ class Network:
             appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty, appr_first=empty,
             appr_link_in=empty, appr_link_out=empty,
             int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
+            **action_tables(np.zeros((0, 4), np.int32), empty),
         )
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
+
+
+def action_tables(int_appr: np.ndarray, appr_axis: np.ndarray) -> dict:
+    """The two-action grid's action data: action α of every intersection serves the approaches
+    of axis α (0 NS, 1 WE), in the order of ``int_appr``; every other approach is red under α."""
+    n_int, n_dir = int_appr.shape
+    n_act = len(ACTION_NAMES)
+    served = np.full((n_int, n_act, n_dir), -1, np.int32)
+    waiting = np.full((n_int, n_act, n_dir), -1, np.int32)
+    serving = np.zeros((len(appr_axis), n_act), np.bool_)
+    for i in range(n_int):
+        for act in range(n_act):
+            on = [a for a in int_appr[i] if appr_axis[a] == act]
+            off = [a for a in int_appr[i] if appr_axis[a] != act]
+            served[i, act, :len(on)] = on
+            waiting[i, act, :len(off)] = off
+            serving[on, act] = True
+    width = max(1, int(max((served >= 0).sum(2).max(initial=0), (waiting >= 0).sum(2).max(initial=0))))
+    return {"int_n_actions": np.full(n_int, n_act, np.int32), "act_appr": served[:, :, :width].copy(),
+            "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving}
 
 
 NO_STOP = 1 << 20  # "no stop line ahead": farther than any vehicle looks

@@ -23,8 +23,7 @@ import numpy as np
 
 from core.jit import inline_kernel, kernel
 
-NS, WE = 0, 1
-N_ACTIONS = 2
+NS, WE = 0, 1   # the grid's two actions (core.network.ACTION_NAMES); their number is network data
 
 SignalArrays = namedtuple(
     "SignalArrays",
@@ -33,14 +32,15 @@ SignalArrays = namedtuple(
 # timing = [setup_time τ, minimum green] in seconds; setup_steps = seconds spent in setup time (all red)
 
 
-def make_signals(initial_actions: np.ndarray, setup_time: int, min_green: int) -> SignalArrays:
+def make_signals(initial_actions: np.ndarray, setup_time: int, min_green: int, n_actions: int = 2) -> SignalArrays:
     """Signals at t = 0: every intersection green for its initial action, as if that green had
-    already lasted the minimum green (so a controller may switch at once)."""
+    already lasted the minimum green (so a controller may switch at once); ``n_actions`` is the
+    most actions an intersection has (the network's ``max_actions``)."""
     n = len(initial_actions)
     action = np.asarray(initial_actions, np.int8).copy()
-    red_time = np.zeros((n, N_ACTIONS), np.int32)
+    red_time = np.full((n, n_actions), min_green, np.int32)
     for i in range(n):
-        red_time[i, 1 - action[i]] = min_green
+        red_time[i, action[i]] = 0
     return SignalArrays(
         action=action,
         setup_left=np.zeros(n, np.int32),
@@ -84,9 +84,10 @@ def apply_requests(action, setup_left, green_time, request, switches, deciding, 
 
 
 @inline_kernel
-def is_green(action, setup_left, i, axis):
-    """True if the approaches of ``axis`` at intersection ``i`` show green this step."""
-    return setup_left[i] == 0 and action[i] == axis
+def is_green(action, setup_left, appr_serving, i, a):
+    """True if approach ``a`` of intersection ``i`` shows green this step: no setup time and
+    the action served serves ``a`` (``appr_serving``, network data)."""
+    return setup_left[i] == 0 and appr_serving[a, action[i]]
 
 
 @kernel

@@ -22,7 +22,7 @@ from core import rng
 from core.ca import Env, make_traffic, push_vehicle
 from core.config import Scenario
 from core.controllers import registry
-from core.decisions import HISTORY_FIELDS, make_decisions
+from core.decisions import make_decisions, read_records
 from core.demand import CLASS_NAMES, queue_room
 from core.engine import World
 from core.metrics import SERIES_COLUMNS, make_metrics, summarize
@@ -54,12 +54,17 @@ class SimulationResult:
 class Simulation:
     """One run of one scenario on one network."""
 
-    def __init__(self, scenario: Scenario, network: Optional[Network] = None):
+    def __init__(self, scenario: Scenario, network: Optional[Network] = None, decision_log_s: int = 0):
+        """``decision_log_s``: keep the decision records of the last that many steps (a ring,
+        read with :meth:`decisions`) even without ``scenario.record_decisions``, which keeps
+        every step's."""
+        if isinstance(decision_log_s, bool) or not isinstance(decision_log_s, int) or decision_log_s < 0:
+            raise ValueError(f"decision_log_s: must be an integer >= 0 (got {decision_log_s!r})")
         self.scenario = scenario
         self.network = network if network is not None else Network.grid(*scenario.grid, scenario.link_cells)
         net = self.network
         self.controller = registry.get(scenario.controller)(scenario, net)
-        history = scenario.duration_s if scenario.record_decisions else 0
+        history = scenario.duration_s if scenario.record_decisions else min(decision_log_s, scenario.duration_s)
         keys = np.array([rng.stream_key(scenario.seed, s)
                          for s in (rng.STREAM_ARRIVAL, rng.STREAM_CLASS, rng.STREAM_BRAKE)], np.uint64)
         cls_p = np.array([scenario.p_fast, scenario.p_slow])
@@ -77,8 +82,9 @@ class Simulation:
             tr=make_traffic(net.n_cells, net.arrays.lane_len, net.n_entries, net.n_links,
                             len(net.arrays.appr_int)),
             env=env,
-            sig=make_signals(self.controller.initial_actions(), scenario.setup_time_s, scenario.min_green_s),
-            dec=make_decisions(net.n_intersections, history),
+            sig=make_signals(self.controller.initial_actions(), scenario.setup_time_s, scenario.min_green_s,
+                             net.max_actions),
+            dec=make_decisions(net.n_intersections, history, net.max_actions),
             met=make_metrics(scenario.duration_s),
         )
         self._placed = 0
@@ -113,9 +119,14 @@ class Simulation:
                 progress(self.t, total)
         return self.result()
 
+    def measures(self) -> dict:
+        """The measures of SPEC §6 now (what :meth:`result` reports, without the time series)."""
+        w = self.world
+        return summarize(w.tr, w.env, w.met, w.sig, w.dec, self.t, self.network.n_intersections)
+
     def result(self) -> SimulationResult:
         w = self.world
-        measures = summarize(w.net, w.tr, w.env, w.met, w.sig, w.dec, self.t, self.network.n_intersections)
+        measures = self.measures()
         series = w.met.series[: self.t // 60]
         timeseries = {name: [None if np.isnan(x) else float(x) for x in series[:, k]]
                       for k, name in enumerate(SERIES_COLUMNS)}
@@ -177,10 +188,31 @@ class Simulation:
             "generated_s": tr.lv_gen[lane, ring],
         }
 
+    def decisions(self, since: int = 0) -> dict:
+        """The decision records of steps ``since`` … t − 1 that are kept (every step with
+        ``record_decisions``, the last ``decision_log_s`` otherwise): ``{"t": the steps,
+        column: array [step, intersection]}``, columns :func:`core.decisions.record_fields`."""
+        return read_records(self.world.dec.history, self.t, since, self.network.action_names)
+
     def decision_history(self) -> dict:
         """Per-step decision records (needs ``record_decisions``): field → [step, intersection]."""
-        h = self.world.dec.history[: self.t]
-        return {name: h[:, :, k] for k, name in enumerate(HISTORY_FIELDS)}
+        records = self.decisions(0)
+        del records["t"]
+        return records
+
+    def signals(self) -> dict:
+        """The signal state now, per intersection: ``action`` served (or set up), ``setup_left``
+        seconds of setup time left, ``green_time`` / ``red_time`` per action, ``switches``."""
+        sig = self.world.sig
+        return {"action": sig.action.copy(), "setup_left": sig.setup_left.copy(), "green_time": sig.green_time.copy(),
+                "red_time": sig.red_time.copy(), "switches": sig.switches.copy()}
+
+    def last_decisions(self) -> dict:
+        """This step's decision records (the latest step): ``decided``, ``chosen``, ``certain``
+        per intersection and ``cost_lo``, ``cost_hi``, ``window`` per intersection and action."""
+        d = self.world.dec
+        return {"decided": d.decided.copy(), "chosen": d.chosen.copy(), "certain": d.certain.copy(),
+                "cost_lo": d.cost_lo.copy(), "cost_hi": d.cost_hi.copy(), "window": d.window.copy()}
 
     def place_vehicle(self, lane: int, pos: int, cls: int = 0, vel: Optional[int] = None) -> None:
         """Put a vehicle directly in the network (tests, demonstrations).

@@ -19,7 +19,6 @@ from core.params import Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.jit import inline_kernel, kernel
-from core.signals import N_ACTIONS
 
 MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision"])
 
@@ -38,7 +37,7 @@ def approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_
 @inline_kernel
 def decide(w, s):
     t = w.tr.clock[0]
-    int_appr, appr_axis = w.net.int_appr, w.net.appr_axis
+    act_appr, int_n_actions = w.net.act_appr, w.net.int_n_actions
     appr_link_in, appr_link_out, link_entry = w.net.appr_link_in, w.net.appr_link_out, w.net.link_entry
     link_count, q_count = w.tr.link_count, w.tr.q_count
     action, deciding, request = w.sig.action, w.sig.deciding, w.sig.request
@@ -53,12 +52,13 @@ def decide(w, s):
         next_decision[i] = t + slot
         current = action[i]
         best, best_p = current, -1 << 62
-        for act in range(N_ACTIONS):
+        for act in range(int_n_actions[i]):
             p = 0
-            for d in range(4):
-                a = int_appr[i, d]
-                if appr_axis[a] == act:
-                    p += approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_count)
+            for k in range(act_appr.shape[2]):
+                a = act_appr[i, act, k]
+                if a < 0:
+                    break
+                p += approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_count)
             decisions.set_cost(cost_lo, cost_hi, window, i, act, -p, -p, np.nan)
             if p > best_p or (p == best_p and act == current):
                 best, best_p = act, p

@@ -1,6 +1,7 @@
 """SOC_2 (§5.1.3): cost intervals by simulation in the interval microscopic model; the action with the lowest interval centre.
 
-Algorithm 1 frame, traffic models and selection rules: :mod:`core.controllers.agent`.
+Algorithm 1 and the selection rules: :mod:`core.controllers.agent`; the traffic model:
+:mod:`core.controllers.interval_model`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """SOC_2M (§5.1.5): cost intervals by simulation in the interval model; Algorithm 2 (switch only when certainly better).
 
-Algorithm 1 frame, traffic models and selection rules: :mod:`core.controllers.agent`.
+Algorithm 1 and the selection rules: :mod:`core.controllers.agent`; the traffic model:
+:mod:`core.controllers.interval_model`.
 """
 
 from __future__ import annotations

@@ -8,37 +8,62 @@ cells): the platoon is let through. *Approaching* vehicles are moving ones (v > 
 ``platoon_count = "all"`` counts standing ones too, the ablation's reading): a queue standing
 behind a blocked exit is no platoon, and counting it stops SOTL switching for good.
 Vehicles are read from the detection (:mod:`core.detection`): exact cells and speeds under
-VSN, the point estimate at 1.5 cells/s under RVD (moving: it advanced in the last second).
+VSN, the point estimate at the free-flow speed (``FREE_SPEED``, 1.5 cells/s) under RVD (moving: it advanced in the last second).
 The decision record holds −κ of each action as its cost (the red action's counter; lower is
 more urgent).
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
+
+import numpy as np
+
 from core import decisions, engine
-from core.params import Choice, Param
-from core.controllers.agent import make_agent_state, observe
+from core.controllers.agent import make_observation_for
 from core.controllers.base import Controller
 from core.controllers.registry import register
+from core.detection import observe
 from core.jit import inline_kernel, kernel
-from core.signals import N_ACTIONS
+from core.params import Choice, Param
 
-
-COUNT_MOVING, COUNT_ALL = 0, 1
 PLATOON_COUNT = Choice("platoon_count", "moving", ("moving", "all"),
                        "vehicles the platoon rule counts near the green signal: approaching ones (v > 0, "
                        "Gershenson's 'approaching') or every vehicle, standing ones included")
 
+SotlConfig = namedtuple(
+    "SotlConfig",
+    [
+        "vsn",            # detection: True VSN, False RVD (the point estimate)
+        "theta",          # threshold θ of the counter κ, vehicle-seconds
+        "mu",             # platoon size μ kept together
+        "count_cells",    # distance counted for κ, cells
+        "platoon_cells",  # distance of the platoon rule, cells
+        "phi_min",        # minimum green φ_min, s
+        "moving_only",    # the platoon rule counts approaching (moving) vehicles only
+    ],
+)
+
+SotlState = namedtuple(
+    "SotlState",
+    [
+        "obs",          # core.detection.Observation (point estimate under RVD)
+        "config",       # SotlConfig
+        "counters",     # [intersection, action] κ of each action's signal
+        "prev_action",  # [intersection] action green at the previous step
+    ],
+)
+
 
 @kernel
-def approaching(i, axis, cells, int_appr, appr_axis, obs_n, xp, vp, stop, moving_only):
-    """Vehicles within ``cells`` of the stop line on the approaches of ``axis`` (with
+def approaching(i, action, cells, act_appr, obs_n, xp, vp, stop, moving_only):
+    """Vehicles within ``cells`` of the stop line on the approaches ``action`` serves (with
     ``moving_only``, those with speed > 0)."""
     count = 0
-    for d in range(4):
-        a = int_appr[i, d]
-        if appr_axis[a] != axis:
-            continue
+    for j in range(act_appr.shape[2]):
+        a = act_appr[i, action, j]
+        if a < 0:
+            break
         for k in range(obs_n[a]):
             if xp[a, k] >= stop - cells:
                 if not moving_only or vp[a, k] > 0:
@@ -50,11 +75,10 @@ def approaching(i, axis, cells, int_appr, appr_axis, obs_n, xp, vp, stop, moving
 
 @inline_kernel
 def decide(w, s):
-    observe(w, s)
-    theta, mu, count_cells, platoon_cells, phi_min = s.sotl[0], s.sotl[1], s.sotl[2], s.sotl[3], s.sotl[4]
-    moving_only = s.sotl[5] == COUNT_MOVING
-    int_appr, appr_axis = w.net.int_appr, w.net.appr_axis
-    obs_n, xp, vp, stop = s.obs.n, s.obs.xp, s.obs.vp, s.obs.params[0]
+    c, obs = s.config, s.obs
+    observe(w.net, w.tr, obs, c.vsn, False)
+    act_appr, int_n_actions = w.net.act_appr, w.net.int_n_actions
+    obs_n, xp, vp, stop = obs.n, obs.xp, obs.vp, obs.stop
     counters, prev_action = s.counters, s.prev_action
     action, deciding, request, green_time = w.sig.action, w.sig.deciding, w.sig.request, w.sig.green_time
     dec = w.dec
@@ -62,18 +86,19 @@ def decide(w, s):
     chosen_rec, certain_rec, decided, n_decisions, n_uncertain = (dec.chosen, dec.certain, dec.decided,
                                                                   dec.n_decisions, dec.n_uncertain)
     for i in range(action.shape[0]):
+        m = int_n_actions[i]
         green = action[i]
         if green != prev_action[i]:
             counters[i, prev_action[i]] = 0.0  # that signal just turned red
             prev_action[i] = green
-        red = 1 - green
-        counters[i, red] += approaching(i, red, count_cells, int_appr, appr_axis, obs_n, xp, vp, stop, False)
+        red = green + 1 if green + 1 < m else 0  # the next action in cycle order
+        counters[i, red] += approaching(i, red, c.count_cells, act_appr, obs_n, xp, vp, stop, False)
         if not deciding[i]:
             continue
-        platoon = approaching(i, green, platoon_cells, int_appr, appr_axis, obs_n, xp, vp, stop, moving_only)
-        switch = green_time[i] >= phi_min and not (1 <= platoon <= mu) and counters[i, red] >= theta
+        platoon = approaching(i, green, c.platoon_cells, act_appr, obs_n, xp, vp, stop, c.moving_only)
+        switch = green_time[i] >= c.phi_min and not (1 <= platoon <= c.mu) and counters[i, red] >= c.theta
         chosen = red if switch else green
-        for a in range(N_ACTIONS):
+        for a in range(m):
             decisions.set_cost(cost_lo, cost_hi, window, i, a, -counters[i, a], -counters[i, a], 0.0)
         request[i] = chosen
         decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, True)
@@ -104,9 +129,10 @@ class Sotl(Controller):
     run_chunk = staticmethod(run_chunk)
 
     def make_state(self):
-        v = self.values
-        state = make_agent_state(self, interval=False,
-                                 sotl=(v["theta"], v["mu"], v["count_cells"], v["platoon_cells"], v["phi_min_s"],
-                                       PLATOON_COUNT.index(v["platoon_count"])))
-        state.prev_action[:] = self.initial_actions()
-        return state
+        v, net = self.values, self.network
+        config = SotlConfig(vsn=self.scenario.detection == "vsn", theta=float(v["theta"]), mu=int(v["mu"]),
+                            count_cells=int(v["count_cells"]), platoon_cells=int(v["platoon_cells"]),
+                            phi_min=int(v["phi_min_s"]), moving_only=v["platoon_count"] == "moving")
+        return SotlState(obs=make_observation_for(self, interval_estimate=False), config=config,
+                         counters=np.zeros((net.n_intersections, net.max_actions)),
+                         prev_action=self.initial_actions().astype(np.int64))

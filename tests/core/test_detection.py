@@ -68,7 +68,7 @@ def test_estimate_moves_by_red_updates_between_events(detection):
                         duration_s=900, seed=4)
     sim = Simulation(scenario)
     obs = sim.controller.state.obs
-    stop, vmax_lo, vmax_hi = (int(p) for p in obs.params)
+    stop, vmax_lo, vmax_hi = obs.stop, obs.vmax_lo, obs.vmax_hi
     sim.step(1)
     same = 0
     for _ in range(scenario.duration_s - 1):
@@ -103,7 +103,8 @@ def test_reusing_recorded_red_runs_changes_no_decision(max_updates, monkeypatch)
                             duration_s=1800, record_decisions=True, seed=5)
         sim = Simulation(scenario)
         assert sim.controller.state.memo.counts.shape[1] == 1 + min(125, max_updates or 256)
-        sim.controller.state.mode[2] = memo
+        state = sim.controller.state
+        sim.controller.state = state._replace(config=state.config._replace(reuse_red_runs=bool(memo)))
         sim.run()
         histories.append(sim.decision_history())
     with_memo, without = histories

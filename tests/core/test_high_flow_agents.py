@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core.config import Scenario
-from core.controllers.agent import critical_action
+from core.controllers.frame import critical_action
 from core.interval import endpoint_clear_time
 from core.metrics import GRIDLOCK_WINDOW_S, record_stillness
 from core.network import EASTBOUND
@@ -52,8 +52,8 @@ def test_a_full_link_is_critical_at_once_only_under_the_queue_window():
 
 def test_without_t_crit_no_action_is_forced():
     window = np.array([[0.0, 1e9]])
-    assert critical_action(window, 0, 0, 120) == 1
-    assert critical_action(window, 0, 0, 0) == -1
+    assert critical_action(window, 0, 0, 2, 120) == 1
+    assert critical_action(window, 0, 0, 2, 0) == -1
     sim = Simulation(Scenario(grid=(2, 2), q=540, duration_s=600, controller="soc2m",
                               controller_params={"t_crit_s": 0}))
     sim.run()  # the clear times then run to their own cap, not to T_crit
@@ -124,13 +124,12 @@ def test_sotl_platoon_rule_counts_only_approaching_vehicles_within_25_m():
     3 platoon cells; one 5 cells back is not. Moving only: 1; every vehicle: 2."""
     from core.controllers.sotl import approaching
 
-    int_appr = np.array([[0, 1, 2, 3]])
-    appr_axis = np.array([0, 0, 1, 1])            # approaches 0, 1 serve NS
+    act_appr = np.array([[[0, 1], [2, 3]]])        # action NS serves approaches 0, 1; WE 2, 3
     obs_n = np.array([3, 0, 0, 0])
     xp = np.zeros((4, 40))
     vp = np.zeros((4, 40))
     xp[0, :3] = [39.0, 37.0, 35.0]                 # stop cell 40: cells 37 … 39 are within 3 cells
     vp[0, :3] = [0.0, 1.5, 1.5]
-    assert approaching(0, 0, 3, int_appr, appr_axis, obs_n, xp, vp, 40, True) == 1
-    assert approaching(0, 0, 3, int_appr, appr_axis, obs_n, xp, vp, 40, False) == 2
-    assert approaching(0, 1, 3, int_appr, appr_axis, obs_n, xp, vp, 40, False) == 0
+    assert approaching(0, 0, 3, act_appr, obs_n, xp, vp, 40, True) == 1
+    assert approaching(0, 0, 3, act_appr, obs_n, xp, vp, 40, False) == 2
+    assert approaching(0, 1, 3, act_appr, obs_n, xp, vp, 40, False) == 0
