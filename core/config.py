@@ -11,6 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+from core.controllers import registry
 from core.params import Choice, ConfigError, Param, check_choice, check_number
 
 __all__ = ["Scenario", "LIMITS", "CHOICES", "ConfigError", "Param", "Choice", "check_choice", "DETECTIONS",
@@ -91,8 +92,6 @@ class Scenario:
                               f"the history of {self.duration_s} s × {self.n_intersections} intersections exceeds "
                               f"{MAX_DECISION_HISTORY:,} intersection-steps (about "
                               f"{MAX_DECISION_HISTORY * 40 // 2**20} MiB); shorten the run or use a smaller grid")
-        from core.controllers import registry  # late import: controllers depend on this module
-
         spec = registry.get(self.controller)  # raises ConfigError("controller", ...)
         set_(self, "controller_params", _FrozenParams(spec.validate_params(self.controller_params, self)))
 

@@ -1,4 +1,6 @@
-"""Controller name → class. Controllers register themselves when their module is imported."""
+"""Controller name → class. Controllers register themselves when their module is imported;
+``core/controllers/__init__.py`` imports every controller module, and Python runs it before
+this module can be imported, so the table is complete whenever it is read."""
 
 from __future__ import annotations
 
@@ -17,16 +19,12 @@ def register(cls):
 
 def get(name):
     """The controller class registered as ``name``; ConfigError naming the field otherwise."""
-    import core.controllers  # noqa: F401  (imports and so registers every controller)
-
     if not isinstance(name, str) or name not in _REGISTRY:
         raise ConfigError("controller", f"unknown controller {name!r}; available: {', '.join(names())}")
     return _REGISTRY[name]
 
 
 def names() -> list[str]:
-    import core.controllers  # noqa: F401
-
     return list(_REGISTRY)
 
 
