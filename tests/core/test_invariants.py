@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from core.config import Scenario
+from core.controllers import registry
 from core.simulation import Simulation
 
 
@@ -23,8 +24,12 @@ def _check_run(scenario, steps):
     for _ in range(steps):
         before, _ = _state(sim)
         occupied_before = occ.copy()
+        in_setup_before = sim.signals()["setup_left"] > 0
         sim.step(1)
         after, v = _state(sim)
+
+        # an agent decides only when its signal is not in setup time (Algorithm 1, line 4)
+        assert not (sim.last_decisions()["decided"] & in_setup_before).any(), "decided during setup time"
 
         # one vehicle per cell, and the occupancy array agrees with the vehicles
         assert len(np.unique(v["cell"])) == len(v["cell"])
@@ -52,10 +57,26 @@ def _check_run(scenario, steps):
                 if old < stop <= pos:
                     crossings += 1
                     i = net.appr_int[a]
-                    assert green_during[i] and sig.action[i] == net.appr_axis[a], "crossed on red"
+                    assert green_during[i] and net.appr_serving[a, sig.action[i]], "crossed on red"
                     exit_cell = net.lane_cell[lane, stop + 2]
                     assert occupied_before[exit_cell] < 0, "entered a blocked box"
     return sim, crossings
+
+
+def _every_controller():
+    for name in registry.names():
+        for detection in (("rvd", "vsn") if registry.get(name).uses_detection else ("rvd",)):
+            yield name, detection
+
+
+@pytest.mark.parametrize("controller, detection", list(_every_controller()))
+def test_invariants_every_step_every_controller(controller, detection):
+    """Every controller (and detection it reads) on a saturated 2 × 2 grid, every step."""
+    scenario = Scenario(grid=(2, 2), q=720, slow_fraction=0.3, controller=controller, detection=detection,
+                        duration_s=600, seed=7)
+    sim, crossings = _check_run(scenario, 600)
+    assert crossings > 150
+    assert sim.world.sig.switches.sum() > 0  # the signals really switched while the checks ran
 
 
 @pytest.mark.parametrize("controller", ["fixed", "maxpressure"])
