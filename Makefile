@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: run demo test bench clean
+.PHONY: run demo test test-fast bench clean
 
 $(VENV)/.installed: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -29,8 +29,13 @@ run: $(VENV)/.installed
 demo: $(VENV)/.installed
 	$(VENV)/bin/socsim run --controller fixed --q 540 --slow-fraction 0.2 --hours 3 --seed 1 --grid 4x4
 
+# Everything (CI runs this).
 test: $(VENV)/.installed-dev
 	$(PY) -m pytest -n auto -q
+
+# The fast loop while working: everything but the tests marked slow (long integration, 3 h runs).
+test-fast: $(VENV)/.installed-dev
+	$(PY) -m pytest -n auto -q -m "not slow"
 
 bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_sim.py

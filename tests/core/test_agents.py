@@ -27,6 +27,7 @@ def test_no_approach_with_vehicles_waits_longer_than_t_crit_plus_setup_plus_min_
     assert longest > 60  # the demand really made streams wait long
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("detection", ["rvd", "vsn"])
 @pytest.mark.parametrize("controller", registry.names())
 def test_every_controller_runs_3h_at_low_medium_high_demand_and_conserves_vehicles(controller, detection):

@@ -14,6 +14,8 @@ import pytest
 from app.lab.calibration import measure_saturation_flow
 from core.calibration import SOC_SATURATION_FLOW_CI95, SOC_SATURATION_FLOW_VEH_S
 
+pytestmark = pytest.mark.slow  # ten 960 s runs on a 1000-cell link per measurement
+
 SEEDS = range(101, 106)
 
 

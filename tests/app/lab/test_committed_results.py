@@ -14,6 +14,8 @@ import pytest
 from core.config import Scenario
 from core.simulation import Simulation
 
+pytestmark = pytest.mark.slow  # 3 h runs of the committed design
+
 RESULTS = Path(__file__).resolve().parents[3] / "docs" / "results"
 FIGURES = (5, 6, 7, 8)
 MEASURES = ("avg_delay_s", "vehicles_generated", "vehicles_completed", "switches_per_intersection_h",

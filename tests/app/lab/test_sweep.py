@@ -162,6 +162,7 @@ def _stored_rows(path):
     return sum(1 for line in path.read_bytes().split(b"\n") if line.endswith(b"}"))
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_to_exactly_the_uninterrupted_rows(tmp_path):
     specs = plan_runs(TINY, TINY_VARY, runs=3)
     (tmp_path / "specs.json").write_text(json.dumps([dataclasses.asdict(s) for s in specs]))
