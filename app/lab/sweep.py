@@ -40,7 +40,12 @@ def _field_names() -> list[str]:
 
 
 def sweep_points(base: Scenario, vary: Optional[Mapping[str, Sequence]]) -> list[dict]:
-    """The points of the cartesian product of ``vary`` over ``base``, in order of ``vary``'s keys
+    """The points of the sweep as ``{field: normalized value}`` (:func:`_sweep`)."""
+    return [values for values, _ in _sweep(base, vary)]
+
+
+def _sweep(base: Scenario, vary: Optional[Mapping[str, Sequence]]) -> list[tuple[dict, dict]]:
+    """``(values, scenario)`` per point: the points of the cartesian product of ``vary`` over ``base``, in order of ``vary``'s keys
     (last key fastest). Each point is ``{field: normalized value}`` (as ``Scenario.to_dict``
     writes it: ``q`` a float, ``grid`` a list).
 
@@ -70,6 +75,7 @@ def sweep_points(base: Scenario, vary: Optional[Mapping[str, Sequence]]) -> list
         lists[name] = values
     names = list(lists)
     points: list[dict] = []
+    scenarios: list[dict] = []
     for combo in itertools.product(*(range(len(lists[n])) for n in names)):
         changes = {n: lists[n][i] for n, i in zip(names, combo)}
         try:
@@ -80,6 +86,7 @@ def sweep_points(base: Scenario, vary: Optional[Mapping[str, Sequence]]) -> list
             raise ConfigError(field, f"{err.message} (at point {changes!r})") from None
         data = scenario.to_dict()
         points.append({n: data[n] for n in names})
+        scenarios.append(data)
     # A value listed twice (after normalization: 540 and 540.0) would run one point twice.
     strides = [int(_prod(len(lists[m]) for m in names[k + 1:])) for k in range(len(names))]
     for k, name in enumerate(names):
@@ -90,7 +97,7 @@ def sweep_points(base: Scenario, vary: Optional[Mapping[str, Sequence]]) -> list
                 raise ConfigError(f"vary.{name}", f"value {lists[name][i]!r} is listed twice "
                                                   f"(same as {seen[norm]!r})")
             seen[norm] = lists[name][i]
-    return points
+    return list(zip(points, scenarios))
 
 
 def _prod(values: Iterable[int]) -> int:
@@ -111,8 +118,7 @@ def plan_runs(base: Scenario, vary: Optional[Mapping[str, Sequence]], runs: int)
     if base.seed + runs - 1 > seed_max:
         raise ConfigError("runs", f"seeds {base.seed} … {base.seed + runs - 1} exceed the largest seed {seed_max}")
     specs = []
-    for p, values in enumerate(sweep_points(base, vary)):
-        point = base.replace(**values).to_dict()
+    for p, (values, point) in enumerate(_sweep(base, vary)):  # each point validated once, here
         for rep in range(runs):
             scenario = dict(point, seed=base.seed + rep)
             specs.append(RunSpec(point=p, rep=rep, values=dict(values), scenario=scenario,

@@ -36,7 +36,7 @@ from core.controllers.interval_model import (
 )
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
-from core.interval import algorithm2, choice_is_certain
+from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
 from core.jit import inline_kernel, kernel
 from core.params import Choice, ConfigError, Param
 
@@ -78,8 +78,8 @@ WINDOW = Choice("window", "interval", ("interval", "queue"),
 HORIZON = Choice("horizon", "stream", ("stream", "common"),
                  "prediction horizon of the cost intervals (§4.2): per stream (green now: min green; red now: "
                  "setup + min green) or one common horizon τ + min green for every stream")
-VMAX_LO = Param("vmax_lo", 1, 1, 5, "lower endpoint of the interval V_max", integer=True, unit="cells/s")
-VMAX_HI = Param("vmax_hi", 2, 1, 5, "upper endpoint of the interval V_max", integer=True, unit="cells/s")
+VMAX_LO = Param("vmax_lo", VMAX_INTERVAL[0], 1, 5, "lower endpoint of the interval V_max", integer=True, unit="cells/s")
+VMAX_HI = Param("vmax_hi", VMAX_INTERVAL[1], 1, 5, "upper endpoint of the interval V_max", integer=True, unit="cells/s")
 FREE_SPEED = Param("free_speed", 1.5, 0.1, 5.0, "free-flow speed of the queue model and the point estimate "
                    "(mean of the classes)", unit="cells/s")
 SATURATION_FLOW = Param("saturation_flow_veh_s", round(SOC_SATURATION_FLOW_VEH_S, 4), 0.01, 1.0,
