@@ -46,14 +46,14 @@ def alembic_config(engine: Engine):
     return cfg
 
 
-def migrate(engine: Engine) -> None:
-    """``alembic upgrade head`` on this engine's database."""
+def migrate(engine: Engine, revision: str = "head") -> None:
+    """``alembic upgrade head`` (or to ``revision``) on this engine's database."""
     from alembic import command
 
     cfg = alembic_config(engine)
     with engine.begin() as conn:
         cfg.attributes["connection"] = conn
-        command.upgrade(cfg, "head")
+        command.upgrade(cfg, revision)
 
 
 def session(engine: Engine) -> Session:

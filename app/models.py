@@ -1,20 +1,29 @@
-"""SQLModel models: the Job family (JobBase / JobCreate / Job / JobPublic) and Run.
+"""SQLModel models: the Job family (JobBase / JobCreate / Job / JobPublic), Run, and the typed
+request schema of a scenario (:data:`ScenarioIn`, :data:`VaryIn`).
 
 A Job is one submission: a base scenario, an optional ``vary`` grid and ``runs`` replications
-of every point. Each finished run is one :class:`Run` row, unique on ``(job_id, key)`` (the
-runner's stable run id), committed the moment the run finishes; that is what makes a restart
-resume without redoing or duplicating anything.
+of every point. Its row keeps the normalised scenario and the plan of its runs
+(:mod:`app.jobs.plan`), both made once, when it is submitted. Each finished run is one
+:class:`Run` row, unique on ``(job_id, key)`` (the runner's stable run id), committed the moment
+the run finishes; that is what makes a restart resume without redoing or duplicating anything.
 """
 
 from __future__ import annotations
 
+import collections.abc
+import dataclasses
 import enum
+import typing
 from datetime import datetime, timezone
-from typing import Any, Optional
+from typing import Annotated, Any, Literal, Optional, Union
 
 import sqlalchemy as sa
-from pydantic import ConfigDict, StrictInt, field_serializer
+from pydantic import BeforeValidator, ConfigDict, StrictInt, create_model, field_serializer
+from pydantic import Field as PydanticField
 from sqlmodel import Field, SQLModel
+
+from core.config import CHOICES, LIMITS, Scenario
+from core.run import json_plain
 
 
 def utcnow() -> datetime:
@@ -35,13 +44,93 @@ SCENARIO_EXAMPLE = {"grid": [2, 2], "q": 540, "slow_fraction": 0.2, "duration_s"
                     "controller": "soc2m", "detection": "vsn"}
 
 
+# -- the scenario's request schema -----------------------------------------------------------
+# Generated from core.config: the Scenario dataclass (fields, types, defaults), LIMITS (inclusive
+# ranges and units) and CHOICES (named values), so that /openapi.json shows every field's type,
+# default and range. It describes the body only: a scenario is validated by Scenario.from_dict,
+# whose messages name the field and its limit ("q: must be between 0 and 3600 veh/h (got -5)").
+GRID_PATTERN = r"^\s*\d+\s*[xX]\s*\d+\s*$"
+FIELD_NOTES = {
+    "grid": "[rows, cols] (or \"ROWSxCOLS\")",
+    "controller": "a controller of GET /api/controllers",
+    "controller_params": "the controller's parameters (GET /api/controllers); omitted ones take their defaults",
+    "record_decisions": "refused by the service: record decisions with the command line",
+}
+
+
+def _scenario_field_type(name: str, hint: Any) -> Any:
+    """The pydantic type of one Scenario field, its range from LIMITS and its values from CHOICES."""
+    from core.controllers import registry
+
+    limits = LIMITS.get(name)
+    if typing.get_origin(hint) is tuple:  # grid: a fixed number of integers, each in range
+        items = typing.get_args(hint)
+        item = Annotated[int, PydanticField(ge=limits[0], le=limits[1])] if limits else int
+        return Union[Annotated[list[item], PydanticField(min_length=len(items), max_length=len(items))],
+                     Annotated[str, PydanticField(pattern=GRID_PATTERN)]]
+    if hint in (int, float) and limits:
+        return Annotated[hint, PydanticField(ge=limits[0], le=limits[1])]
+    if name in CHOICES:
+        return Literal[tuple(CHOICES[name])]
+    if name == "controller":
+        return Literal[tuple(registry.names())]
+    if typing.get_origin(hint) in (dict, collections.abc.Mapping):
+        return dict[str, Union[float, str]]  # numbers, and the named options' strings
+    return hint
+
+
+def _description(name: str) -> Optional[str]:
+    parts = [FIELD_NOTES[name]] if name in FIELD_NOTES else []
+    if name in LIMITS and LIMITS[name][2]:
+        parts.append(f"unit: {LIMITS[name][2]}")
+    return "; ".join(parts) or None
+
+
+def _scenario_fields(vary: bool) -> dict[str, Any]:
+    hints = typing.get_type_hints(Scenario)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(Scenario):
+        kind = _scenario_field_type(f.name, hints[f.name])
+        if not vary:
+            default = f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+            fields[f.name] = (kind, PydanticField(default=json_plain(default), description=_description(f.name)))
+        elif f.name != "seed":  # replication r of every point runs seed + r
+            # not required, and never null: a field that is not swept is left out
+            fields[f.name] = (Annotated[list[kind], PydanticField(min_length=1)],
+                              PydanticField(default=None, description=_description(f.name)))
+    return fields
+
+
+ScenarioIn = create_model(
+    "ScenarioIn", __config__=ConfigDict(extra="forbid", title="ScenarioIn"), __doc__=(
+        "A scenario: any field of core.config.Scenario; omitted fields take the paper's defaults, "
+        "unknown ones are refused."), **_scenario_fields(vary=False))
+VaryIn = create_model(
+    "VaryIn", __config__=ConfigDict(extra="forbid", title="VaryIn"), __doc__=(
+        "Scenario fields to sweep, each with the list of its values (every value as in a scenario; "
+        "not seed: replication r runs seed + r); the points are every combination."),
+    **_scenario_fields(vary=True))
+
+
+def documented_as(model: type) -> BeforeValidator:
+    """Annotation: a field validated as it is typed, documented in the OpenAPI schema as ``model``."""
+    return BeforeValidator(_unchanged, json_schema_input_type=model)
+
+
+def _unchanged(value: Any) -> Any:
+    return value
+
+
+ScenarioBody = Annotated[dict[str, Any], documented_as(ScenarioIn)]
+VaryBody = Optional[Annotated[dict[str, list[Any]], documented_as(VaryIn)]]
+
+
 # -- jobs ------------------------------------------------------------------------------------
 class JobBase(SQLModel):
     scenario: dict[str, Any] = Field(
         default_factory=dict, sa_type=sa.JSON,
-        description="base scenario; any field of core.config.Scenario (grid, link_cells, q, slow_fraction, p_fast, "
-                    "p_slow, v_max, duration_s, seed, controller, controller_params, detection, setup_time_s, "
-                    "min_green_s); omitted fields take the paper's defaults",
+        description="the base scenario, normalised: every field of core.config.Scenario, the omitted ones with "
+                    "the paper's defaults",
         schema_extra={"examples": [SCENARIO_EXAMPLE]})
     vary: Optional[dict[str, list[Any]]] = Field(
         default=None, sa_type=sa.JSON,
@@ -56,6 +145,15 @@ class JobCreate(JobBase):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
         {"scenario": SCENARIO_EXAMPLE, "vary": {"q": [180, 540]}, "runs": 3}]})
 
+    scenario: ScenarioBody = Field(
+        default_factory=dict, description="base scenario; any field of core.config.Scenario, omitted fields take "
+                                          "the paper's defaults",
+        schema_extra={"examples": [SCENARIO_EXAMPLE]})
+    vary: VaryBody = Field(
+        default=None, description="scenario fields to sweep: field → list of values; the points are every "
+                                  "combination",
+        schema_extra={"examples": [{"q": [180, 360, 540], "controller": ["fixed", "soc2m"]}]})
+
 
 class Job(JobBase, table=True):
     id: Optional[int] = Field(default=None, primary_key=True)
@@ -69,6 +167,8 @@ class Job(JobBase, table=True):
     started_at: Optional[datetime] = Field(default=None, sa_type=sa.DateTime(timezone=True))
     finished_at: Optional[datetime] = Field(default=None, sa_type=sa.DateTime(timezone=True))
     updated_at: datetime = Field(default_factory=utcnow, sa_type=sa.DateTime(timezone=True))
+    # the runs as planned at submission (app.jobs.plan.plan_record); null in rows from before 0002
+    plan: Optional[dict[str, Any]] = Field(default=None, sa_type=sa.JSON)
 
 
 class JobPublic(JobBase):
@@ -201,9 +301,9 @@ class LiveCreate(SQLModel):
         {"scenario": {"grid": [4, 4], "q": 540, "controller": "soc2m", "detection": "vsn"}, "speed": 10},
         {"scenario": {"grid": [4, 4], "controller": "sotl"}, "compare": {"controller": "soc2m"}}]})
 
-    scenario: dict[str, Any] = Field(default_factory=dict, description="the scenario, as for a job (any field of "
-                                                                       "core.config.Scenario; omitted fields take "
-                                                                       "the paper's defaults)")
+    scenario: ScenarioBody = Field(default_factory=dict, description="the scenario, as for a job (any field of "
+                                                                     "core.config.Scenario; omitted fields take "
+                                                                     "the paper's defaults)")
     compare: Optional[dict[str, Any]] = Field(
         None, description="compare mode: scenario fields that differ for the second simulation (controller, "
                           "controller_params, detection); both run on the same seed and demand, in lock-step")

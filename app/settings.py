@@ -38,7 +38,6 @@ class Settings(BaseSettings):
     live_fps: float = Field(20.0, gt=0, le=60, description="frames per second a live session sends at most")
     live_idle_s: float = Field(5.0, ge=0, description="a live session ends this long after its last client left")
     live_connect_grace_s: float = Field(30.0, ge=0, description="a new live session ends if no client connects in this time")
-    chunk_s: int = Field(600, ge=1, description="simulated seconds between two checks of the cancel flag")
     poll_s: float = Field(0.25, gt=0, le=10, description="how often the job manager looks for work and cancels")
 
     @field_validator("cors_origins", mode="before")

@@ -3,13 +3,10 @@
 
 from __future__ import annotations
 
-
-
 import core
-from core.run import json_plain
-from core.config import Scenario
+from core.config import CHOICES, LIMITS, Scenario
 from core.controllers import registry
-
+from core.run import json_plain
 
 
 def health() -> dict:
@@ -22,8 +19,6 @@ def controllers() -> list[dict]:
 
 def scenario_schema() -> dict:
     """Every scenario field with its default and, for numbers, its inclusive range."""
-    from core.config import CHOICES, LIMITS
-
     defaults = Scenario().to_dict()
     fields = []
     for name, default in defaults.items():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Optional
 
 import sqlalchemy as sa
@@ -10,12 +11,12 @@ from sqlmodel import Session, select
 
 from app.errors import Conflict, FieldError, NotFound, from_config_error
 from app.jobs import JobManager
-from core.run import json_plain
+from app.jobs.plan import plan_record
+from app.lab.sweep import plan_runs
 from app.models import FINISHED, Job, JobCreate, JobPublic, JobsPublic, JobStatus, utcnow
 from app.settings import Settings
 from core.config import ConfigError, Scenario
-from app.lab.sweep import plan_runs
-
+from core.run import json_plain
 
 
 # -- submission ------------------------------------------------------------------------------
@@ -41,33 +42,29 @@ def check_limits(scenario: dict, settings: Settings, vary: Optional[dict]) -> No
                          "limit_exceeded")
 
 
+def check_run_count(runs: int, settings: Settings) -> None:
+    """A job's points × runs against the service's ``max_runs_per_job``: 413 naming the setting."""
+    if runs > settings.max_runs_per_job:
+        raise FieldError(["body", "runs"],
+                         f"runs: the job has {runs} runs (points × runs), more than this service's limit "
+                         f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
+                         "limit_exceeded")
+
+
 def plan(body: JobCreate, settings: Settings):
-    """Validate a submission completely (scenario, vary, runs, limits) and plan its runs."""
+    """Validate a submission completely (scenario, vary, runs, limits) and plan its runs:
+    ``(base, specs, points)``. The run count is checked before planning, so that a huge
+    product of ``vary`` is refused without being built."""
     try:
         base = Scenario.from_dict(body.scenario)
     except ConfigError as err:
         raise from_config_error(err) from None
     check_limits(base.to_dict(), settings, None)
-    if body.vary:
-        planned = body.runs
-        for name, values in body.vary.items():
-            planned *= len(values)
-    else:
-        planned = body.runs
-    if planned > settings.max_runs_per_job:
-        raise FieldError(["body", "runs"],
-                         f"runs: the job has {planned} runs (points × runs), more than this service's limit "
-                         f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
-                         "limit_exceeded")
+    check_run_count(body.runs * math.prod(len(values) for values in (body.vary or {}).values()), settings)
     try:
         specs = plan_runs(base, body.vary or None, body.runs)
     except ConfigError as err:
         raise from_config_error(err, body.vary) from None
-    if len(specs) > settings.max_runs_per_job:  # the planner's own count is the one that counts
-        raise FieldError(["body", "runs"],
-                         f"runs: the job has {len(specs)} runs (points × runs), more than this service's limit "
-                         f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
-                         "limit_exceeded")
     seen = set()
     for spec in specs:
         if spec.point not in seen:
@@ -77,14 +74,16 @@ def plan(body: JobCreate, settings: Settings):
 
 
 def create_job(session: Session, body: JobCreate, settings: Settings, manager: Optional[JobManager]) -> JobPublic:
+    """Validate and plan the submission once; the row keeps the normalised scenario and the plan."""
     base, specs, points = plan(body, settings)
     queued = session.exec(select(sa.func.count()).select_from(Job).where(Job.status == JobStatus.queued)).one()
     if queued >= settings.max_queued_jobs:
         raise FieldError(["body"], f"{queued} jobs are waiting already, the limit max_queued_jobs = "
                                    f"{settings.max_queued_jobs} (SOCSIM_MAX_QUEUED_JOBS); try again later",
                          429, "limit_exceeded")
-    job = Job(scenario=json_plain(body.scenario), vary=json_plain(body.vary) if body.vary else None,
-              runs=body.runs, points=points, total_runs=len(specs))
+    scenario = json_plain(base.to_dict())
+    job = Job(scenario=scenario, vary=json_plain(body.vary) if body.vary else None, runs=body.runs,
+              points=points, total_runs=len(specs), plan=plan_record(scenario, specs))
     session.add(job)
     session.commit()
     session.refresh(job)

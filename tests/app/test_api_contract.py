@@ -144,6 +144,13 @@ BAD = [
     ({"scenario": {**TINY, "controller": "soc2m", "controller_params": {"window": "guess"}}}, 422,
      ["body", "scenario", "controller_params", "window"], "must be one of interval, queue"),
     ({"scenario": {**TINY, "entry": "vanish"}}, 422, ["body", "scenario", "entry"], "must be one of queue, drop"),
+    ({"scenario": {**TINY, "detection": "radar"}}, 422, ["body", "scenario", "detection"],
+     "detection: must be one of rvd, vsn (got 'radar')"),
+    ({"scenario": {**TINY, "q": 3601}}, 422, ["body", "scenario", "q"], "q: must be between 0 and 3600 veh/h (got 3601)"),
+    ({"scenario": {**TINY, "grid": [1]}}, 422, ["body", "scenario", "grid"], "two integers"),
+    ({"scenario": TINY, "vary": {"detection": ["vsn", "radar"]}}, 422, ["body", "vary", "detection"],
+     "must be one of rvd, vsn"),
+    ({"scenario": TINY, "vary": {"seed": [1, 2]}}, 422, ["body", "vary", "seed"], "cannot be varied"),
     ({"scenario": TINY, "runs": 0}, 422, ["body", "runs"], "greater than or equal to 1"),
     ({"scenario": TINY, "runs": "3"}, 422, ["body", "runs"], "integer"),
     ({"scenario": TINY, "runs": 2.5}, 422, ["body", "runs"], "integer"),
@@ -271,3 +278,73 @@ def test_figure_of_a_job_not_shaped_like_one_is_409_saying_why(client):
     wait_status(client, job["id"])
     r = client.get(f"/api/jobs/{job['id']}/figure.png")
     assert r.status_code == 409 and "q or slow_fraction" in r.json()["detail"]
+
+
+def _resolve(schema: dict, node: dict) -> dict:
+    """``node`` with its ``$ref`` (and a lone ``anyOf`` [ref, null]) followed."""
+    if "anyOf" in node and "$ref" not in node:
+        node = next(n for n in node["anyOf"] if n.get("type") != "null")
+    while "$ref" in node:
+        node = schema["components"]["schemas"][node["$ref"].rsplit("/", 1)[-1]]
+    return node
+
+
+def test_openapi_types_every_scenario_field_of_a_job_with_its_default_and_range(client):
+    import dataclasses
+
+    from core.config import CHOICES, LIMITS, Scenario
+    from core.controllers import registry
+
+    schema = client.get("/openapi.json").json()
+    body = schema["paths"]["/api/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    props = _resolve(schema, _resolve(schema, body)["properties"]["scenario"])
+    assert props.get("additionalProperties") is False
+    fields = props["properties"]
+    q = fields["q"]
+    assert q["type"] == "number" and q["minimum"] == 0 and q["maximum"] == 3600 and q["default"] == 540
+    assert "veh/h" in q["description"]
+    detection = fields["detection"]
+    assert detection["type"] == "string" and detection["enum"] == ["rvd", "vsn"] and detection["default"] == "rvd"
+    assert fields["controller"]["enum"] == registry.names()
+    assert fields["grid"]["anyOf"][0]["items"] == {"type": "integer", "minimum": 1, "maximum": 64}
+    assert fields["duration_s"]["type"] == "integer" and fields["record_decisions"]["type"] == "boolean"
+    assert not props.get("required")  # every field may be left out
+    for f in dataclasses.fields(Scenario):  # every field, with the dataclass default
+        default = f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+        assert fields[f.name]["default"] == (list(default) if isinstance(default, tuple) else default), f.name
+    for name, (lo, hi, unit) in LIMITS.items():
+        typed = fields[name]["anyOf"][0]["items"] if name == "grid" else fields[name]
+        # FastAPI's OpenAPI model writes every bound as a float (the seed's 2**63 - 1 too)
+        assert (typed["minimum"], typed["maximum"]) == (float(lo), float(hi)), name
+        assert not unit or unit in fields[name]["description"], name
+    for name, allowed in CHOICES.items():
+        assert fields[name]["enum"] == list(allowed), name
+
+    vary = _resolve(schema, _resolve(schema, body)["properties"]["vary"])["properties"]
+    assert vary["q"]["type"] == "array" and vary["q"]["minItems"] == 1
+    assert vary["q"]["items"] == {"type": "number", "minimum": 0, "maximum": 3600}
+    assert vary["detection"]["items"]["enum"] == ["rvd", "vsn"]
+    assert "seed" not in vary  # replication r runs seed + r
+
+    # the schema admits every scenario the simulator accepts, normalised or as written
+    from app.models import ScenarioIn, VaryIn
+
+    for scenario in (Scenario(), Scenario(grid=(2, 3), q=180, controller="soc2m", detection="vsn",
+                                          controller_params={"window": "queue", "t_crit_s": 60})):
+        ScenarioIn.model_validate(scenario.to_dict())
+    ScenarioIn.model_validate({**TINY, "grid": "2x3", "q": 180})
+    VaryIn.model_validate({"q": [180, 540.5], "grid": [[1, 1], "2x2"], "controller": registry.names()})
+
+    live = schema["paths"]["/api/live"]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    assert _resolve(schema, _resolve(schema, live)["properties"]["scenario"]) == props
+
+
+def test_a_job_answers_with_its_normalised_scenario(client):
+    from core.config import Scenario
+
+    r = submit(client, {"scenario": {"grid": "1x1", "duration_s": 300, "q": 180}})
+    assert r.status_code == 202, r.text
+    scenario = r.json()["scenario"]
+    assert scenario == Scenario(grid=(1, 1), duration_s=300, q=180).to_dict()
+    assert scenario["grid"] == [1, 1] and scenario["q"] == 180.0 and scenario["link_cells"] == 40
+    assert client.get(f"/api/jobs/{r.json()['id']}").json()["scenario"] == scenario

@@ -48,3 +48,33 @@ def test_a_sweep_runs_to_done_on_postgres_and_keeps_each_run_once(pg_settings):
         assert client.get("/api/jobs").json()["count"] == 1
         r = client.post("/api/jobs", json={"scenario": {"q": -1}})
         assert r.status_code == 422 and client.get("/api/jobs").json()["count"] == 1
+
+
+def test_a_0001_database_upgrades_to_head_and_back_on_postgres(pg_settings):
+    import sqlalchemy as sa
+    from alembic import command
+
+    from app.db import alembic_config, make_engine, migrate
+
+    engine = make_engine(pg_settings.database_url)
+    try:
+        migrate(engine, "0001")
+        with engine.begin() as conn:
+            conn.execute(sa.text(
+                "INSERT INTO job (scenario, vary, runs, status, points, total_runs, done_runs, cancel_requested, "
+                "created_at, updated_at) VALUES ('{\"grid\": [1, 1]}', NULL, 1, 'queued', 1, 1, 0, false, now(), "
+                "now())"))
+        migrate(engine)
+        with engine.connect() as conn:
+            assert conn.exec_driver_sql("SELECT version_num FROM alembic_version").scalar() == "0002"
+            assert conn.exec_driver_sql("SELECT plan FROM job").scalar() is None  # planned again when it runs
+        cfg = alembic_config(engine)
+        with engine.begin() as conn:
+            cfg.attributes["connection"] = conn
+            command.downgrade(cfg, "0001")
+        with engine.connect() as conn:
+            assert "plan" not in {c["name"] for c in sa.inspect(conn).get_columns("job")}
+            assert conn.exec_driver_sql("SELECT count(*) FROM job").scalar() == 1
+        migrate(engine)
+    finally:
+        engine.dispose()

@@ -1,181 +1,38 @@
-"""Job execution: the database result store, the Dask executor and the job manager.
+"""The job manager: one dispatcher thread plus one thread per running job.
 
-The sweep itself is :func:`app.lab.sweep.run_sweep`; this module only wires it to the
-service:
-
-* :class:`DatabaseStore` is the runner's ``ResultStore`` over the ``run`` table: one row per
-  finished run, unique on ``(job_id, key)``, committed (with the job's ``done_runs``) the
-  moment the runner hands it over. ``done_keys`` is what makes a restarted job skip every run
-  it already has.
-* :class:`DaskExecutor` is the runner's ``Executor`` interface over a Dask distributed cluster
-  (``SOCSIM_DASK_SCHEDULER``); otherwise a job's runs go to the runner's
-  :class:`~app.lab.executors.ProcessExecutor` (spawned workers, numba's disk cache), its
-  workers niced so that the API stays responsive while every core simulates.
-* :class:`JobManager` is one dispatcher thread plus one thread per running job. It never runs
-  simulation code itself (the event loop never does either): it claims queued jobs up to
-  ``max_concurrent_jobs``, calls ``run_sweep`` with the store and an executor, and turns the
-  outcome into the job's status. Cancelling sets the job's stop flag (checked by the runner
-  between results and by the runs between chunks) and closes its executor with
-  ``cancel=True``, which stops the workers at once. At start-up, jobs left ``running`` by a
-  crash go back to the queue.
+It never runs simulation code itself (the event loop never does either): it claims queued
+jobs up to ``max_concurrent_jobs``, rebuilds each one's runs from the plan stored at
+submission (:mod:`app.jobs.plan`), calls :func:`app.lab.sweep.run_sweep` with the job's
+:class:`~app.jobs.store.DatabaseStore` and an executor (:mod:`app.jobs.executors`), and turns
+the outcome into the job's status. Cancelling sets the job's stop flag (checked by the runner
+between results and by the runs between chunks) and closes its executor with
+``cancel=True``, which stops the workers at once. At start-up, jobs left ``running`` by a
+crash go back to the queue and resume: runs already stored are skipped.
 """
 
 from __future__ import annotations
 
-import functools
-import inspect
 import logging
 import threading
 import traceback
-import uuid
-from typing import Any, Callable, Iterable, Iterator, Optional
+from typing import Callable, Optional
 
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
-from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, select
 
 import core
-from app.models import FINISHED, Job, JobStatus, Run, utcnow
+from app.jobs.executors import executor_factory
+from app.jobs.plan import job_specs, plan_matches
+from app.jobs.store import DatabaseStore
+from app.jobs.worker import warm
+from app.lab.executors import Executor
+from app.lab.sweep import run_sweep
+from app.models import FINISHED, Job, JobStatus, utcnow
 from app.settings import Settings
-from app.worker import niced, warm
-from core.config import Scenario
-from app.lab.executors import Executor, ProcessExecutor
-from app.lab.sweep import plan_runs, run_sweep
-from core.run import RunCancelled, RunFailed, json_plain
+from core.run import RunCancelled, RunFailed
 
 log = logging.getLogger("socsim.jobs")
-
-# -- result store ----------------------------------------------------------------------------
-class DatabaseStore:
-    """The runner's ``ResultStore`` for one job: rows of the ``run`` table."""
-
-    def __init__(self, engine: Engine, job_id: int):
-        self.engine = engine
-        self.job_id = job_id
-
-    def done_keys(self) -> set[str]:
-        with Session(self.engine) as session:
-            return set(session.exec(select(Run.key).where(Run.job_id == self.job_id)).all())
-
-    def add(self, row: dict) -> None:
-        """Insert the run and update the job's count in one transaction; durable on return.
-
-        A row whose key is already stored is ignored (the runner never hands one over twice,
-        but a run is never stored twice even if it did)."""
-        row = json_plain(dict(row))
-        with Session(self.engine) as session:
-            session.add(Run(job_id=self.job_id, key=str(row["key"]), point=int(row["point"]),
-                            rep=int(row["rep"]), row=row))
-            try:
-                session.flush()
-            except IntegrityError:
-                session.rollback()
-                log.warning("job %s: run %s was stored already; the duplicate is dropped", self.job_id, row["key"])
-                return
-            count = sa.select(sa.func.count()).select_from(Run).where(Run.job_id == self.job_id).scalar_subquery()
-            session.exec(sa.update(Job).where(Job.id == self.job_id)
-                         .values(done_runs=count, updated_at=utcnow()))
-            session.commit()
-
-    def rows(self) -> list[dict]:
-        with Session(self.engine) as session:
-            runs = session.exec(select(Run).where(Run.job_id == self.job_id)
-                                .order_by(Run.point, Run.rep, Run.key)).all()
-            return [r.row for r in runs]
-
-
-# -- executors -------------------------------------------------------------------------------
-class DaskExecutor(Executor):
-    """The runner's ``Executor`` interface over a Dask distributed scheduler.
-
-    ``map_unordered`` submits every item with ``Client.map`` and yields results as they finish
-    (``as_completed``); a failed task re-raises its exception. ``close(cancel=True)`` cancels
-    the tasks not yet finished and stops those already running on a worker: a function that
-    takes ``should_stop`` (the runner's runs do) gets one that reads a distributed ``Event``
-    of this executor between chunks, and cancelling sets it. (Dask cannot interrupt a
-    running task; without the event the run would go on computing to its end.)"""
-
-    def __init__(self, address: str, client=None):
-        from distributed import Client
-
-        self.address = address
-        self._own_client = client is None
-        self.client = client if client is not None else Client(address, set_as_default=False)
-        self._futures: list = []
-        self._lock = threading.Lock()
-        self._stop_event = f"socsim-stop-{uuid.uuid4().hex}"
-
-    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator:
-        from distributed import as_completed
-
-        items = list(items)
-        if not items:
-            return
-        if "should_stop" in inspect.signature(fn).parameters:
-            fn = functools.partial(_until_event, fn, self._stop_event)
-        futures = self.client.map(fn, items, pure=False)
-        with self._lock:
-            self._futures.extend(futures)
-        for future in as_completed(futures, loop=self.client.loop):
-            yield future.result()
-
-    def close(self, cancel: bool = False) -> None:
-        with self._lock:
-            futures, self._futures = self._futures, []
-        if cancel and futures:
-            try:
-                from distributed import Event
-
-                Event(self._stop_event, client=self.client).set()  # running tasks stop at their next chunk
-                self.client.cancel(futures, force=True)
-            except Exception:  # the scheduler may be gone already
-                log.debug("dask cancel failed", exc_info=True)
-        if self._own_client:
-            try:
-                self.client.close()
-            except Exception:
-                log.debug("dask client close failed", exc_info=True)
-
-
-def _until_event(fn: Callable, event_name: str, item: Any) -> Any:
-    """Runs on a Dask worker: ``fn(item)`` stopping when the executor's event is set."""
-    from distributed import Event
-
-    event = Event(event_name)
-    return fn(item, should_stop=event.is_set)
-
-
-class NicedExecutor(Executor):
-    """Wraps a local executor so that its worker processes run at a lower priority."""
-
-    def __init__(self, inner: Executor):
-        self.inner = inner
-        self.in_process = inner.in_process
-
-    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator:
-        return self.inner.map_unordered(functools.partial(niced, fn), items)
-
-    def close(self, cancel: bool = False) -> None:
-        self.inner.close(cancel=cancel)
-
-
-def executor_factory(settings: Settings) -> Callable[[int], Executor]:
-    """``factory(n_runs)`` → the executor for a job with that many runs left to do."""
-
-    def make(n_runs: int) -> Executor:
-        if settings.dask_scheduler:
-            return DaskExecutor(settings.dask_scheduler)
-        return NicedExecutor(ProcessExecutor(workers=max(1, min(settings.workers, n_runs))))
-
-    make.local = not settings.dask_scheduler  # its workers share this machine's numba cache
-    return make
-
-
-# -- job manager -----------------------------------------------------------------------------
-def plan_job(job: Job):
-    """The job's runs, planned again from its stored scenario, vary and runs (deterministic)."""
-    return plan_runs(Scenario.from_dict(job.scenario), job.vary, job.runs)
 
 
 class _Active:
@@ -323,7 +180,10 @@ class JobManager:
             with Session(self.engine) as session:
                 job = session.get(Job, job_id)
             store = DatabaseStore(self.engine, job_id)
-            specs = plan_job(job)
+            specs = job_specs(job.scenario, job.vary, job.runs, job.plan)
+            if not plan_matches(job.plan, specs):  # run keys hash the version: planned by another socsim
+                log.warning("job %s: planned under socsim %s, its runs are planned again under %s", job_id,
+                            job.plan.get("version"), core.__version__)
             keys = {s.key for s in specs}
             stored = store.done_keys()
             if stored - keys:  # run keys hash the scenario *and* the version: another socsim wrote them
