@@ -17,9 +17,11 @@ import sys
 import time
 from typing import Optional, Sequence
 
+import numpy as np
+
 from core.config import DEMANDS, DETECTIONS, ENTRIES, ConfigError, Scenario
 from core.controllers import registry
-from core.network import ACTION_NAMES
+from core.decisions import decision_columns
 from core.simulation import Simulation
 
 
@@ -168,26 +170,29 @@ def _progress_bar(total: int):
 
 
 def write_decisions(sim: Simulation, path: str) -> int:
-    """Write the decision records of every deciding step; returns the row count."""
-    hist = sim.decision_history()
+    """Write the decision records of every deciding step; returns the row count. The columns
+    after the position (t_s, intersection, row, col) are core.decisions.decision_columns."""
+    records = sim.decisions(0)
+    names = sim.network.action_names
+    values = list(decision_columns(names)[1:])
     cols = sim.network.cols
     rows = 0
     with open(path, "w", newline="") as fh:
         out = csv.writer(fh)
-        out.writerow(["t_s", "intersection", "row", "col", "current", "chosen", "certain",
-                      "cost_lo_NS", "cost_hi_NS", "cost_lo_WE", "cost_hi_WE", "window_NS", "window_WE"])
-        steps, n_int = hist["decided"].shape
-        for t in range(steps):
-            for i in range(n_int):
-                if not hist["decided"][t, i]:
-                    continue
-                r, c = divmod(i, cols)
-                values = [hist[k][t, i] for k in ("cost_lo_NS", "cost_hi_NS", "cost_lo_WE", "cost_hi_WE",
-                                                  "window_NS", "window_WE")]
-                out.writerow([t, i, r, c, ACTION_NAMES[int(hist["current"][t, i])],
-                              ACTION_NAMES[int(hist["chosen"][t, i])], int(hist["certain"][t, i])]
-                             + ["" if v != v else f"{v:g}" for v in values])
-                rows += 1
+        out.writerow(["t_s", "intersection", "row", "col", "current", *values])
+        for k, i in zip(*np.nonzero(records["decided"] > 0)):   # by step, then intersection
+            r, c = divmod(int(i), cols)
+            row = [int(records["t"][k]), int(i), r, c]
+            for name in ("current", *values):
+                v = records[name][k, i]
+                if name in ("current", "chosen"):
+                    row.append(names[int(v)])
+                elif name == "certain":
+                    row.append(int(v))
+                else:
+                    row.append("" if v != v else f"{v:g}")
+            out.writerow(row)
+            rows += 1
     return rows
 
 

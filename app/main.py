@@ -70,7 +70,7 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
                                      connect_grace_s=settings.live_connect_grace_s, fps=settings.live_fps)
         viser_view = None
         if settings.viser_port:
-            from app.viser_view import start_viser
+            from app.live.viser_view import start_viser
             viser_view = start_viser(settings, app.state.live)
         app.state.viser = viser_view
         # Everything imported so far (numba, SQLAlchemy, pydantic: ~10^5 objects) lives as long

@@ -40,6 +40,14 @@ def record_fields(action_names) -> tuple:
     return ("decided", "chosen", "certain") + costs + tuple(f"window_{a}" for a in action_names) + ("current",)
 
 
+def decision_columns(action_names) -> tuple:
+    """The columns of one decision as people read it (the CLI's ``--decisions`` CSV, the live
+    history panel): ``current``, ``chosen``, ``certain``, the cost ends and the windows per
+    action — :func:`record_fields` without ``decided`` (every listed row decided), ``current`` first."""
+    rest = tuple(f for f in record_fields(action_names) if f not in ("decided", "current"))
+    return ("current",) + rest
+
+
 #: The columns for the grid's two actions (NS, WE).
 HISTORY_FIELDS = record_fields(("NS", "WE"))
 
@@ -112,7 +120,9 @@ def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided, curr
 
 def read_records(history: np.ndarray, t_now: int, since: int, action_names) -> dict:
     """The records of steps ``max(since, oldest kept)`` … ``t_now`` − 1 from a ring ``history``:
-    ``{"t": steps, column: array [step, intersection] for every column of record_fields}``."""
+    ``{"t": steps, column: array [step, intersection] for every column of record_fields}``.
+    Steps older than the ring (``len(history)`` steps back) are gone; ``out["t"][0]`` says
+    where the records start."""
     fields = record_fields(action_names)
     size = history.shape[0]
     first = max(int(since), int(t_now) - size, 0)

@@ -188,10 +188,17 @@ class Simulation:
             "generated_s": tr.lv_gen[lane, ring],
         }
 
+    @property
+    def decision_log_s(self) -> int:
+        """How many steps of decision records are kept (the run's length with
+        ``record_decisions``; 0: none)."""
+        return int(self.world.dec.history.shape[0])
+
     def decisions(self, since: int = 0) -> dict:
         """The decision records of steps ``since`` … t − 1 that are kept (every step with
-        ``record_decisions``, the last ``decision_log_s`` otherwise): ``{"t": the steps,
-        column: array [step, intersection]}``, columns :func:`core.decisions.record_fields`."""
+        ``record_decisions``, the last :attr:`decision_log_s` otherwise): ``{"t": the steps,
+        column: array [step, intersection]}``, columns :func:`core.decisions.record_fields`.
+        Steps older than the log are gone: ``t`` starts at the oldest kept."""
         return read_records(self.world.dec.history, self.t, since, self.network.action_names)
 
     def decision_history(self) -> dict:

@@ -2,19 +2,14 @@
 
 from __future__ import annotations
 
-
-
 from app.errors import FieldError, from_config_error
-from core.run import json_plain
 from app.live import CommandError, LiveManager, LiveSession, SessionLimit, parse_speed
-from app.services.jobs import check_limits
 from app.models import LiveCreate, LivePublic
+from app.services.jobs import check_limits
 from app.settings import Settings
 from core.config import ConfigError, Scenario
+from core.run import json_plain
 
-
-
-# -- live sessions ---------------------------------------------------------------------------
 COMPARE_FIELDS = ("controller", "controller_params", "detection")
 
 

@@ -7,12 +7,23 @@ import { apiToken, decode, wsUrl } from './api.js';
 export const COLORS = { fast: '#2563eb', slow: '#d97706', green: '#16a34a', setup: '#f59e0b', red: '#dc2626',
   road: '#e5e7eb', box: '#cbd5e1', bar: '#64748b', chosen: '#16a34a', uncertain: '#f59e0b' };
 
+// the wire dtypes of base64 arrays (docs/api.md, "Messages from the server")
+const TYPED = { i1: Int8Array, u1: Uint8Array, i2: Int16Array, i4: Int32Array, f4: Float32Array };
+
+// replace every base64 array of `obj` named in `fields` (field → type, from the hello's layout) by its typed array
+function decodeFields(obj, fields) {
+  for (const [name, type] of Object.entries(fields)) {
+    if (TYPED[type] && typeof obj[name] === 'string') obj[name] = decode(obj[name], TYPED[type]);
+  }
+}
+
 export class LiveClient extends EventTarget {
   constructor(id) {
     super();
     this.id = id;
     this.hello = null;
     this.frames = 0;
+    this.last = null;   // the latest frame, decoded
     this.ws = new WebSocket(wsUrl(`/api/live/${id}`));
     // with SOCSIM_API_TOKEN set the server waits for the token as the first message (docs/api.md)
     const token = apiToken();
@@ -21,25 +32,18 @@ export class LiveClient extends EventTarget {
     this.ws.onclose = (ev) => this.dispatchEvent(new CustomEvent('close', { detail: { code: ev.code, reason: ev.reason } }));
   }
 
+  // hello and frames are decoded by the layout the hello carries (app/live/frames.py): the
+  // arrays under their wire names (veh_cell, dec_lo, ...) become typed arrays
   onMessage(msg) {
     if (msg.type === 'hello') {
       this.hello = msg;
-      msg.cellXY = decode(msg.cell_xy, Int16Array);
-      msg.apprCell = decode(msg.appr_cell, Int32Array);
+      decodeFields(msg, msg.layout.hello);
     } else if (msg.type === 'frame') {
+      if (!this.hello) return;
       this.frames++;
-      for (const run of msg.runs) {
-        run.vehCell = decode(run.veh_cell, Int32Array);
-        run.vehCls = decode(run.veh_cls, Uint8Array);
-        run.sigAction = decode(run.sig_action, Int8Array);
-        run.sigSetup = decode(run.sig_setup, Uint8Array);
-        run.decT = decode(run.dec_t, Int32Array);
-        run.decLo = decode(run.dec_lo, Float32Array);
-        run.decHi = decode(run.dec_hi, Float32Array);
-        run.decWin = decode(run.dec_win, Float32Array);
-        run.decChosen = decode(run.dec_chosen, Int8Array);
-        run.decCertain = decode(run.dec_certain, Uint8Array);
-      }
+      decodeFields(msg, this.hello.layout.frame);
+      for (const run of msg.runs) decodeFields(run, this.hello.layout.run);
+      this.last = msg;
     }
     this.dispatchEvent(new CustomEvent(msg.type, { detail: msg }));
   }
@@ -64,19 +68,19 @@ export class LiveView {
     this.canvas.dataset.run = runIndex;
     this.measures = document.createElement('div');
     this.measures.className = 'measures';
-    const legend = document.createElement('div');
-    legend.className = 'measures legend';
-    legend.innerHTML = `<span><i style="background:${COLORS.fast}"></i>fast</span><span><i style="background:${COLORS.slow}"></i>slow</span>` +
-      `<span><i style="background:${COLORS.green}"></i>green</span><span><i style="background:${COLORS.setup}"></i>setup</span>` +
-      `<span><i style="background:${COLORS.red}"></i>red</span><span>bars: cost interval per action (NS, WE); ` +
-      `<b style="color:${COLORS.chosen}">▲</b> chosen, <b style="color:${COLORS.uncertain}">?</b> uncertain</span>`;
-    this.el.append(this.title, this.canvas, this.measures, legend);
+    this.legend = document.createElement('div');
+    this.legend.className = 'measures legend';
+    this.el.append(this.title, this.canvas, this.measures, this.legend);
     container.append(this.el);
     this.canvas.addEventListener('click', (ev) => this.pick(ev));
   }
 
   setup(hello) {
-    const xy = hello.cellXY;
+    this.legend.innerHTML = `<span><i style="background:${COLORS.fast}"></i>fast</span><span><i style="background:${COLORS.slow}"></i>slow</span>` +
+      `<span><i style="background:${COLORS.green}"></i>green</span><span><i style="background:${COLORS.setup}"></i>setup</span>` +
+      `<span><i style="background:${COLORS.red}"></i>red</span><span>bars: cost interval per action (${hello.actions.join(', ')}); ` +
+      `<b style="color:${COLORS.chosen}">▲</b> chosen, <b style="color:${COLORS.uncertain}">?</b> uncertain</span>`;
+    const xy = hello.cell_xy;
     let w = 0, h = 0;
     for (let k = 0; k < xy.length; k += 2) { w = Math.max(w, xy[k] + 1); h = Math.max(h, xy[k + 1] + 1); }
     this.cellsW = w; this.cellsH = h;
@@ -103,47 +107,48 @@ export class LiveView {
     const run = frame.runs[this.run];
     if (!hello || !run) return;
     const g = this.canvas.getContext('2d');
-    const px = this.px, xy = hello.cellXY;
+    const px = this.px, xy = hello.cell_xy;
     g.drawImage(this.background, 0, 0);
     // vehicles, by class
-    for (let k = 0; k < run.vehCell.length; k++) {
-      const c = run.vehCell[k];
-      g.fillStyle = run.vehCls[k] ? COLORS.slow : COLORS.fast;
+    for (let k = 0; k < run.veh_cell.length; k++) {
+      const c = run.veh_cell[k];
+      g.fillStyle = run.veh_cls[k] ? COLORS.slow : COLORS.fast;
       g.fillRect(xy[2 * c] * px, xy[2 * c + 1] * px, px, px);
     }
     // signal heads: one per approach, just before the stop line
     const head = Math.max(px * 1.2, 3);
-    for (let a = 0; a < hello.apprCell.length; a++) {
-      const i = a >> 2, c = hello.apprCell[a];
-      const state = run.sigSetup[i] > 0 ? 'setup' : (run.sigAction[i] === hello.appr_axis[a] ? 'green' : 'red');
+    for (let a = 0; a < hello.appr_cell.length; a++) {
+      const i = a >> 2, c = hello.appr_cell[a];
+      const state = run.sig_setup[i] > 0 ? 'setup' : (run.sig_action[i] === hello.appr_axis[a] ? 'green' : 'red');
       g.fillStyle = COLORS[state];
       g.fillRect(xy[2 * c] * px + px / 2 - head / 2, xy[2 * c + 1] * px + px / 2 - head / 2, head, head);
     }
     // cost intervals above each intersection: one bar per action, scaled to that intersection
     const barH = Math.max(14, Math.min(40, 14 * px)), barW = Math.max(3, Math.min(10, 3 * px));
     g.font = `${Math.max(9, Math.min(13, 4 * px))}px system-ui`;
+    const nA = hello.actions.length;   // dec_lo, dec_hi: [intersection × action]
     for (let i = 0; i < hello.int_xy.length; i++) {
-      if (run.decT[i] < 0) continue;
+      if (run.dec_t[i] < 0) continue;
       const [cx, cy] = hello.int_xy[i];
       const x0 = cx * px + 2 * px, y0 = cy * px - 2 * px;
       let top = 0;
-      for (let a = 0; a < 2; a++) { const hi = run.decHi[2 * i + a]; if (Number.isFinite(hi)) top = Math.max(top, hi); }
-      for (let a = 0; a < 2; a++) {
-        const lo = run.decLo[2 * i + a], hi = run.decHi[2 * i + a];
+      for (let a = 0; a < nA; a++) { const hi = run.dec_hi[nA * i + a]; if (Number.isFinite(hi)) top = Math.max(top, hi); }
+      for (let a = 0; a < nA; a++) {
+        const lo = run.dec_lo[nA * i + a], hi = run.dec_hi[nA * i + a];
         const x = x0 + a * (barW + 2);
         g.strokeStyle = '#cbd5e1';
         g.strokeRect(x, y0 - barH, barW, barH);
         if (!Number.isFinite(lo) || !Number.isFinite(hi)) continue;
         const s = top > 0 ? barH / top : 0;
         const yLo = y0 - lo * s, yHi = y0 - hi * s;
-        g.fillStyle = run.decChosen[i] === a ? COLORS.chosen : COLORS.bar;
+        g.fillStyle = run.dec_chosen[i] === a ? COLORS.chosen : COLORS.bar;
         g.fillRect(x, yHi, barW, Math.max(2, yLo - yHi));
       }
       // the chosen action marked below its bar; uncertain decisions flagged
-      const xc = x0 + run.decChosen[i] * (barW + 2) + barW / 2;
+      const xc = x0 + run.dec_chosen[i] * (barW + 2) + barW / 2;
       g.fillStyle = COLORS.chosen;
       g.beginPath(); g.moveTo(xc, y0 + 1); g.lineTo(xc - 3, y0 + 6); g.lineTo(xc + 3, y0 + 6); g.fill();
-      if (!run.decCertain[i]) { g.fillStyle = COLORS.uncertain; g.fillText('?', x0 + 2 * (barW + 2) + 1, y0 - barH / 2); }
+      if (!run.dec_certain[i]) { g.fillStyle = COLORS.uncertain; g.fillText('?', x0 + nA * (barW + 2) + 1, y0 - barH / 2); }
     }
     const m = run.measures;
     this.title.textContent = `${run.controller} · ${run.detection} · q ${run.q} veh/h · f ${run.slow_fraction}`;
@@ -202,10 +207,13 @@ export class Charts {
   }
 }
 
+// a record's number as the table shows it (the rows carry the float32 values as recorded)
+const num = (x) => (x === null ? '–' : `${+x.toFixed(3)}`);
+
 export function historyTable(msg, actions) {
   const rows = msg.rows.slice().reverse().map((r) => {
-    const cost = actions.map((a) => { const [lo, hi] = r.cost[a]; return lo === null ? '–' : (lo === hi ? `${lo}` : `[${lo}, ${hi}]`); });
-    const win = actions.map((a) => (r.window[a] === null ? '–' : r.window[a]));
+    const cost = actions.map((a) => { const [lo, hi] = r.cost[a]; return lo === null ? '–' : (lo === hi ? num(lo) : `[${num(lo)}, ${num(hi)}]`); });
+    const win = actions.map((a) => num(r.window[a]));
     return `<tr><td>${r.t}</td><td>${r.current}</td>${cost.map((c) => `<td>${c}</td>`).join('')}` +
       `${win.map((c) => `<td>${c}</td>`).join('')}<td>${r.chosen}</td>` +
       `<td class="${r.certain ? '' : 'uncertain'}">${r.certain ? 'certain' : 'uncertain'}</td></tr>`;

@@ -57,6 +57,24 @@ def test_live_canvas_changes_between_frames(page, server):
     time.sleep(0.5)
     second = canvas.evaluate("c => c.toDataURL()")
     assert first != second
+    # the client decoded the frame by the layout the hello carried: every array field of a run
+    # is a typed array of its wire dtype, of the length the network gives
+    decoded = page.evaluate("""(() => {
+      const c = window.socsim.client, run = c.last.runs[0], names = {i1: 'Int8Array', u1: 'Uint8Array',
+        i2: 'Int16Array', i4: 'Int32Array', f4: 'Float32Array'};
+      const out = {};
+      for (const [name, type] of Object.entries(c.hello.layout.run)) {
+        if (names[type]) out[name] = [run[name].constructor.name === names[type], run[name].length];
+      }
+      return {out, n_veh: run.n_veh, n_int: c.hello.n_intersections, n_act: c.hello.actions.length,
+              cell_xy: c.hello.cell_xy.constructor.name};
+    })()""")
+    from app.live.frames import RUN_FIELDS
+
+    assert set(decoded["out"]) == {f.name for f in RUN_FIELDS if f.is_array}
+    assert all(ok for ok, _ in decoded["out"].values()), decoded
+    assert decoded["out"]["veh_cell"][1] == decoded["n_veh"] and decoded["cell_xy"] == "Int16Array"
+    assert decoded["out"]["dec_lo"][1] == decoded["n_int"] * decoded["n_act"]
     # clicking an intersection opens its decision history
     box = page.evaluate("(() => { const v = window.socsim.views[0]; const [x, y] = v.hello.int_xy[0];"
                         " const r = v.canvas.getBoundingClientRect();"
@@ -64,6 +82,7 @@ def test_live_canvas_changes_between_frames(page, server):
     page.mouse.click(box[0], box[1])
     page.locator("#history table").wait_for(timeout=10000)
     assert "Intersection 0" in page.locator("#history").text_content()
+    assert page.locator("#history tbody tr").count() > 0
     assert page.console_errors == []
 
 
@@ -230,7 +249,7 @@ def test_every_viser_visitor_gets_the_camera_aimed_at_the_grid(browser, tmp_path
     import numpy as np
 
     from app.live import LiveManager
-    from app.viser_view import SCALE, ViserView
+    from app.live.viser_view import SCALE, ViserView
     from core.network import Network
     from tests.app.conftest import free_port, make_settings
 

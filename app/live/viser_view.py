@@ -2,7 +2,7 @@
 
 ``start_viser(settings, live)`` serves viser on ``settings.viser_host:viser_port`` (0
 disables it). When the first browser connects it starts a live session through the same
-:class:`~app.live.LiveManager` as the dashboard (so it counts against
+:class:`~app.live.manager.LiveManager` as the dashboard (so it counts against
 ``max_live_sessions``) and subscribes to its frames; when the last one leaves it
 unsubscribes and the session ends like any other. Every visitor's camera is aimed at the grid
 when it connects (and ``server.initial_camera`` is the same pose, for "Reset view").
@@ -58,7 +58,6 @@ class ViserView:
         self.server = viser.ViserServer(host=settings.viser_host, port=settings.viser_port, verbose=False)
         self.session: Optional[LiveSession] = None
         self.token: Optional[int] = None
-        self.frames = 0
         self._lock = threading.Lock()
         self._last_draw = 0.0
         self._delay_t: list[float] = []
@@ -205,10 +204,9 @@ class ViserView:
             batched_positions=pos.astype(np.float32), batched_colors=np.tile(STATE_RGB[2], (n_appr, 1)), lod="off")
         centres = np.array(hello["int_xy"], np.float32)
         self._int_xyz = np.column_stack([centres[:, 0] * SCALE, -centres[:, 1] * SCALE, np.zeros(len(centres))])
-        n_int = len(centres)
+        n_bars = len(centres) * len(hello["actions"])
         self._handles["bars"] = scene.add_line_segments(
-            "/cost_intervals", np.zeros((2 * n_int, 2, 3), np.float32), colors=(100, 116, 139), thickness=2.5 * SCALE)
-        self.frames = 0
+            "/cost_intervals", np.zeros((n_bars, 2, 3), np.float32), colors=(100, 116, 139), thickness=2.5 * SCALE)
 
     def _draw(self, data: dict) -> None:
         if "vehicles" not in self._handles:
@@ -223,24 +221,24 @@ class ViserView:
         setup = run["sig_setup"][i_of] > 0
         green = run["sig_action"][i_of] == self._appr_axis
         state = np.where(setup, 1, np.where(green, 0, 2))
-        dec = run["dec"]
         n_int = len(self._int_xyz)
-        lo, hi = dec["lo"].reshape(n_int, 2), dec["hi"].reshape(n_int, 2)
+        lo, hi = run["dec_lo"].reshape(n_int, -1), run["dec_hi"].reshape(n_int, -1)
+        m = lo.shape[1]
         top = np.nanmax(np.where(np.isfinite(hi), hi, 0.0), axis=1, initial=0.0)
         scale = np.where(top > 0, BAR_HEIGHT / np.maximum(top, 1e-9), 0.0)
-        seg = np.zeros((n_int, 2, 2, 3), np.float32)
-        for a in range(2):
+        seg = np.zeros((n_int, m, 2, 3), np.float32)
+        for a in range(m):
             seg[:, a, :, 0] = self._int_xyz[:, 0, None] + (3 + 1.5 * a) * SCALE
             seg[:, a, :, 1] = self._int_xyz[:, 1, None] + 3 * SCALE
             seg[:, a, 0, 2] = np.nan_to_num(lo[:, a] * scale)
             seg[:, a, 1, 2] = np.nan_to_num(hi[:, a] * scale) + 0.02
-        chosen = dec["chosen"].astype(np.int64)
-        certain = dec["certain"].astype(bool)
-        col = np.tile(np.array(BAR_RGB["other"], np.uint8), (n_int, 2, 2, 1))
+        chosen = run["dec_chosen"].astype(np.int64)
+        certain = run["dec_certain"].astype(bool)
+        col = np.tile(np.array(BAR_RGB["other"], np.uint8), (n_int, m, 2, 1))
         mark = np.where(certain, 0, 1)
         rgb = np.array([BAR_RGB["chosen"], BAR_RGB["uncertain"]], np.uint8)[mark]
         col[np.arange(n_int), chosen] = rgb[:, None, :]
-        col[dec["t"] < 0] = 0
+        col[run["dec_t"] < 0] = 0
         self._delay_t.append(float(data["t"]))
         self._delay.append(run["measures"]["avg_delay_s"] or 0.0)
         if len(self._delay_t) > 2000:
@@ -250,11 +248,10 @@ class ViserView:
             self._handles["vehicles"].points = points.astype(np.float32)
             self._handles["vehicles"].colors = colors
             self._handles["signals"].batched_colors = STATE_RGB[state]
-            self._handles["bars"].points = seg.reshape(2 * n_int, 2, 3)
-            self._handles["bars"].colors = col.reshape(2 * n_int, 2, 3)
+            self._handles["bars"].points = seg.reshape(m * n_int, 2, 3)
+            self._handles["bars"].colors = col.reshape(m * n_int, 2, 3)
             self.gui_clock.value = f"{data['t']}{' (paused)' if data['paused'] else ''}"
             self.gui_plot.data = (np.array(self._delay_t), np.array(self._delay))
-        self.frames += 1
 
     def stop(self) -> None:
         session = self.session

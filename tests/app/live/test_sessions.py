@@ -45,6 +45,11 @@ def arr(b64, dtype):
     return np.frombuffer(base64.b64decode(b64), dtype=dtype)
 
 
+def generated(sim):
+    """Vehicles generated per class so far."""
+    return {name: c["vehicles_generated"] for name, c in sim.measures()["by_class"].items()}
+
+
 def test_hello_then_frames_with_vehicles_signals_and_decisions(app_client):
     r = app_client.post("/api/live", json={"scenario": SCENARIO, "paused": True})
     assert r.status_code == 201, r.text
@@ -61,7 +66,7 @@ def test_hello_then_frames_with_vehicles_signals_and_decisions(app_client):
         veh = sim.vehicles()
         np.testing.assert_array_equal(arr(run["veh_cell"], "<i4"), veh["cell"])
         np.testing.assert_array_equal(arr(run["veh_cls"], "u1"), veh["cls"])
-        np.testing.assert_array_equal(arr(run["sig_action"], "i1"), sim.world.sig.action)
+        np.testing.assert_array_equal(arr(run["sig_action"], "i1"), sim.signals()["action"])
         assert (arr(run["dec_t"], "<i4") >= 0).all(), "every intersection has decided at least once"
         lo, hi = arr(run["dec_lo"], "<f4"), arr(run["dec_hi"], "<f4")
         assert np.isfinite(lo).all() and (lo <= hi).all()
@@ -173,7 +178,7 @@ def test_compare_mode_runs_two_controllers_in_lock_step_on_the_same_demand(app_c
             alone.step(300)
             assert sims[k].result().measures == alone.result().measures
         # same seed and demand: the same vehicles were generated at the entries
-        assert (sims[0].world.met.generated == sims[1].world.met.generated).all()
+        assert generated(sims[0]) == generated(sims[1])
 
 
 def test_speed_runs_about_real_time_multiples(app_client):
@@ -226,7 +231,7 @@ def test_compare_mode_changes_the_controller_and_detection_of_one_side_and_the_d
             alone.set_demand(q=900)
             alone.step(100)
             assert sims[k].result().measures == alone.result().measures, k
-        assert (sims[0].world.met.generated == sims[1].world.met.generated).all(), "the same demand on both sides"
+        assert generated(sims[0]) == generated(sims[1]), "the same demand on both sides"
 
 
 def test_with_a_token_set_the_websocket_needs_it_too(tmp_path):

@@ -1,0 +1,319 @@
+"""A live session: its simulation(s), its command queue, its subscribers and its thread.
+
+A :class:`LiveSession` owns one :class:`~app.live.run.LiveRun` (two in compare mode, advanced
+in lock-step on the same seed and demand), a command queue and its subscribers. It runs in its
+own thread, never on the event loop: each tick it applies the commands that arrived (pause,
+resume, step, speed, what-if changes, history requests; parsed by
+:mod:`app.live.commands`), advances the simulations by as many seconds as the speed asks
+(× real time, or as fast as possible) with ``sim.step(n)`` in chunks, and publishes one
+:class:`~app.live.frames.Frame` to every subscriber. Subscribers are callables taking a
+:class:`Frame` or a message ``dict``: the WebSocket route wraps its connection in one, the
+viser view is another. A session with no subscriber for ``idle_s`` seconds (or never
+connected within ``connect_grace_s``) ends: its thread returns and the
+:class:`~app.live.manager.LiveManager` drops it, so its simulations are freed.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import secrets
+import threading
+import time
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from app.live.commands import Command, CommandError, parse_command
+from app.live.frames import Frame, encode, history_columns, layout
+from app.live.run import LiveRun
+from core.config import ConfigError, Scenario
+from core.demand import CLASS_NAMES
+
+log = logging.getLogger("socsim.live")
+
+BUDGET = 0.8          # of a frame period: the most a tick steps, so that commands never wait longer
+MAX_RATE = 1e6        # steps a second: the cap of the step-rate estimate
+
+
+class LiveSession:
+    """A simulation (or two, in compare mode) run in its own thread and streamed as frames."""
+
+    def __init__(self, scenarios: list[Scenario], session_id: Optional[str] = None, speed: Optional[float] = 10.0,
+                 paused: bool = False, fps: float = 20.0, idle_s: float = 5.0, connect_grace_s: float = 30.0,
+                 on_end: Optional[Callable[["LiveSession"], None]] = None):
+        if not 1 <= len(scenarios) <= 2:
+            raise ValueError("a live session runs one scenario, or two in compare mode")
+        self.id = session_id or secrets.token_urlsafe(9)
+        self.runs = [LiveRun(s) for s in scenarios]
+        self.speed = speed            # None: as fast as possible
+        self.paused = paused
+        self.fps = fps
+        self.idle_s = idle_s
+        self.connect_grace_s = connect_grace_s
+        self.on_end = on_end
+        self.seq = 0
+        self.created = time.monotonic()
+        self._rate: Optional[float] = None   # steps per wall second (all runs), measured
+        self._commands: "queue.Queue[Command]" = queue.Queue()
+        self._subs: dict[int, Callable[[Any], None]] = {}
+        self._next_sub = 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._last_seen = time.monotonic()
+        self._ever_connected = False
+        self.ended = threading.Event()
+        self._thread = threading.Thread(target=self._main, name=f"live-{self.id}", daemon=True)
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def start(self) -> "LiveSession":
+        self._thread.start()
+        return self
+
+    def stop(self, wait: float = 5.0) -> None:
+        self._stop.set()
+        self._commands.put(Command("wake", {}))
+        if threading.current_thread() is not self._thread:
+            self._thread.join(wait)
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    @property
+    def compare(self) -> bool:
+        return len(self.runs) == 2
+
+    @property
+    def t(self) -> int:
+        runs = self.runs
+        return runs[0].sim.t if runs else 0
+
+    @property
+    def finished(self) -> bool:
+        return any(run.finished for run in self.runs)
+
+    # -- subscribers -----------------------------------------------------------------------
+    def subscribe(self, callback: Callable[[Any], None]) -> int:
+        """Register a client: it receives the ``hello`` dict at once, then every frame."""
+        with self._lock:
+            token = self._next_sub
+            self._next_sub += 1
+            self._subs[token] = callback
+            self._ever_connected = True
+        callback(self.hello())
+        self._commands.put(Command("frame", {}))   # a first frame without waiting for the next tick
+        return token
+
+    def unsubscribe(self, token: int) -> None:
+        with self._lock:
+            self._subs.pop(token, None)
+            self._last_seen = time.monotonic()
+
+    @property
+    def n_clients(self) -> int:
+        with self._lock:
+            return len(self._subs)
+
+    # -- commands --------------------------------------------------------------------------
+    def command(self, message: Any, reply: Optional[Callable[[Any], None]] = None) -> None:
+        """Validate one client command (raises :class:`CommandError` naming the field) and queue it."""
+        runs = self.runs
+        if not runs:
+            raise CommandError(["cmd"], "the session has ended")
+        self._commands.put(parse_command(message, [run.sim.scenario for run in runs],
+                                         runs[0].sim.network.n_intersections, reply))
+
+    # -- the session thread ------------------------------------------------------------------
+    def _main(self) -> None:
+        reason = "stopped"
+        try:
+            reason = self._loop()
+        except Exception as err:  # a session must never take the service down; it ends and says why
+            log.exception("live session %s failed", self.id)
+            reason = f"error: {err}"
+        finally:
+            self._broadcast({"type": "end", "reason": reason})
+            self.ended.set()
+            runs, self.runs = self.runs, []
+            del runs
+            if self.on_end is not None:
+                self.on_end(self)
+
+    def _loop(self) -> str:
+        credit = 0.0
+        last = time.monotonic()
+        period = 1.0 / self.fps
+        next_frame = last
+        last_publish = 0.0
+        while not self._stop.is_set():
+            timeout = max(0.0, next_frame - time.monotonic())
+            want_frame = self._take_commands(timeout)
+            if self._stop.is_set():
+                break
+            now = time.monotonic()
+            if self._idle(now):
+                log.info("live session %s: no client, ending", self.id)
+                return "no client"
+            if now < next_frame and not want_frame:
+                continue
+            stepped = 0
+            budget_end = now + BUDGET * period   # never stall the commands for longer than a frame
+            if self.paused or self.finished:
+                credit = 0.0
+            elif self.speed is None:   # as fast as possible: step for most of a frame period
+                stepped = self.advance(None, budget_end)
+                credit = 0.0
+            else:
+                credit += (now - last) * self.speed
+                n = min(int(credit), int(max(self.speed * period * 4, 1)))
+                credit = min(credit - n, 1.0)
+                stepped = self.advance(n, budget_end) if n > 0 else 0
+            last = now
+            # a frame when something changed; paused or finished, one a second keeps clients informed
+            if stepped or want_frame or now - last_publish >= 1.0:
+                self._publish()
+                last_publish = now
+            next_frame = now + period
+        return "stopped"
+
+    def advance(self, n: Optional[int], budget_end: Optional[float] = None) -> int:
+        """Every run ``n`` seconds in lock-step (``None``: until the budget is spent), in chunks
+        sized by the measured step rate so that a tick ends near ``budget_end`` (``None``: no
+        limit); each run reads the decisions of every chunk. Returns the seconds done. Called by
+        the session thread only (or on a session never started: tests, benchmarks)."""
+        done = 0
+        while (n is None or done < n) and not self.finished:
+            k = (n - done) if n is not None else None
+            if budget_end is not None:
+                left = budget_end - time.monotonic()
+                if left <= 0 and done:
+                    break
+                fit = 1 if self._rate is None else max(1, int(self._rate * left))
+                k = fit if k is None else min(k, fit)
+            t0 = time.perf_counter()
+            stepped = min(run.advance(k) for run in self.runs)   # compare mode: lock-step
+            elapsed = time.perf_counter() - t0
+            if stepped == 0:
+                break
+            rate = min(stepped / elapsed, MAX_RATE) if elapsed > 0 else MAX_RATE
+            self._rate = rate if self._rate is None else 0.5 * (self._rate + rate)
+            done += stepped
+        return done
+
+    def _take_commands(self, timeout: float) -> bool:
+        """Apply the queued commands (waiting up to ``timeout`` for the first); True if a frame is due at once."""
+        want_frame = False
+        try:
+            cmd = self._commands.get(timeout=timeout) if timeout > 0 else self._commands.get_nowait()
+        except queue.Empty:
+            return False
+        while True:
+            want_frame |= self._apply(cmd)
+            try:
+                cmd = self._commands.get_nowait()
+            except queue.Empty:
+                return want_frame
+
+    def _apply(self, cmd: Command) -> bool:
+        op, args = cmd.op, cmd.args
+        if op == "wake":
+            return False
+        if op == "frame":
+            return True
+        if op == "pause":
+            self.paused = True
+        elif op == "resume":
+            self.paused = False
+        elif op == "speed":
+            self.speed = args["value"]
+        elif op == "step":
+            self.paused = True
+            self.advance(args["n"])
+        elif op == "set":
+            try:
+                self._set(args["changes"], args["run"])
+            except ConfigError as err:
+                if cmd.reply is not None:
+                    cmd.reply(CommandError.from_config_error(err).to_dict("set"))
+                return True
+        elif op == "history":
+            run = self.runs[args["run"]]
+            if cmd.reply is not None:
+                cmd.reply({"type": "history", "run": args["run"], "intersection": args["intersection"],
+                           "columns": list(history_columns(run.actions)),
+                           "rows": run.history(args["intersection"], args["limit"])})
+            return False
+        if cmd.reply is not None:
+            cmd.reply({"type": "ack", "cmd": op, "t": self.t})
+        return True
+
+    def _set(self, changes: dict, run: Optional[int]) -> None:
+        for k in range(len(self.runs)) if run is None else [run]:
+            sim = self.runs[k].sim
+            if "q" in changes or "slow_fraction" in changes:
+                sim.set_demand(q=changes.get("q"), slow_fraction=changes.get("slow_fraction"))
+            if "controller" in changes or "detection" in changes:
+                params = changes.get("controller_params",
+                                     None if "controller" in changes else dict(sim.scenario.controller_params))
+                sim.switch_controller(changes.get("controller", sim.scenario.controller),
+                                      detection=changes.get("detection"), params=params)
+
+    def _idle(self, now: float) -> bool:
+        with self._lock:
+            if self._subs:
+                return False
+            if not self._ever_connected:
+                return now - self.created > self.connect_grace_s
+            return now - self._last_seen > self.idle_s
+
+    def snapshot(self) -> Frame:
+        self.seq += 1
+        return Frame({"type": "frame", "seq": self.seq, "t": self.t, "paused": self.paused,
+                      "finished": self.finished, "speed": self.speed,
+                      "runs": [run.snapshot() for run in self.runs]})
+
+    def _publish(self) -> None:
+        with self._lock:
+            subs = list(self._subs.values())
+        if not subs:
+            return
+        frame = self.snapshot()
+        for callback in subs:
+            try:
+                callback(frame)
+            except Exception:
+                log.exception("live session %s: a subscriber failed", self.id)
+
+    def _broadcast(self, message: dict) -> None:
+        with self._lock:
+            subs = list(self._subs.values())
+        for callback in subs:
+            try:
+                callback(message)
+            except Exception:
+                pass
+
+    # -- static description ------------------------------------------------------------------
+    def hello(self) -> dict:
+        """The static part, sent once per client: geometry, scenarios, the session's settings
+        and the layout of the frames (app.live.frames.HELLO_FIELDS)."""
+        runs = self.runs
+        net = runs[0].sim.network
+        arrays = net.arrays
+        n_int = net.n_intersections
+        box_xy = net.cell_xy[arrays.int_box.ravel()].reshape(n_int, 4, 2)
+        centre = box_xy.mean(axis=1) + 0.5
+        # per approach (4 per intersection, by travel direction): the cell just before its stop line
+        appr_cell = arrays.lane_cell[arrays.appr_lane, arrays.appr_stop - 1]
+        return encode("hello", {
+            "type": "hello", "id": self.id, "compare": self.compare,
+            "grid": [net.rows, net.cols], "link_cells": net.link_cells, "n_cells": net.n_cells,
+            "n_intersections": n_int, "actions": list(net.action_names), "classes": list(CLASS_NAMES),
+            "cell_xy": net.cell_xy.ravel(),
+            "int_xy": [[round(float(x), 2), round(float(y), 2)] for x, y in centre],
+            "appr_cell": appr_cell, "appr_axis": [int(a) for a in np.asarray(arrays.appr_axis)],
+            "scenarios": [run.sim.scenario.to_dict() for run in runs],
+            "speed": self.speed, "paused": self.paused, "fps": self.fps,
+            "history_columns": list(history_columns(net.action_names)), "layout": layout(),
+        })
