@@ -3,6 +3,7 @@ every run is stored exactly once, none is redone, and the numbers equal an unint
 
 from __future__ import annotations
 
+import pytest
 import sqlite3
 import time
 
@@ -35,6 +36,7 @@ def measures(url, job_id):
     return sorted(",".join(v for i, v in enumerate(line.split(",")) if i not in drop) for line in lines[1:])
 
 
+@pytest.mark.slow
 def test_sigkill_mid_sweep_then_restart_finishes_every_run_once(live_server, tmp_path):
     db = tmp_path / "live.db"
     server = live_server(SOCSIM_WORKERS=2, SOCSIM_MAX_GRID=8)

@@ -217,6 +217,7 @@ def _colours(png: bytes) -> int:
     return len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
 
 
+@pytest.mark.slow
 def test_viser_page_connects_and_renders_a_scene(page, browser, server):
     page.goto(server.viser_url)
     page.locator("canvas").first.wait_for(timeout=30000)

@@ -12,17 +12,15 @@ import time
 
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
 
 from app.live import LiveSession
 from app.live.commands import HISTORY_STEPS
 from app.live.frames import ARRAY_TYPES, history_columns, layout
 from app.live.run import DECISION_RING_S
-from app.main import create_app
 from core.config import Scenario
 from core.decisions import record_dicts
 from core.simulation import Simulation
-from tests.app.conftest import make_settings, serial_executor
+from tests.app.live.conftest import receive
 
 BASE = Scenario(grid=(2, 2), link_cells=20, duration_s=3000, seed=7, controller="soc2m", detection="vsn")
 # frame lengths below, at and above the ring, and one a few rings long
@@ -114,19 +112,6 @@ def test_compare_mode_steps_both_simulations_through_the_same_chunks():
         assert_run_matches(run, reference(scenario, frame["t"]), live_run)
 
 
-@pytest.fixture
-def app_client(tmp_path):
-    settings = make_settings(tmp_path, max_live_sessions=2, live_idle_s=0.2, live_connect_grace_s=5.0)
-    with TestClient(create_app(settings, make_executor=serial_executor)) as c:
-        yield c
-
-
-def receive(ws, kind, pred=lambda m: True, limit=500):
-    for _ in range(limit):
-        msg = json.loads(ws.receive_text())
-        if msg["type"] == kind and pred(msg):
-            return msg
-    raise AssertionError(f"no {kind} message")
 
 
 def test_the_history_reply_is_record_dicts_of_the_same_steps(app_client):

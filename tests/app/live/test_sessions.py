@@ -17,23 +17,11 @@ from app.main import create_app
 from core.config import Scenario
 from core.simulation import Simulation
 from tests.app.conftest import make_settings, serial_executor
+from tests.app.live.conftest import receive
 
 SCENARIO = {"grid": [2, 2], "link_cells": 20, "duration_s": 900, "seed": 5, "controller": "soc2m", "detection": "vsn"}
 
 
-@pytest.fixture
-def app_client(tmp_path):
-    settings = make_settings(tmp_path, max_live_sessions=2, live_idle_s=0.2, live_connect_grace_s=5.0)
-    with TestClient(create_app(settings, make_executor=serial_executor)) as c:
-        yield c
-
-
-def receive(ws, kind, pred=lambda m: True, limit=500):
-    for _ in range(limit):
-        msg = json.loads(ws.receive_text())
-        if msg["type"] == kind and pred(msg):
-            return msg
-    raise AssertionError(f"no {kind} message")
 
 
 def step(ws, n):
