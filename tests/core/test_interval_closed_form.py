@@ -11,6 +11,8 @@ from core.interval import (
     endpoint_clear_time,
     endpoint_step,
     endpoint_waiting,
+    endpoint_zeros,
+    endpoint_zeros_red_or_switch,
     red_updates,
     unit_clear_time,
     unit_red_waiting,
@@ -25,6 +27,13 @@ def reference_clear_time(x0, v0, n, vmax, stop, green_from, max_steps):
             return max(0, t - green_from)
         endpoint_step(x, v, 0, n, vmax, stop, t < green_from)
     return max_steps
+
+
+def reference_zeros(x0, v0, n, vmax, stop, green_from, horizon):
+    """The definition of S (eqs. 5–6): zero-velocity pairs over updates 0 … horizon, red before
+    ``green_from``, every vehicle stepped."""
+    x, v = x0.copy(), np.minimum(v0, vmax)
+    return sum(endpoint_step(x, v, 0, n, vmax, stop, t < green_from) for t in range(horizon + 1))
 
 
 def reference_waiting(x0, v0, n, vmax, stop, steps):
@@ -69,6 +78,20 @@ def test_clear_time_matches_stepping(lane, green_from, max_steps):
     assert endpoint_clear_time(x0, v0, 0, n, vmax, stop, green_from, max_steps, *scratch()) == expected
     if vmax == 1:
         assert unit_clear_time(x0, 0, n, stop, green_from, max_steps) == expected
+
+
+@settings(max_examples=600)
+@given(lanes(), st.integers(0, 15), st.integers(0, 20))
+def test_cost_interval_sums_match_stepping(lane, green_from, horizon):
+    """The S sums of SOC_2 / SOC_2M's cost intervals (a queue standing at the line in closed
+    form, the rest stepped) equal stepping every vehicle: one plan, and the two plans that
+    share their first red updates (red throughout, or green from ``green_from``)."""
+    x0, v0, n, vmax, stop = lane
+    assert endpoint_zeros(x0, v0, 0, n, vmax, stop, green_from, horizon, *scratch()) == \
+        reference_zeros(x0, v0, n, vmax, stop, green_from, horizon)
+    red, switch = endpoint_zeros_red_or_switch(x0, v0, 0, n, vmax, stop, green_from, horizon, *scratch())
+    assert red == reference_zeros(x0, v0, n, vmax, stop, horizon + 1, horizon)
+    assert switch == reference_zeros(x0, v0, n, vmax, stop, green_from, horizon)
 
 
 @settings(max_examples=600)
