@@ -38,10 +38,13 @@ test-fast: $(VENV)/.installed-dev
 	$(PY) -m pytest -n auto -q -m "not slow"
 
 bench: $(VENV)/.installed-bench
+	$(PY) bench/bench_startup.py
 	$(PY) bench/bench_sim.py
+	$(PY) bench/bench_grid.py
 	$(PY) bench/bench_sweep.py
 	$(PY) bench/bench_api.py
 	$(PY) bench/bench_live.py
+	$(PY) bench/bench_hardening.py
 
 clean:
 	rm -rf $(VENV) .numba_cache .pytest_cache .hypothesis

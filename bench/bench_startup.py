@@ -1,0 +1,81 @@
+"""Start-up benchmark: the wall time of ``socsim run`` for a one-second run, against a bare
+interpreter start measured in the same invocation.
+
+Each command runs ``--repeats`` times in a fresh process (kernels already in the numba cache,
+as after any earlier run); the median is reported, with the ratio to ``python -c pass``. The
+imports of the CLI path are listed from ``python -X importtime`` (cumulative, largest first),
+so a regression shows where it comes from. Results go to stdout and to
+bench/results/startup-<timestamp>.json (and latest-startup.json).
+
+    python bench/bench_startup.py [--repeats 7] [--controllers fixed,soc2m,socm]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
+from report import write_report  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SOCSIM = [sys.executable, "-m", "app"]
+
+
+def wall(cmd: list[str], repeats: int) -> dict:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        times.append(time.perf_counter() - start)
+    return {"median_s": statistics.median(times), "walls_s": times}
+
+
+def import_times(top: int = 12) -> list[dict]:
+    """The heaviest imports of ``import app.cli`` (cumulative µs), from ``python -X importtime``."""
+    out = subprocess.run([sys.executable, "-X", "importtime", "-c", "import app.cli"], cwd=ROOT,
+                         capture_output=True, text=True, check=True).stderr
+    rows = []
+    for line in out.splitlines():
+        parts = [p.strip() for p in line.removeprefix("import time:").split("|")]
+        if len(parts) == 3 and parts[1].isdigit():
+            rows.append({"module": parts[2], "cumulative_ms": int(parts[1]) / 1000})
+    return sorted(rows, key=lambda r: -r["cumulative_ms"])[:top]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--controllers", default="fixed,soc2m,socm")
+    args = parser.parse_args(argv)
+    env_note = {"NUMBA_CACHE_DIR": os.environ.get("NUMBA_CACHE_DIR", "(core/__init__.py default)")}
+    for name in args.controllers.split(","):  # fill the kernel cache first
+        subprocess.run(SOCSIM + ["run", "--controller", name, "--hours", str(1 / 3600)], cwd=ROOT, check=True,
+                       stdout=subprocess.DEVNULL)
+    bare = wall([sys.executable, "-c", "pass"], args.repeats)
+    report = {"bare_python": bare, "socsim_run_1s": {}, "env": env_note}
+    print(f"python -c pass           {bare['median_s']:.3f} s")
+    for name in args.controllers.split(","):
+        r = wall(SOCSIM + ["run", "--controller", name, "--hours", str(1 / 3600), "--json"], args.repeats)
+        r["ratio_to_bare_python"] = r["median_s"] / bare["median_s"]
+        report["socsim_run_1s"][name] = r
+        print(f"socsim run 1 s {name:9s} {r['median_s']:.3f} s  ({r['ratio_to_bare_python']:.1f}x a bare interpreter; "
+              f"target <= 0.8 s)")
+    report["imports"] = import_times()
+    web = [r["module"] for r in import_times(400) if r["module"].split(".")[0] in
+           ("fastapi", "starlette", "sqlmodel", "sqlalchemy", "uvicorn", "viser", "matplotlib", "tqdm")]
+    report["web_or_plot_modules_on_the_cli_path"] = web
+    print("heaviest imports of app.cli: " + ", ".join(f"{r['module']} {r['cumulative_ms']:.0f} ms"
+                                                     for r in report["imports"][:6]))
+    print(f"web / plot modules imported by the CLI path: {web or 'none'}")
+    write_report("startup", report)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
