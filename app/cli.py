@@ -373,14 +373,17 @@ def _ablation(args: argparse.Namespace, grid) -> int:
 
 
 def cmd_serve(_args: argparse.Namespace) -> int:
-    """The web service, configured by :class:`app.settings.Settings` (one process: its job
-    manager owns the queue)."""
+    """The web service, configured by :class:`app.settings.Settings` (one process; its job
+    manager holds the leases of the jobs it runs). A WebSocket message is read only up to
+    what a command may be (app.live.connection.MAX_MESSAGE_CHARS, in UTF-8 bytes)."""
     import uvicorn
 
+    from app.live.connection import MAX_MESSAGE_CHARS
     from app.settings import get_settings
 
     settings = get_settings()
-    uvicorn.run("app.main:app", host=settings.host, port=settings.port, workers=1)
+    uvicorn.run("app.main:app", host=settings.host, port=settings.port, workers=1,
+                ws_max_size=4 * MAX_MESSAGE_CHARS)
     return 0
 
 

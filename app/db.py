@@ -56,5 +56,21 @@ def migrate(engine: Engine, revision: str = "head") -> None:
         command.upgrade(cfg, revision)
 
 
+SUBMIT_LOCK = 0x50C5_0001   # PostgreSQL advisory lock of the queue's limit
+
+
+def lock_queue(session: Session) -> None:
+    """Take the database's lock of the job queue for the rest of this transaction, so that a
+    count of the queue and the write that depends on it are one step for every request of every
+    server on the database: SQLite's write lock (``BEGIN IMMEDIATE``, the first statement of the
+    transaction), PostgreSQL's transaction-scoped advisory lock. Released by commit or rollback."""
+    conn = session.connection()
+    name = conn.dialect.name
+    if name == "sqlite":
+        conn.exec_driver_sql("BEGIN IMMEDIATE")
+    elif name == "postgresql":
+        conn.execute(sa.text("SELECT pg_advisory_xact_lock(:key)"), {"key": SUBMIT_LOCK})
+
+
 def session(engine: Engine) -> Session:
     return Session(engine, expire_on_commit=False)

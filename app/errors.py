@@ -3,7 +3,9 @@
 Validation and limit errors answer ``{"detail": [{"loc": [...], "msg": ..., "type": ...}]}``,
 the shape FastAPI gives its own 422s, so a client reads the offending field from ``loc``
 whichever layer refused it; ``ConfigError.field`` (``q``, ``controller_params.cycle_s``,
-``vary.q``) is mapped into ``loc`` under the body part it came from.
+``vary.q``) is mapped into ``loc`` under the body part it came from. Every ``loc`` and ``msg``
+goes out through :mod:`app.safety`: a short, UTF-8-encodable excerpt of what was sent, never
+the value itself (FastAPI's own 422s are rewritten the same way, without their ``input``).
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ from __future__ import annotations
 from typing import Optional
 
 from fastapi import Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
+from app.safety import clean_loc, clean_msg
 from core.config import ConfigError
 
 
@@ -58,33 +62,48 @@ def from_config_error(err: ConfigError, vary: Optional[dict] = None) -> FieldErr
     return FieldError(config_loc(err, vary), str(err))
 
 
+def error_body(loc: list, msg: str, kind: str) -> dict:
+    """The ``{"detail": [{"loc", "msg", "type"}]}`` body of one refused field, made safe."""
+    return {"detail": [{"loc": clean_loc(loc), "msg": clean_msg(msg), "type": clean_msg(kind, 60)}]}
+
+
 async def field_error_handler(_request: Request, exc: FieldError) -> JSONResponse:
-    return JSONResponse({"detail": [{"loc": exc.loc, "msg": exc.msg, "type": exc.kind}]},
-                        status_code=exc.status_code)
+    return JSONResponse(error_body(exc.loc, exc.msg, exc.kind), status_code=exc.status_code)
+
+
+async def validation_error_handler(_request: Request, exc: RequestValidationError) -> JSONResponse:
+    """FastAPI's 422 in its own shape, each error's ``loc`` and ``msg`` made safe; the ``input``
+    and ``ctx`` it would echo (the whole offending value) are left out."""
+    detail = [{"loc": clean_loc(e.get("loc", ())), "msg": clean_msg(e.get("msg", "")),
+               "type": clean_msg(e.get("type", "value_error"), 60)} for e in exc.errors()[:20]]
+    return JSONResponse({"detail": detail}, status_code=422)
 
 
 async def not_found_handler(_request: Request, exc: NotFound) -> JSONResponse:
-    return JSONResponse({"detail": f"{exc.what} not found"}, status_code=404)
+    return JSONResponse({"detail": clean_msg(f"{exc.what} not found")}, status_code=404)
 
 
 async def conflict_handler(_request: Request, exc: Conflict) -> JSONResponse:
-    return JSONResponse({"detail": exc.message}, status_code=409)
+    return JSONResponse({"detail": clean_msg(exc.message)}, status_code=409)
 
 
 async def unavailable_handler(_request: Request, exc: Unavailable) -> JSONResponse:
     return JSONResponse({"detail": exc.message}, status_code=503)
 
 
-HANDLERS = {FieldError: field_error_handler, NotFound: not_found_handler, Conflict: conflict_handler,
-            Unavailable: unavailable_handler}
+HANDLERS = {FieldError: field_error_handler, RequestValidationError: validation_error_handler,
+            NotFound: not_found_handler, Conflict: conflict_handler, Unavailable: unavailable_handler}
 
 ERROR_RESPONSES = {
     400: {"description": "the body could not be parsed (not UTF-8 JSON)"},
     401: {"description": "missing or wrong bearer token (only when SOCSIM_API_TOKEN is set)"},
     404: {"description": "no such job"},
-    409: {"description": "the job has already finished"},
-    413: {"description": "the job is larger than a limit (the message names the setting)"},
+    409: {"description": "the job is not in a state for this: cancelling a finished job, resuming one that is "
+                         "not failed or cancelled"},
+    413: {"description": "the body (SOCSIM_MAX_BODY_BYTES) or the job (SOCSIM_MAX_RUNS_PER_JOB) is larger than "
+                         "this service's limit; the message names the setting"},
     422: {"description": "invalid input; `loc` names the field"},
-    429: {"description": "too many jobs waiting (SOCSIM_MAX_QUEUED_JOBS)"},
+    429: {"description": "too many jobs waiting (SOCSIM_MAX_QUEUED_JOBS), live sessions running "
+                         "(SOCSIM_MAX_LIVE_SESSIONS) or event streams open (SOCSIM_MAX_EVENT_STREAMS)"},
     503: {"description": "not available on this installation"},
 }

@@ -2,8 +2,10 @@
 
 ``uvicorn app.main:app`` (what ``make run`` / ``socsim serve`` start) builds the app from
 :class:`~app.settings.Settings`; at start-up the database is migrated to the latest Alembic
-revision, interrupted jobs go back to the queue, and the job manager starts. Run one server
-process per database: the job manager of that process owns the queue.
+revision, jobs whose server is gone go back to the queue, and the job manager starts. Several
+servers may share a database: a running job's lease (:mod:`app.jobs.lease`) keeps it on one.
+Every HTTP request passes :class:`~app.guard.RequestGuard` first (the token and the body size,
+before any body is read).
 """
 
 from __future__ import annotations
@@ -21,9 +23,11 @@ from fastapi.staticfiles import StaticFiles
 import core
 from app.db import make_engine, migrate
 from app.errors import HANDLERS
+from app.guard import RequestGuard
 from app.jobs import JobManager
 from app.live import LiveManager
 from app.routes import controllers, health, jobs, live
+from app.services.events import StreamSlots
 from app.settings import Settings, get_settings
 
 log = logging.getLogger("socsim")
@@ -36,7 +40,9 @@ with 95 % confidence intervals per point, as CSV rows per run, and as a figure.
 
 When `SOCSIM_API_TOKEN` is set, `POST` and `DELETE` need `Authorization: Bearer <token>`,
 and `WS /api/live/{id}` the token as its first message `{"cmd": "auth", "token": …}` (or
-`?token=`); without it the socket closes with code 4401."""
+`?token=`); without it the socket closes with code 4401. A body larger than
+`SOCSIM_MAX_BODY_BYTES` is refused (413) before it is read, and without the token a mutating
+request is refused (401) from its headers alone."""
 
 
 def _configure_logging() -> None:
@@ -94,8 +100,10 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
                                 {"name": "live", "description": "live sessions streamed over WebSocket"},
                                 {"name": "health", "description": "liveness"}])
     app.state.settings = settings
+    app.state.streams = StreamSlots(settings.max_event_streams)
     for exc, handler in HANDLERS.items():
         app.add_exception_handler(exc, handler)
+    app.add_middleware(RequestGuard, settings=settings)   # inside CORS, so that its 401s and 413s carry CORS headers
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type"])

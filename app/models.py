@@ -22,6 +22,7 @@ from pydantic import BeforeValidator, ConfigDict, StrictInt, create_model, field
 from pydantic import Field as PydanticField
 from sqlmodel import Field, SQLModel
 
+from app.safety import GRID_PATTERN
 from core.config import CHOICES, LIMITS, Scenario
 from core.run import json_plain
 
@@ -49,7 +50,6 @@ SCENARIO_EXAMPLE = {"grid": [2, 2], "q": 540, "slow_fraction": 0.2, "duration_s"
 # ranges and units) and CHOICES (named values), so that /openapi.json shows every field's type,
 # default and range. It describes the body only: a scenario is validated by Scenario.from_dict,
 # whose messages name the field and its limit ("q: must be between 0 and 3600 veh/h (got -5)").
-GRID_PATTERN = r"^\s*\d+\s*[xX]\s*\d+\s*$"
 FIELD_NOTES = {
     "grid": "[rows, cols] (or \"ROWSxCOLS\")",
     "controller": "a controller of GET /api/controllers",
@@ -169,6 +169,10 @@ class Job(JobBase, table=True):
     updated_at: datetime = Field(default_factory=utcnow, sa_type=sa.DateTime(timezone=True))
     # the runs as planned at submission (app.jobs.plan.plan_record); null in rows from before 0002
     plan: Optional[dict[str, Any]] = Field(default=None, sa_type=sa.JSON)
+    # which server runs it, and until when (Unix time) unless renewed: app.jobs.lease; null when
+    # no server holds it (migration 0003)
+    lease_owner: Optional[str] = Field(default=None, sa_type=sa.String(128))
+    lease_expires: Optional[float] = Field(default=None)
 
 
 class JobPublic(JobBase):

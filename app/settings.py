@@ -39,8 +39,20 @@ class Settings(BaseSettings):
     live_idle_s: float = Field(5.0, ge=0, description="a live session ends this long after its last client left")
     live_connect_grace_s: float = Field(30.0, ge=0, description="a new live session ends if no client connects in this time")
     poll_s: float = Field(0.25, gt=0, le=10, description="how often the job manager looks for work and cancels")
+    # -- hardening: sizes, streams, origins, leases, retries --------------------------------
+    max_body_bytes: int = Field(256 * 1024, ge=1024, le=2**31,
+                                description="bytes of a request body, at most; refused (413) before it is read")
+    max_event_streams: int = Field(100, ge=0, description="Server-Sent Events streams open at once; one more gets 429")
+    live_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="browser origins allowed on the live WebSocket besides the service's "
+                                          "own (and SOCSIM_CORS_ORIGINS), comma-separated; * for any")
+    live_send_timeout_s: float = Field(30.0, gt=0, description="a live client that takes no message for this "
+                                                               "long is dropped (close 4408)")
+    lease_s: float = Field(30.0, ge=1, le=3600, description="a running job's lease: renewed by its server, taken "
+                                                            "over by another server once it has run out")
+    run_retries: int = Field(2, ge=0, le=10, description="times a run lost with its worker process is run again")
 
-    @field_validator("cors_origins", mode="before")
+    @field_validator("cors_origins", "live_origins", mode="before")
     @classmethod
     def _split_origins(cls, value):
         if isinstance(value, str):

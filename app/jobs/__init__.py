@@ -7,6 +7,9 @@
 - :mod:`app.jobs.executors` — where runs execute: the local pool at background priority
   (:class:`NicedExecutor`) or a Dask cluster (:class:`DaskExecutor`), chosen by
   :func:`executor_factory` from the settings;
+- :mod:`app.jobs.pool` — :class:`ServicePool`, the local pool: workers that die with the server,
+  runs lost with a dead worker run again;
+- :mod:`app.jobs.lease` — job leases: one server per running job on a shared database;
 - :mod:`app.jobs.manager` — :class:`JobManager`, the dispatcher that runs queued jobs;
 - :mod:`app.jobs.worker` — what runs inside a local worker process (priority, kernel warm-up).
 
@@ -26,17 +29,20 @@ _EXPORTS = {
     "NicedExecutor": "executors",
     "executor_factory": "executors",
     "JobManager": "manager",
+    "ServicePool": "pool",
+    "WorkerLost": "pool",
     "job_specs": "plan",
     "plan_record": "plan",
 }
 
-__all__ = ["DaskExecutor", "DatabaseStore", "JobManager", "NicedExecutor", "executor_factory", "job_specs",
-           "plan_record"]
+__all__ = ["DaskExecutor", "DatabaseStore", "JobManager", "NicedExecutor", "ServicePool", "WorkerLost",
+           "executor_factory", "job_specs", "plan_record"]
 
 if TYPE_CHECKING:
     from app.jobs.executors import DaskExecutor, NicedExecutor, executor_factory
     from app.jobs.manager import JobManager
     from app.jobs.plan import job_specs, plan_record
+    from app.jobs.pool import ServicePool, WorkerLost
     from app.jobs.store import DatabaseStore
 
 

@@ -1,9 +1,10 @@
 """Where a job's runs execute: the local pool (niced) or a Dask cluster.
 
 Both are the runner's :class:`~app.lab.executors.Executor` interface. Without
-``SOCSIM_DASK_SCHEDULER`` a job's runs go to a :class:`~app.lab.executors.ProcessExecutor`
-(spawned workers, numba's disk cache) whose workers run at background priority
-(:mod:`app.jobs.worker`), so that the API stays responsive while every core simulates.
+``SOCSIM_DASK_SCHEDULER`` a job's runs go to a :class:`~app.jobs.pool.ServicePool` (spawned
+workers, numba's disk cache) whose workers run at background priority and end with the server
+(:mod:`app.jobs.worker`), so that the API stays responsive while every core simulates; a run
+lost with a dead worker is run again (``SOCSIM_RUN_RETRIES``).
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ import threading
 import uuid
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator
 
+from app.jobs.pool import ServicePool
 from app.jobs.worker import niced
-from app.lab.executors import Executor, ProcessExecutor
+from app.lab.executors import Executor
 
 if TYPE_CHECKING:
     from app.settings import Settings
@@ -104,7 +106,8 @@ def executor_factory(settings: "Settings") -> Callable[[int], Executor]:
     def make(n_runs: int) -> Executor:
         if settings.dask_scheduler:
             return DaskExecutor(settings.dask_scheduler)
-        return NicedExecutor(ProcessExecutor(workers=max(1, min(settings.workers, n_runs))))
+        return NicedExecutor(ServicePool(workers=max(1, min(settings.workers, n_runs)),
+                                         retries=settings.run_retries))
 
     make.local = not settings.dask_scheduler  # its workers share this machine's numba cache
     return make

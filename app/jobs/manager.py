@@ -6,14 +6,17 @@ submission (:mod:`app.jobs.plan`), calls :func:`app.lab.sweep.run_sweep` with th
 :class:`~app.jobs.store.DatabaseStore` and an executor (:mod:`app.jobs.executors`), and turns
 the outcome into the job's status. Cancelling sets the job's stop flag (checked by the runner
 between results and by the runs between chunks) and closes its executor with
-``cancel=True``, which stops the workers at once. At start-up, jobs left ``running`` by a
-crash go back to the queue and resume: runs already stored are skipped.
+``cancel=True``, which stops the workers at once. Jobs left ``running`` by a server that is
+gone (a crash; its lease stale, :mod:`app.jobs.lease`) go back to the queue and resume, at
+start-up and while the server runs: runs already stored are skipped. A job this manager runs
+holds its lease, renewed as it runs, so a second server on the same database leaves it alone.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 import traceback
 from typing import Callable, Optional
 
@@ -22,6 +25,7 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
 
 import core
+from app.jobs import lease
 from app.jobs.executors import executor_factory
 from app.jobs.plan import job_specs, plan_matches
 from app.jobs.store import DatabaseStore
@@ -39,6 +43,7 @@ class _Active:
     def __init__(self, job_id: int):
         self.job_id = job_id
         self.stop = threading.Event()
+        self.lost = False          # another server holds its lease now: leave its row alone
         self.executor: Optional[Executor] = None
         self.thread: Optional[threading.Thread] = None
         self.lock = threading.Lock()
@@ -58,6 +63,9 @@ class JobManager:
         self._shutdown = threading.Event()
         self._thread: Optional[threading.Thread] = None
         self._warmed: set[tuple[str, str]] = set()
+        self.owner = lease.owner_id()
+        self._renewed = 0.0
+        self._recovered = 0.0
 
     # -- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -80,15 +88,10 @@ class JobManager:
             self._thread.join(timeout)
 
     def recover(self) -> int:
-        """Jobs a crash left ``running`` go back to the queue (or to ``cancelled`` if asked)."""
-        with Session(self.engine) as session:
-            now = utcnow()
-            session.exec(sa.update(Job).where(Job.status == JobStatus.running, Job.cancel_requested == sa.true())
-                         .values(status=JobStatus.cancelled, finished_at=now, updated_at=now))
-            result = session.exec(sa.update(Job).where(Job.status == JobStatus.running)
-                                  .values(status=JobStatus.queued, updated_at=now))
-            session.commit()
-            return result.rowcount or 0
+        """Jobs ``running`` under a stale lease (their server is gone) go back to the queue (or
+        to ``cancelled`` if asked); those another live server runs stay as they are."""
+        self._recovered = time.monotonic()
+        return lease.requeue_stale(self.engine, self.owner)
 
     def wake(self) -> None:
         self._wake.set()
@@ -130,12 +133,30 @@ class JobManager:
     def _loop(self) -> None:
         while not self._shutdown.is_set():
             try:
+                self._keep_leases()
                 self._check_cancels()
                 self._claim()
             except Exception:  # the database may be briefly unavailable; never die
                 log.exception("job dispatcher")
             self._wake.wait(self.settings.poll_s)
             self._wake.clear()
+
+    def _keep_leases(self) -> None:
+        """Every third of ``lease_s``: renew the leases of this manager's jobs (a job whose lease
+        another server holds now is stopped here), and take back jobs whose server is gone."""
+        now = time.monotonic()
+        third = self.settings.lease_s / 3
+        if now - self._renewed >= third:
+            self._renewed = now
+            for job_id in lease.renew(self.engine, self.running_ids(), self.owner, self.settings.lease_s):
+                with self._lock:
+                    act = self._active.get(job_id)
+                if act is not None and not act.stop.is_set():
+                    log.warning("job %s: another server holds its lease now; stopped here", job_id)
+                    act.lost = True
+                    self._interrupt(act)
+        if now - self._recovered >= third:
+            self.recover()
 
     def _check_cancels(self) -> None:
         """Cancel flags set through the database (another process, or a missed call)."""
@@ -157,11 +178,7 @@ class JobManager:
                                       .order_by(Job.id).limit(1)).first()
                 if job_id is None:
                     return
-                now = utcnow()
-                claimed = session.exec(
-                    sa.update(Job).where(Job.id == job_id, Job.status == JobStatus.queued)
-                    .values(status=JobStatus.running, started_at=sa.func.coalesce(Job.started_at, now),
-                            updated_at=now)).rowcount
+                claimed = lease.claim(session, job_id, self.owner, self.settings.lease_s)
                 session.commit()
             if not claimed:
                 continue
@@ -229,7 +246,8 @@ class JobManager:
             if self._shutdown.is_set() and status == JobStatus.cancelled:
                 status = JobStatus.queued  # interrupted by shut-down, not by a user: resume later
             try:
-                self._finish(job_id, status, error)
+                if not act.lost:
+                    self._finish(job_id, status, error)
             finally:
                 with self._lock:
                     self._active.pop(job_id, None)
@@ -248,6 +266,7 @@ class JobManager:
             self._warmed |= pairs
 
     def _finish(self, job_id: int, status: JobStatus, error: Optional[str]) -> None:
+        """The job's outcome, written only while this manager holds its lease; the lease ends."""
         with Session(self.engine) as session:
             job = session.get(Job, job_id)
             if job is None:
@@ -255,9 +274,8 @@ class JobManager:
             if status == JobStatus.queued and job.cancel_requested:
                 status = JobStatus.cancelled
             now = utcnow()
-            job.status = status
-            job.error = error
-            job.updated_at = now
-            job.finished_at = now if status in FINISHED else None
-            session.add(job)
+            session.exec(sa.update(Job).where(Job.id == job_id, Job.lease_owner == self.owner)
+                         .values(status=status, error=error, updated_at=now,
+                                 finished_at=now if status in FINISHED else None,
+                                 lease_owner=None, lease_expires=None))
             session.commit()

@@ -8,9 +8,11 @@ the REST API's 422s give. The session thread applies parsed commands only.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
 
+from app.safety import clean_loc, clean_msg, excerpt
 from core.config import ConfigError, Scenario
 
 MAX_SPEED = 10_000.0          # × real time; above that "as fast as possible"
@@ -35,7 +37,10 @@ class CommandError(Exception):
         return cls(str(err.field).split("."), str(err))
 
     def to_dict(self, cmd: Any = None) -> dict:
-        return {"type": "error", "cmd": cmd, "loc": self.loc, "msg": self.msg}
+        """The ``error`` reply: ``cmd`` (the command's name, if it had one), ``loc``, ``msg``,
+        made safe to send back (:mod:`app.safety`: short excerpts, encodable text)."""
+        return {"type": "error", "cmd": clean_msg(cmd, 60) if isinstance(cmd, str) else None,
+                "loc": clean_loc(self.loc), "msg": clean_msg(self.msg)}
 
 
 @dataclass
@@ -49,14 +54,21 @@ def parse_speed(value: Any) -> Optional[float]:
     """Speed in × real time; ``None`` / ``"max"`` / above :data:`MAX_SPEED` for as fast as possible."""
     if value is None or value == "max":
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise CommandError(["speed"], f"speed: must be a number above 0 (× real time) or \"max\" (got {value!r})")
+    # numbers of bounded size: an int beyond a float's range (math.isfinite(10**400) would raise
+    # OverflowError) is refused like an infinite float
+    number = not isinstance(value, bool) and isinstance(value, (int, float))
+    if isinstance(value, int) and number and abs(value) > sys.float_info.max:
+        number = False
+    if not number or (isinstance(value, float) and not math.isfinite(value)) or value <= 0:
+        raise CommandError(["speed"], f"speed: must be a number above 0 (× real time) or \"max\" "
+                                      f"(got {excerpt(value)})")
     return None if value > MAX_SPEED else float(value)
 
 
 def _integer(name: str, value: Any, low: int, high: int, unit: str = "") -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise CommandError([name], f"{name}: must be an integer between {low} and {high}{unit} (got {value!r})")
+        raise CommandError([name], f"{name}: must be an integer between {low} and {high}{unit} "
+                                   f"(got {excerpt(value)})")
     return value
 
 
@@ -110,5 +122,5 @@ def parse_command(message: Any, scenarios: Sequence[Scenario], n_intersections: 
                 "limit": _integer("limit", args.get("limit", HISTORY_LIMIT), 1, HISTORY_STEPS),
                 "run": _run_index(args.get("run"), len(scenarios), allow_all=False)}
     else:
-        raise CommandError(["cmd"], f"cmd: unknown command {op!r}; known: {', '.join(COMMANDS)}")
+        raise CommandError(["cmd"], f"cmd: unknown command {excerpt(op)}; known: {', '.join(COMMANDS)}")
     return Command(op, args, reply)

@@ -12,7 +12,7 @@ from fastapi.responses import PlainTextResponse, StreamingResponse
 from app.services import events, results
 from app.services import jobs
 from app.deps import EngineDep, ManagerDep, SessionDep, SettingsDep, TokenDep
-from app.errors import ERROR_RESPONSES
+from app.errors import ERROR_RESPONSES, FieldError
 from app.models import JobCreate, JobPublic, JobsPublic, JobStatus, ResultsPublic
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -56,18 +56,45 @@ def cancel_job(job_id: JobId, session: SessionDep, manager: ManagerDep) -> JobPu
     return jobs.cancel_job(session, job_id, manager)
 
 
+@router.post("/{job_id}/resume", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic,
+             dependencies=[TokenDep], summary="Resume a failed or cancelled job: its stored runs stay, the rest run",
+             responses=_responses(401, 404, 409, 422, 429))
+def resume_job(job_id: JobId, session: SessionDep, settings: SettingsDep, manager: ManagerDep) -> JobPublic:
+    return jobs.resume_job(session, job_id, settings, manager)
+
+
 @router.get("/{job_id}/events", summary="Progress as Server-Sent Events (`progress`, then `end`)",
             response_class=StreamingResponse, responses={
                 200: {"content": {"text/event-stream": {"example":
                                                         'id: 1\nevent: progress\ndata: {"id": 1, "status": '
                                                         '"running", "done_runs": 2, "total_runs": 6, ...}\n\n'}},
                       "description": "an event whenever the job changes; the stream ends with `end`"},
-                **_responses(404, 422)})
+                **_responses(404, 422, 429)})
 async def job_events(job_id: JobId, request: Request, engine: EngineDep) -> StreamingResponse:
     await anyio.to_thread.run_sync(events.get_job_exists, engine, job_id)
-    return StreamingResponse(events.job_events(engine, job_id, request.is_disconnected),
-                             media_type="text/event-stream",
-                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+    slots: events.StreamSlots = request.app.state.streams
+    if not slots.acquire():
+        raise FieldError(["path", "job_id"], f"{slots.open} event streams are open, the limit max_event_streams = "
+                                             f"{slots.limit} (SOCSIM_MAX_EVENT_STREAMS); poll GET /api/jobs/{job_id} "
+                                             "or try again later", 429, "limit_exceeded")
+    return _SlotStream(events.job_events(engine, job_id, request.is_disconnected, slots=slots), slots.release,
+                       media_type="text/event-stream",
+                       headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+
+class _SlotStream(StreamingResponse):
+    """A stream that gives its slot back however it ends (finished, client gone, cancelled)."""
+
+    def __init__(self, content, release, **kwargs):
+        super().__init__(content, **kwargs)
+        self._release = release
+
+    async def __call__(self, scope, receive, send) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            release, self._release = self._release, (lambda: None)
+            release()
 
 
 @router.get("/{job_id}/results", response_model=ResultsPublic,

@@ -1,9 +1,15 @@
-"""A job's progress as a Server-Sent Events stream."""
+"""A job's progress as a Server-Sent Events stream; the cap on open streams.
+
+At most ``SOCSIM_MAX_EVENT_STREAMS`` streams are open at once (:class:`StreamSlots`; one more
+is refused with 429), and streams following the same job share their reads of its row: one
+query per job and poll period, however many clients follow it.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import json
+import time
 from typing import AsyncIterator, Optional
 
 import anyio
@@ -22,14 +28,56 @@ def _snapshot(engine: Engine, job_id: int) -> Optional[dict]:
         return None if job is None else JobPublic.of(job).model_dump(mode="json")
 
 
+class StreamSlots:
+    """The open event streams of one app, at most ``limit``, and their shared job snapshots.
+    Used on the event loop only (no lock needed)."""
+
+    def __init__(self, limit: int):
+        self.limit = limit
+        self.open = 0
+        self._snaps: dict[int, tuple[float, Optional[dict]]] = {}
+        self._locks: dict[int, asyncio.Lock] = {}
+
+    def acquire(self) -> bool:
+        if self.open >= self.limit:
+            return False
+        self.open += 1
+        return True
+
+    def release(self) -> None:
+        self.open = max(0, self.open - 1)
+        if self.open == 0:
+            self._snaps.clear()
+            self._locks.clear()
+
+    async def snapshot(self, engine: Engine, job_id: int, max_age: float) -> Optional[dict]:
+        """The job as JSON, read at most once per ``max_age`` seconds for all its streams."""
+        hit = self._snaps.get(job_id)
+        if hit is not None and time.monotonic() - hit[0] < max_age:
+            return hit[1]
+        lock = self._locks.setdefault(job_id, asyncio.Lock())
+        async with lock:
+            hit = self._snaps.get(job_id)
+            if hit is not None and time.monotonic() - hit[0] < max_age:
+                return hit[1]
+            snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id)
+            if len(self._snaps) > 2 * self.limit + 16:
+                self._snaps.clear()
+            self._snaps[job_id] = (time.monotonic(), snap)
+            return snap
+
+
 async def job_events(engine: Engine, job_id: int, is_disconnected, poll_s: float = 0.5,
-                     heartbeat_s: float = 15.0) -> AsyncIterator[str]:
+                     heartbeat_s: float = 15.0, slots: Optional[StreamSlots] = None) -> AsyncIterator[str]:
     """Server-Sent Events: ``progress`` whenever the job changes, ``end`` once it has finished."""
     last = None
     quiet = 0.0
     n = 0
     while True:
-        snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id)
+        if slots is not None:
+            snap = await slots.snapshot(engine, job_id, poll_s / 2)
+        else:
+            snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id)
         if snap is None:
             yield "event: error\ndata: {\"detail\": \"job not found\"}\n\n"
             return

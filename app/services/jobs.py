@@ -9,10 +9,12 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
 
+from app.db import lock_queue
 from app.errors import Conflict, FieldError, NotFound, from_config_error
 from app.jobs import JobManager
 from app.jobs.plan import plan_record
 from app.lab.sweep import plan_runs
+from app.safety import excerpt, screen_grid
 from app.models import FINISHED, Job, JobCreate, JobPublic, JobsPublic, JobStatus, utcnow
 from app.settings import Settings
 from core.config import ConfigError, Scenario
@@ -46,7 +48,7 @@ def check_run_count(runs: int, settings: Settings) -> None:
     """A job's points × runs against the service's ``max_runs_per_job``: 413 naming the setting."""
     if runs > settings.max_runs_per_job:
         raise FieldError(["body", "runs"],
-                         f"runs: the job has {runs} runs (points × runs), more than this service's limit "
+                         f"runs: the job has {excerpt(runs)} runs (points × runs), more than this service's limit "
                          f"max_runs_per_job = {settings.max_runs_per_job} (SOCSIM_MAX_RUNS_PER_JOB)", 413,
                          "limit_exceeded")
 
@@ -55,6 +57,9 @@ def plan(body: JobCreate, settings: Settings):
     """Validate a submission completely (scenario, vary, runs, limits) and plan its runs:
     ``(base, specs, points)``. The run count is checked before planning, so that a huge
     product of ``vary`` is refused without being built."""
+    bad_grid = screen_grid(body.scenario, body.vary)
+    if bad_grid is not None:
+        raise FieldError(*bad_grid)
     try:
         base = Scenario.from_dict(body.scenario)
     except ConfigError as err:
@@ -73,22 +78,51 @@ def plan(body: JobCreate, settings: Settings):
     return base, specs, len(seen)
 
 
+def take_queue_place(session: Session, settings: Settings, loc: list) -> None:
+    """Lock the queue (:func:`app.db.lock_queue`) and check that it has room; the caller's
+    write and commit follow under the lock, so concurrent submissions never exceed the limit."""
+    lock_queue(session)
+    queued = session.exec(select(sa.func.count()).select_from(Job).where(Job.status == JobStatus.queued)).one()
+    if queued >= settings.max_queued_jobs:
+        session.rollback()
+        raise FieldError(loc, f"{queued} jobs are waiting already, the limit max_queued_jobs = "
+                              f"{settings.max_queued_jobs} (SOCSIM_MAX_QUEUED_JOBS); try again later",
+                         429, "limit_exceeded")
+
+
 def create_job(session: Session, body: JobCreate, settings: Settings, manager: Optional[JobManager]) -> JobPublic:
     """Validate and plan the submission once; the row keeps the normalised scenario and the plan."""
     base, specs, points = plan(body, settings)
-    queued = session.exec(select(sa.func.count()).select_from(Job).where(Job.status == JobStatus.queued)).one()
-    if queued >= settings.max_queued_jobs:
-        raise FieldError(["body"], f"{queued} jobs are waiting already, the limit max_queued_jobs = "
-                                   f"{settings.max_queued_jobs} (SOCSIM_MAX_QUEUED_JOBS); try again later",
-                         429, "limit_exceeded")
     scenario = json_plain(base.to_dict())
     job = Job(scenario=scenario, vary=json_plain(body.vary) if body.vary else None, runs=body.runs,
               points=points, total_runs=len(specs), plan=plan_record(scenario, specs))
+    take_queue_place(session, settings, ["body"])
     session.add(job)
     session.commit()
     session.refresh(job)
     if manager is not None:
         manager.wake()
+    return JobPublic.of(job)
+
+
+def resume_job(session: Session, job_id: int, settings: Settings, manager: Optional[JobManager]) -> JobPublic:
+    """A failed or cancelled job back in the queue (within ``max_queued_jobs``): its stored
+    runs stay and are skipped, the others run. 409 for a job queued, running or done."""
+    job = job_row(session, job_id)
+    resumable = (JobStatus.failed, JobStatus.cancelled)
+    if job.status not in resumable:
+        raise Conflict(f"job {job_id} is {JobStatus(job.status).value}; only a failed or cancelled job can be resumed")
+    take_queue_place(session, settings, ["path", "job_id"])
+    resumed = session.exec(sa.update(Job).where(Job.id == job_id, Job.status.in_(resumable))
+                           .values(status=JobStatus.queued, error=None, cancel_requested=False, finished_at=None,
+                                   lease_owner=None, lease_expires=None, updated_at=utcnow())).rowcount
+    session.commit()
+    if not resumed:   # resumed by another request meanwhile
+        session.refresh(job)
+        raise Conflict(f"job {job_id} is {JobStatus(job.status).value}; only a failed or cancelled job can be resumed")
+    if manager is not None:
+        manager.wake()
+    session.refresh(job)
     return JobPublic.of(job)
 
 

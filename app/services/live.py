@@ -5,6 +5,7 @@ from __future__ import annotations
 from app.errors import FieldError, from_config_error
 from app.live import CommandError, LiveManager, LiveSession, SessionLimit, parse_speed
 from app.models import LiveCreate, LivePublic
+from app.safety import screen_grid
 from app.services.jobs import check_limits
 from app.settings import Settings
 from core.config import ConfigError, Scenario
@@ -15,6 +16,9 @@ COMPARE_FIELDS = ("controller", "controller_params", "detection")
 
 def create_live(body: LiveCreate, settings: Settings, live: LiveManager) -> LiveSession:
     """Validate a live scenario (the job's rules and limits) and start its session."""
+    bad_grid = screen_grid(body.scenario)
+    if bad_grid is not None:
+        raise FieldError(*bad_grid)
     try:
         base = Scenario.from_dict(body.scenario)
     except ConfigError as err:

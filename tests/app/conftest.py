@@ -6,6 +6,7 @@ import sys
 
 import os
 import socket
+import sqlite3
 import subprocess
 import time
 from pathlib import Path
@@ -127,3 +128,102 @@ def live_server(tmp_path):
     yield start
     for server in servers:
         server.stop()
+
+
+# -- processes (Linux /proc): a server's pool workers and resource tracker ----------------------
+def _stat(pid: int):
+    """(state, ppid) of a process, None if it is gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text.rsplit(")", 1)[1].split()
+    return fields[0], int(fields[1])
+
+
+def alive(pid: int) -> bool:
+    """Running (a zombie, waiting for a parent that may never reap it, counts as gone)."""
+    st = _stat(pid)
+    return st is not None and st[0] not in ("Z", "X")
+
+
+def cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def children(pid: int) -> list[int]:
+    """The living children of ``pid`` (the server's pool workers and resource tracker)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            st = _stat(int(entry.name))
+            if st is not None and st[1] == pid and st[0] not in ("Z", "X"):
+                out.append(int(entry.name))
+    return out
+
+
+def pool_workers(pid: int) -> list[int]:
+    return [c for c in children(pid) if "spawn_main" in cmdline(c)]
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
+@pytest.fixture(scope="module")
+def module_server(tmp_path_factory):
+    """``start(**env)``: live servers shared by a module's tests, stopped at its end."""
+    servers = []
+
+    def start(**env):
+        server = LiveServer(tmp_path_factory.mktemp("server"), **env).start()
+        servers.append(server)
+        return server
+
+    start.servers = servers
+    yield start
+    for server in servers:
+        server.stop()
+
+
+# -- helpers of the live-server tests -------------------------------------------------------
+def health_s(url: str) -> float:
+    t0 = time.monotonic()
+    assert _httpx().get(url + "/api/health", timeout=10).status_code == 200
+    return time.monotonic() - t0
+
+
+def wait_job(url, job_id, until, timeout=120.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        job = _httpx().get(f"{url}/api/jobs/{job_id}", timeout=10).json()
+        if until(job):
+            return job
+        time.sleep(0.1)
+    raise AssertionError(f"job {job_id}: {job}")
+
+
+def finished(job) -> bool:
+    return job["status"] in ("done", "failed", "cancelled")
+
+
+def stored_keys(db, job_id):
+    with sqlite3.connect(db) as conn:
+        return [k for (k,) in conn.execute("SELECT key FROM run WHERE job_id = ?", (job_id,))]
+
+
+def log_text(server) -> str:
+    server.log.flush()
+    return open(server.log.name, errors="replace").read()
+
+
+def _httpx():
+    import httpx
+
+    return httpx

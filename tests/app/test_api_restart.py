@@ -111,7 +111,7 @@ def test_a_database_of_revision_0001_upgrades_and_its_interrupted_job_resumes(tm
     assert sorted(key for _, key, _, _ in after) == sorted(s.key for s in specs)
     assert after[0] == before[0]
     with engine.connect() as conn:
-        assert conn.exec_driver_sql("SELECT version_num FROM alembic_version").scalar() == "0002"
+        assert conn.exec_driver_sql("SELECT version_num FROM alembic_version").scalar() == "0003"
         assert "plan" in {c["name"] for c in sa.inspect(conn).get_columns("job")}
 
     cfg = alembic_config(engine)
