@@ -8,6 +8,7 @@ the field and the allowed range, e.g. ``q: must be between 0 and 3600 veh/h (got
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -162,13 +163,19 @@ def _check_number(name: str, value: Any, integer: bool) -> float | int:
     return check_number(name, value, lo, hi, unit, integer)
 
 
+# ROWSxCOLS: ASCII digits only (str.isdigit() would take "²" and "٤"), at most 6 each (the
+# number then fits int() whatever its length limit).
+_GRID_TEXT = re.compile(r"\s*([0-9]{1,6})\s*[xX]\s*([0-9]{1,6})\s*")
+
+
 def _check_grid(value: Any) -> tuple[int, int]:
     lo, hi, unit = LIMITS["grid"]
     if isinstance(value, str):
-        parts = value.lower().split("x")
-        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
-            raise ConfigError("grid", f"must look like ROWSxCOLS, e.g. 4x4 (got {value!r})")
-        value = (int(parts[0]), int(parts[1]))
+        match = _GRID_TEXT.fullmatch(value)
+        if match is None:
+            shown = value if len(value) <= 40 else value[:40] + "…"
+            raise ConfigError("grid", f"must look like ROWSxCOLS in ASCII digits, e.g. 4x4 (got {shown!r})")
+        value = (int(match[1]), int(match[2]))
     if not isinstance(value, (tuple, list)) or len(value) != 2:
         raise ConfigError("grid", f"must be two integers [rows, cols] (got {value!r})")
     out = []

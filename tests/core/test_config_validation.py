@@ -17,6 +17,9 @@ from core.config import ConfigError, Scenario
         ({"p_fast": 2}, "p_fast", "between 0 and 1"),
         ({"grid": (0, 4)}, "grid", "between 1 and 64"),
         ({"grid": "4by4"}, "grid", "ROWSxCOLS"),
+        ({"grid": "²x²"}, "grid", "ASCII digits"),          # str.isdigit() would take these
+        ({"grid": "٤x٤"}, "grid", "ASCII digits"),
+        ({"grid": "9" * 5000 + "x1"}, "grid", "ASCII digits"),
         ({"grid": (4,)}, "grid", "two integers"),
         ({"link_cells": 2}, "link_cells", "between 3 and 1000"),
         ({"duration_s": 0}, "duration_s", "between 1 and"),
