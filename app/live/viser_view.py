@@ -1,51 +1,45 @@
 """The viser view: the live session engine drawn in 3-D (started with the service).
 
-``start_viser(settings, live)`` serves viser on ``settings.viser_host:viser_port`` (0
-disables it). When the first browser connects it starts a live session through the same
-:class:`~app.live.manager.LiveManager` as the dashboard (so it counts against
-``max_live_sessions``) and subscribes to its frames; when the last one leaves it
-unsubscribes and the session ends like any other. Every visitor's camera is aimed at the grid
-when it connects (and ``server.initial_camera`` is the same pose, for "Reset view").
-
-The scene is built once per session (STYLE §9): roads as one line-segment handle, vehicles as
-one batched point cloud coloured by class, signal heads as one batched box mesh coloured by
-state, each intersection's cost intervals as vertical bars per action (one line-segment
-handle; the chosen action green, amber when the choice was uncertain). Each frame only assigns
-to those handles, inside ``server.atomic()``. GUI folders: scenario (controller, detection,
-q, f), run (pause / resume, step, speed) and a uPlot chart of the average delay.
+``start_viser(settings, live)`` serves viser on ``settings.viser_host:viser_port`` (0 disables it),
+on the dashboard's default live scenario (``static/live-defaults.json``, one file for both). The
+static scene (roads, signal heads, bars, labels) is built at start, so a visitor sees the grid at
+once; the first visitor (with ``SOCSIM_API_TOKEN`` set: the first who entered the token in their
+own "Access" folder) starts a live session through the dashboard's :class:`LiveManager`; the
+session ends when the last visitor leaves. Without the token a visitor starts and steers nothing
+(their GUI changes are undone, and they are told why). Every camera frames the grid from above.
+Each frame assigns to the handles inside ``server.atomic()``: vehicles (a point cloud by class),
+signal heads (boxes by state) and one bar per action on one shared scale, in the glyph of the
+controller's family as on the dashboard (static/js/glyphs.js); GUI: scenario, run, legend, delay.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from typing import Optional
 
 import numpy as np
 
+from app.deps import token_matches
 from app.live import CommandError, Frame, LiveManager, LiveSession, SessionLimit
+from app.live.viser_scene import (ASPECT, ELEVATION, FAMILY_TEXT, FOV, FREE_X, bar_values, box_mesh, default_scenario,
+                                  family, nice_ceil, project)
 from app.settings import Settings
-from core.config import Scenario
+from core.config import LIMITS, Scenario
 from core.controllers import registry
 from core.network import Network
 
 log = logging.getLogger("socsim.viser")
 
 SCALE = 0.1                       # world units per cell
-BAR_HEIGHT = 1.5                  # world units of the highest cost at an intersection
-CLASS_RGB = np.array([[37, 99, 235], [217, 119, 6]], np.uint8)          # fast, slow
-STATE_RGB = np.array([[22, 163, 74], [245, 158, 11], [220, 38, 38]], np.uint8)   # green, setup, red
-BAR_RGB = {"other": (100, 116, 139), "chosen": (22, 163, 74), "uncertain": (245, 158, 11)}
+BAR_HEIGHT = 1.2                  # world units of the shared scale's top
+CLASS_RGB = np.array([[37, 99, 235], [147, 51, 234]], np.uint8)                 # fast blue, slow violet
+STATE_RGB = np.array([[22, 163, 74], [245, 158, 11], [220, 38, 38]], np.uint8)  # green, setup amber, red
+BAR_RGB = np.array([[71, 85, 105], [21, 128, 61], [194, 65, 12]], np.uint8)    # other, chosen, chosen uncertain
 SPEEDS = ("1", "5", "10", "30", "100", "max")
-
-
-def _box_mesh(size: float):
-    h = size / 2
-    v = np.array([[x, y, z] for x in (-h, h) for y in (-h, h) for z in (0, 2 * h)], np.float32)
-    f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],
-                  [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], np.uint32)
-    return v, f
+HEAD_OFFSET = np.array([[-1, 0], [1, 0], [0, 1], [0, -1]], np.float32)   # right of travel: S-, N-, E-, W-bound
 
 
 class ViserView:
@@ -53,58 +47,101 @@ class ViserView:
         import viser
 
         self.live = live
-        self.scenario = scenario or Scenario(grid=(4, 4), controller="soc2m", detection="vsn",
-                                             duration_s=min(10800, settings.max_duration_s))
+        self.settings = settings
+        self.scenario = scenario or default_scenario(settings)
+        self.token_required = bool(settings.api_token)
         self.server = viser.ViserServer(host=settings.viser_host, port=settings.viser_port, verbose=False)
         self.session: Optional[LiveSession] = None
         self.token: Optional[int] = None
+        self.authorized: set[int] = set()
+        self._access: dict[int, tuple] = {}      # client id → its Access folder and token field
         self._lock = threading.Lock()
         self._last_draw = 0.0
         self._delay_t: list[float] = []
         self._delay: list[float] = []
         self._handles: dict = {}
-        # the grid's extent is known before any session: every visitor's camera is aimed at it on
-        # connect, and new clients (and "Reset view") start from it
-        net = Network.grid(*self.scenario.grid, self.scenario.link_cells)
-        xy = net.cell_xy.astype(np.float32) + 0.5
+        self._scale: dict[str, float] = {}
+        self._since = 0
+        self._controller = self.scenario.controller
+        self._legend_key = None
+        self._user_at = 0.0
+        self.net = Network.grid(*self.scenario.grid, self.scenario.link_cells)
+        xy = self.net.cell_xy.astype(np.float32) + 0.5
         self._extent = (float(xy[:, 0].max() * SCALE), float(xy[:, 1].max() * SCALE))
         self.camera_position, self.camera_look_at = self._camera_pose()
+        self.server.initial_camera.fov = FOV
         self.server.initial_camera.position = self.camera_position
         self.server.initial_camera.look_at = self.camera_look_at
         self._build_gui()
+        self._build_scene()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
 
     # -- GUI, once ------------------------------------------------------------------------
     def _build_gui(self) -> None:
         gui = self.server.gui
+        gui.main_panel.dock_right()        # beside the scene, not over it: the camera frames the grid in the rest
         sc = self.scenario
+        q_max = LIMITS["q"][1]
         with gui.add_folder("Scenario"):
             self.gui_controller = gui.add_dropdown("controller", tuple(registry.names()), initial_value=sc.controller)
             self.gui_detection = gui.add_dropdown("detection", ("rvd", "vsn"), initial_value=sc.detection)
-            self.gui_q = gui.add_slider("q (veh/h)", min=0, max=1800, step=36, initial_value=sc.q)
-            self.gui_f = gui.add_slider("f (slow share)", min=0.0, max=1.0, step=0.1, initial_value=sc.slow_fraction)
+            self.gui_q = gui.add_slider("q (veh/h)", min=0, max=q_max, step=12, initial_value=sc.q)
+            self.gui_f = gui.add_slider("f (slow share)", min=0.0, max=1.0, step=0.05, initial_value=sc.slow_fraction)
         with gui.add_folder("Run"):
             self.gui_pause = gui.add_button("Pause / resume")
             self.gui_step = gui.add_button("Step 1 s")
             self.gui_speed = gui.add_dropdown("speed (× real time)", SPEEDS, initial_value="10")
             self.gui_clock = gui.add_text("t (s)", initial_value="–", disabled=True)
             self.gui_error = gui.add_text("message", initial_value="", disabled=True)
+        with gui.add_folder("Legend"):
+            self.gui_legend = gui.add_markdown(self._legend_text(family(sc.controller), 1.0))
         with gui.add_folder("Delay"):
             self.gui_plot = gui.add_uplot(
                 data=(np.zeros(1), np.zeros(1)),
                 series=({"label": "t (s)"}, {"label": "avg delay (s)", "stroke": "#2563eb", "width": 2}),
                 title="average delay per vehicle", aspect=1.6, scales={"x": {"time": False}})
+        value = lambda h: h.value  # noqa: E731
+        self.gui_controller.on_update(lambda ev: self._gui(ev, {"cmd": "set", "controller": value(ev.target)}))
+        self.gui_detection.on_update(lambda ev: self._gui(ev, {"cmd": "set", "detection": value(ev.target)}))
+        self.gui_q.on_update(lambda ev: self._gui(ev, {"cmd": "set", "q": float(value(ev.target))}))
+        self.gui_f.on_update(lambda ev: self._gui(ev, {"cmd": "set", "slow_fraction": round(float(value(ev.target)), 3)}))
+        self.gui_pause.on_click(lambda ev: self._gui(ev, {"cmd": "resume" if self.session is not None
+                                                          and self.session.paused else "pause"}))
+        self.gui_step.on_click(lambda ev: self._gui(ev, {"cmd": "step", "n": 1}))
+        self.gui_speed.on_update(lambda ev: self._gui(ev, {"cmd": "speed", "value": "max" if ev.target.value == "max"
+                                                           else float(ev.target.value)}))
 
-        self.gui_controller.on_update(lambda _: self._command({"cmd": "set", "controller": self.gui_controller.value}))
-        self.gui_detection.on_update(lambda _: self._command({"cmd": "set", "detection": self.gui_detection.value}))
-        self.gui_q.on_update(lambda _: self._command({"cmd": "set", "q": float(self.gui_q.value)}))
-        self.gui_f.on_update(lambda _: self._command({"cmd": "set", "slow_fraction": round(float(self.gui_f.value), 3)}))
-        self.gui_pause.on_click(lambda _: self._command(
-            {"cmd": "resume" if self.session is not None and self.session.paused else "pause"}))
-        self.gui_step.on_click(lambda _: self._command({"cmd": "step", "n": 1}))
-        self.gui_speed.on_update(lambda _: self._command(
-            {"cmd": "speed", "value": "max" if self.gui_speed.value == "max" else float(self.gui_speed.value)}))
+    def _legend_text(self, fam: str, scale: float) -> str:
+        what, unit = FAMILY_TEXT[fam]
+        bars = (f"**Bars** beside each intersection (NS west, WE east of the pair): each action's {what}; "
+                f"height {BAR_HEIGHT:g} = **{scale:g} {unit}** (one scale for all); green: chosen"
+                + (", orange: chosen but uncertain" if fam == "interval" else "") + ".") if fam != "none" else \
+            "**Bars**: none — a fixed cycle decides nothing."
+        return ("**Vehicles**: blue fast, violet slow.  \n**Signal heads**: green, amber = setup time (all red), red.  \n"
+                + bars)
+
+    def allowed(self, event) -> bool:
+        """A GUI event from a visitor who may steer (every visitor when no token is set). An event
+        the server caused itself (``client`` None: a value synced from the session) is no command."""
+        client = getattr(event, "client", None)
+        if client is None:
+            return False
+        return not self.token_required or client.client_id in self.authorized
+
+    def _gui(self, event, message: dict) -> None:
+        if self.allowed(event):
+            self._user_at = time.monotonic()
+            self._command(message)
+            return
+        if getattr(event, "client", None) is None:
+            return
+        self._sync_controls()             # undo what a visitor without the token changed
+        try:
+            event.client.add_notification("Locked", "Enter the API token in the Access folder to steer the simulation.",
+                                          auto_close_seconds=5.0, color="red")
+        except Exception:   # the visitor left meanwhile
+            pass
 
     def _command(self, message: dict) -> None:
         session = self.session
@@ -121,37 +158,97 @@ class ViserView:
         elif isinstance(message, dict) and message.get("type") == "ack":
             self.gui_error.value = ""
 
+    def _sync_controls(self, run: Optional[dict] = None) -> None:
+        """The controls show what runs (assigning fires their callbacks with no client: no command)."""
+        session = self.session
+        if run is not None and time.monotonic() - self._user_at < 1.5:
+            return                        # a visitor is moving a control: the session catches up first
+        if run is None:
+            sc = session.runs[0].sim.scenario if session is not None and session.runs else self.scenario
+            run = {"controller": sc.controller, "detection": sc.detection, "q": sc.q, "slow_fraction": sc.slow_fraction}
+        for handle, key in ((self.gui_controller, "controller"), (self.gui_detection, "detection"),
+                            (self.gui_q, "q"), (self.gui_f, "slow_fraction")):
+            if handle.value != run[key]:
+                handle.value = run[key]
+
     # -- clients and the session ------------------------------------------------------------
     def _connect(self, client) -> None:
         self._aim(client)
+        if self.token_required:
+            self._add_access(client)
+            with self._lock:
+                if self.session is not None and self.token is None and not self.session.ended.is_set():
+                    self.token = self.session.subscribe(self._on_message)
+            return
+        self._ensure_session()
+
+    def _add_access(self, client) -> None:
+        """A visitor's own token field (SOCSIM_API_TOKEN is set)."""
+        folder = client.gui.add_folder("Access", order=-1)
+        with folder:
+            client.gui.add_markdown("This service needs its **API token** to start or steer a simulation.")
+            field = client.gui.add_text("API token", initial_value="")
+            button = client.gui.add_button("Unlock")
+        button.on_click(lambda _ev: self.unlock(client, field.value))
+        self._access[client.client_id] = (folder, field)
+
+    def unlock(self, client, token: str) -> bool:
+        """Authorise ``client`` when ``token`` is the service's; then its session can start."""
+        if not token_matches(self.settings, token):
+            client.add_notification("Wrong token", "That is not this service's API token.", auto_close_seconds=5.0,
+                                    color="red")
+            return False
+        self.authorized.add(client.client_id)
+        access = self._access.pop(client.client_id, None)
+        if access is not None:
+            access[0].remove()
+        self._ensure_session()
+        return True
+
+    def _ensure_session(self) -> None:
         with self._lock:
             if self.session is None or self.session.ended.is_set():
                 scenario = self.scenario.replace(controller=self.gui_controller.value,
                                                  detection=self.gui_detection.value, q=float(self.gui_q.value),
                                                  slow_fraction=round(float(self.gui_f.value), 3))
+                speed = self.gui_speed.value
                 try:
-                    self.session = self.live.create([scenario], speed=10.0)
+                    self.session = self.live.create([scenario], speed=None if speed == "max" else float(speed))
                 except SessionLimit as err:
                     self.gui_error.value = str(err)
                     self.session = None
                     return
                 self._delay_t, self._delay = [], []
+                self._since, self._controller, self._scale = 0, scenario.controller, {}
                 self.token = None
             if self.token is None:
                 self.token = self.session.subscribe(self._on_message)
 
     def _camera_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """Above the grid's south edge, looking at its centre (x east, y north in the scene)."""
+        """From the south, ELEVATION above the ground (x east, y north in the scene), at the nearest
+        distance that shows the whole grid left of the control panel on a 3 : 2 screen."""
         w, h = self._extent
-        return (w / 2, -h * 1.1, h * 0.9), (w / 2, -h / 2, 0.0)
+        corners = np.array([[0, 0, 0], [w, 0, 0], [0, -h, 0], [w, -h, 0]], np.float64)
+        back = np.array([0.0, -math.cos(ELEVATION), math.sin(ELEVATION)])
+        t = math.tan(FOV / 2)
+        look = np.array([w / 2, -h / 2, 0.0])
+        for d in np.linspace(0.3, 4.0, 120) * max(w, h):
+            for _ in range(4):     # centre the grid in the part of the screen the panel leaves free
+                x, y = project(corners, look + d * back, look, FOV, ASPECT)
+                look[0] += ((x.min() + x.max()) / 2 - sum(FREE_X) / 2) * d * t * ASPECT
+            if FREE_X[0] <= x.min() and x.max() <= FREE_X[1] and -0.9 <= y.min() and y.max() <= 0.9:
+                break
+        return tuple(float(v) for v in look + d * back), tuple(float(v) for v in look)
 
     def _aim(self, client) -> None:
         """Aim one client's camera at the grid: every visitor, not only the one that started the session."""
-        position, look_at = self.camera_position, self.camera_look_at
-        client.camera.position = position
-        client.camera.look_at = look_at   # after the position: a position update moves look_at along
+        client.camera.fov = FOV
+        client.camera.position = self.camera_position
+        client.camera.look_at = self.camera_look_at   # after the position: a position update moves look_at along
 
-    def _disconnect(self, _client) -> None:
+    def _disconnect(self, client) -> None:
+        self.authorized.discard(client.client_id)
+        self._access.pop(client.client_id, None)
         with self._lock:
             if not self.server.get_clients() and self.session is not None and self.token is not None:
                 self.session.unsubscribe(self.token)
@@ -159,9 +256,7 @@ class ViserView:
 
     def _on_message(self, message) -> None:
         if isinstance(message, dict):
-            if message.get("type") == "hello":
-                self._build_scene(message)
-            elif message.get("type") == "end":
+            if message.get("type") == "end":
                 with self._lock:
                     self.session, self.token = None, None
             return
@@ -172,41 +267,96 @@ class ViserView:
             self._last_draw = now
             self._draw(message.data)
 
-    # -- scene, once per session ------------------------------------------------------------
-    def _build_scene(self, hello: dict) -> None:
-        session = self.session
-        if session is None or not session.runs:
-            return
-        net = session.runs[0].sim.network
-        arrays = net.arrays
+    # -- the static scene, once ----------------------------------------------------------------
+    def _build_scene(self) -> None:
+        net, arrays = self.net, self.net.arrays
+        scene = self.server.scene
+        scene.configure_environment_map(None)                 # plain lights: saturated, not washed-out colours
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
         xy = net.cell_xy.astype(np.float32) + 0.5
         self._xyz = np.column_stack([xy[:, 0] * SCALE, -xy[:, 1] * SCALE, np.full(len(xy), 0.05 * SCALE)]
                                     ).astype(np.float32)
-        scene = self.server.scene
         segments = []
         for lane in range(net.n_lanes):
             n = int(arrays.lane_len[lane])
             first, last = arrays.lane_cell[lane, 0], arrays.lane_cell[lane, n - 1]
             segments.append([self._xyz[first] * [1, 1, 0], self._xyz[last] * [1, 1, 0]])
-        segments = np.array(segments, np.float32)
-        scene.add_line_segments("/roads", segments, colors=(180, 180, 180), thickness=1.2 * SCALE)
-        self._handles["vehicles"] = scene.add_point_cloud("/vehicles", np.zeros((1, 3), np.float32),
+        scene.add_line_segments("/roads", np.array(segments, np.float32), colors=(148, 163, 184), thickness=1.1 * SCALE)
+        self._handles["vehicles"] = scene.add_point_cloud("/vehicles", np.array([[0, 0, -10]], np.float32),
                                                          colors=np.zeros((1, 3), np.uint8),
-                                                         point_size=0.9 * SCALE, point_shape="square")
+                                                         point_size=0.95 * SCALE, point_shape="square")
         appr_cell = arrays.lane_cell[arrays.appr_lane, arrays.appr_stop - 1]
-        self._appr_axis = arrays.appr_axis.astype(np.int64)
+        self._appr_axis = np.asarray(arrays.appr_axis).astype(np.int64)
+        offset = HEAD_OFFSET[np.arange(len(appr_cell)) % 4] * [SCALE, -SCALE]
         pos = self._xyz[appr_cell].copy()
+        pos[:, :2] += offset
         pos[:, 2] = 0.0
-        verts, faces = _box_mesh(1.4 * SCALE)
+        verts, faces = box_mesh()
         n_appr = len(appr_cell)
         self._handles["signals"] = scene.add_batched_meshes_simple(
             "/signals", verts, faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (n_appr, 1)).astype(np.float32),
-            batched_positions=pos.astype(np.float32), batched_colors=np.tile(STATE_RGB[2], (n_appr, 1)), lod="off")
-        centres = np.array(hello["int_xy"], np.float32)
-        self._int_xyz = np.column_stack([centres[:, 0] * SCALE, -centres[:, 1] * SCALE, np.zeros(len(centres))])
-        n_bars = len(centres) * len(hello["actions"])
-        self._handles["bars"] = scene.add_line_segments(
-            "/cost_intervals", np.zeros((n_bars, 2, 3), np.float32), colors=(100, 116, 139), thickness=2.5 * SCALE)
+            batched_positions=pos.astype(np.float32), batched_scales=np.tile([0.9 * SCALE, 0.9 * SCALE, 2.5 * SCALE],
+                                                                             (n_appr, 1)).astype(np.float32),
+            batched_colors=np.tile(STATE_RGB[2], (n_appr, 1)), lod="off", material="toon3", flat_shading=True,
+            cast_shadow=False, receive_shadow=False)
+        box = net.cell_xy[arrays.int_box.ravel()].reshape(net.n_intersections, 4, 2).mean(axis=1) + 1.0
+        self._int_xyz = np.column_stack([box[:, 0] * SCALE, -box[:, 1] * SCALE, np.zeros(len(box))]).astype(np.float32)
+        m = len(net.action_names)
+        self._n_bars = net.n_intersections * m
+        self._bar_w = 1.3 * SCALE
+        self._bar_xy = np.zeros((net.n_intersections, m, 2), np.float32)
+        for a in range(m):
+            self._bar_xy[:, a, 0] = self._int_xyz[:, 0] + (3.5 + 2.2 * a) * SCALE
+            self._bar_xy[:, a, 1] = self._int_xyz[:, 1] + 3.5 * SCALE
+        self._handles["bars"] = scene.add_batched_meshes_simple(
+            "/cost_bars", verts, faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (self._n_bars, 1)).astype(np.float32),
+            batched_positions=self._hidden_positions(), batched_scales=np.full((self._n_bars, 3), 1e-4, np.float32),
+            batched_colors=np.tile(BAR_RGB[0], (self._n_bars, 1)), lod="off", material="toon3", flat_shading=True,
+            cast_shadow=False, receive_shadow=False)
+        # the order of the bars once, at the north-west intersection, and the scale beside it
+        names = " · ".join(net.action_names)
+        scene.add_label("/labels/actions", f"bars: {names}", position=(*self._bar_xy[0].mean(axis=0), 0.0),
+                        anchor="top-center", font_screen_scale=0.75)
+        self._handles["scale"] = scene.add_label("/labels/scale", "", position=(*self._bar_xy[0, -1] + [0.3, 0],
+                                                 BAR_HEIGHT), anchor="center-left", font_screen_scale=0.75)
+
+    def _hidden_positions(self) -> np.ndarray:
+        pos = np.zeros((self._n_bars, 3), np.float32)
+        pos[:, :2] = self._bar_xy.reshape(-1, 2)
+        pos[:, 2] = -50.0
+        return pos
+
+    # -- one frame ---------------------------------------------------------------------------
+    def bars(self, run: dict, t: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, float]:
+        """Positions, scales and colours of the cost bars for a run's decisions; its family and scale."""
+        controller = run["controller"]
+        if controller != self._controller:
+            self._since, self._controller = t, controller       # older decisions are the old controller's
+        fam = family(controller)
+        n_int, m = self._bar_xy.shape[:2]
+        lo, hi = run["dec_lo"].reshape(n_int, m).astype(np.float64), run["dec_hi"].reshape(n_int, m).astype(np.float64)
+        v0, v1 = bar_values(fam, lo, hi)
+        fresh = (run["dec_t"] >= max(self._since, 0))[:, None] & np.isfinite(v0) & np.isfinite(v1)
+        top = float(np.max(np.abs(np.where(fresh, v1, 0.0)), initial=0.0))
+        cur = self._scale.get(fam)
+        want = nice_ceil(top)
+        if cur is None or want > cur or want < cur / 4:
+            self._scale[fam] = cur = want
+        k = BAR_HEIGHT / cur
+        z0 = np.clip(np.minimum(v0, v1) * k, -BAR_HEIGHT, BAR_HEIGHT)
+        z1 = np.clip(np.maximum(v0, v1) * k, -BAR_HEIGHT, BAR_HEIGHT)
+        height = np.maximum(z1 - z0, 0.03)
+        show = fresh & (fam != "none")
+        pos = self._hidden_positions().reshape(n_int, m, 3)
+        pos[..., 2] = np.where(show, np.nan_to_num(z0), -50.0)
+        scales = np.zeros((n_int, m, 3), np.float32)
+        scales[..., 0] = scales[..., 1] = np.where(show, self._bar_w, 1e-4)
+        scales[..., 2] = np.where(show, np.nan_to_num(height), 1e-4)
+        chosen = run["dec_chosen"].astype(np.int64)
+        mark = np.where(run["dec_certain"].astype(bool) | (fam != "interval"), 1, 2)
+        idx = np.zeros((n_int, m), np.int64)
+        idx[np.arange(n_int), chosen] = mark
+        return pos.reshape(-1, 3), scales.reshape(-1, 3), BAR_RGB[idx].reshape(-1, 3), fam, cur
 
     def _draw(self, data: dict) -> None:
         if "vehicles" not in self._handles:
@@ -221,24 +371,7 @@ class ViserView:
         setup = run["sig_setup"][i_of] > 0
         green = run["sig_action"][i_of] == self._appr_axis
         state = np.where(setup, 1, np.where(green, 0, 2))
-        n_int = len(self._int_xyz)
-        lo, hi = run["dec_lo"].reshape(n_int, -1), run["dec_hi"].reshape(n_int, -1)
-        m = lo.shape[1]
-        top = np.nanmax(np.where(np.isfinite(hi), hi, 0.0), axis=1, initial=0.0)
-        scale = np.where(top > 0, BAR_HEIGHT / np.maximum(top, 1e-9), 0.0)
-        seg = np.zeros((n_int, m, 2, 3), np.float32)
-        for a in range(m):
-            seg[:, a, :, 0] = self._int_xyz[:, 0, None] + (3 + 1.5 * a) * SCALE
-            seg[:, a, :, 1] = self._int_xyz[:, 1, None] + 3 * SCALE
-            seg[:, a, 0, 2] = np.nan_to_num(lo[:, a] * scale)
-            seg[:, a, 1, 2] = np.nan_to_num(hi[:, a] * scale) + 0.02
-        chosen = run["dec_chosen"].astype(np.int64)
-        certain = run["dec_certain"].astype(bool)
-        col = np.tile(np.array(BAR_RGB["other"], np.uint8), (n_int, m, 2, 1))
-        mark = np.where(certain, 0, 1)
-        rgb = np.array([BAR_RGB["chosen"], BAR_RGB["uncertain"]], np.uint8)[mark]
-        col[np.arange(n_int), chosen] = rgb[:, None, :]
-        col[run["dec_t"] < 0] = 0
+        pos, scales, bar_rgb, fam, scale = self.bars(run, int(data["t"]))
         self._delay_t.append(float(data["t"]))
         self._delay.append(run["measures"]["avg_delay_s"] or 0.0)
         if len(self._delay_t) > 2000:
@@ -248,10 +381,18 @@ class ViserView:
             self._handles["vehicles"].points = points.astype(np.float32)
             self._handles["vehicles"].colors = colors
             self._handles["signals"].batched_colors = STATE_RGB[state]
-            self._handles["bars"].points = seg.reshape(m * n_int, 2, 3)
-            self._handles["bars"].colors = col.reshape(m * n_int, 2, 3)
-            self.gui_clock.value = f"{data['t']}{' (paused)' if data['paused'] else ''}"
+            self._handles["bars"].batched_positions = pos.astype(np.float32)
+            self._handles["bars"].batched_scales = scales.astype(np.float32)
+            self._handles["bars"].batched_colors = bar_rgb
+            if self._legend_key != (fam, scale):
+                self._legend_key = (fam, scale)
+                self.gui_legend.content = self._legend_text(fam, scale)
+                unit = FAMILY_TEXT[fam][1]
+                self._handles["scale"].text = f"bar top = {scale:g} {unit}" if fam != "none" else ""
+            self.gui_clock.value = f"{data['t']}{' (paused)' if data['paused'] else ''}" \
+                                   f"{' (finished)' if data['finished'] else ''}"
             self.gui_plot.data = (np.array(self._delay_t), np.array(self._delay))
+            self._sync_controls(run)
 
     def stop(self) -> None:
         session = self.session

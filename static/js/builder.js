@@ -1,28 +1,83 @@
-// The scenario builder: every Scenario field (defaults and ranges from /api/scenario), the
-// controller's parameters (from /api/controllers), and the API's messages beside each field.
+// The scenario builder: every Scenario field (defaults and ranges from /api/scenario, the live
+// defaults from live-defaults.json), the controller's parameters (from /api/controllers), every
+// field checked here at once before anything is sent, and the API's messages beside each field.
 import { api } from './api.js';
 
 const LABELS = {
   grid: 'grid (rows × cols)', link_cells: 'link (cells)', q: 'q (veh/h per entry)', slow_fraction: 'f (slow share)',
-  p_fast: 'p fast', p_slow: 'p slow', v_max: 'v_max (cells/s)', duration_s: 'duration (s)', seed: 'seed',
+  p_fast: 'p fast (braking)', p_slow: 'p slow (braking)', v_max: 'v_max (cells/s)', duration_s: 'duration (s)', seed: 'seed',
   controller: 'controller', detection: 'detection', setup_time_s: 'setup time τ (s)', min_green_s: 'min green (s)',
   entry: 'blocked entry', demand: 'q applies to',
 };
+const HELP = {
+  grid: 'west–east streets × north–south streets; each crossing is an intersection',
+  link_cells: 'cells per road link between two intersections (one cell ≈ 7.5 m)',
+  q: 'arrivals per hour at every network entry (or for the whole network, see "q applies to")',
+  slow_fraction: 'share of slow vehicles among the arrivals',
+  p_fast: 'random braking probability of a fast vehicle each second (the Nagel–Schreckenberg p): 0 never brakes',
+  p_slow: 'random braking probability of a slow vehicle each second; a high p makes it slow on average',
+  v_max: 'top speed of both classes, cells per second',
+  duration_s: 'simulated time of the run',
+  seed: 'random seed; the same seed gives the same arrivals',
+  controller: 'who sets the signals',
+  detection: 'what the controller sees: rvd road-side detectors, vsn a vehicular sensor network',
+  setup_time_s: 'all-red time τ between two greens',
+  min_green_s: 'shortest green before a switch',
+  entry: 'a vehicle arriving at a blocked entry: queues outside (queue) or is not generated (drop)',
+  demand: 'per_entry: q at every entry; network: q for the whole network, split over the entries',
+};
 const SKIP = new Set(['controller_params', 'record_decisions']);
+const INTEGER = new Set(['grid', 'link_cells', 'v_max', 'duration_s', 'seed', 'setup_time_s', 'min_green_s']);
+
+const shown = (s) => JSON.stringify(String(s));
+const fmtLimit = (x) => (Math.abs(x) >= 1e6 ? x.toExponential(0) : String(x));
+
+// one number field: the same sentences as the service's ("q: must be between 0 and 3600 veh/h (got -5)")
+export function checkNumber(name, text, { minimum, maximum, unit, integer }) {
+  const raw = String(text).trim();
+  const where = `${fmtLimit(minimum)} and ${fmtLimit(maximum)}${unit ? ` ${unit}` : ''}`;
+  if (raw === '') return `${name}: a number between ${where} is needed (got nothing)`;
+  const x = Number(raw);
+  if (!Number.isFinite(x)) return `${name}: must be a number (got ${shown(raw)})`;
+  if (integer && !Number.isInteger(x)) return `${name}: must be a whole number between ${where} (got ${raw})`;
+  if (x < minimum || x > maximum) return `${name}: must be between ${where} (got ${raw})`;
+  return null;
+}
 
 export class Builder {
   constructor(form) {
     this.form = form;
     this.fields = [];
     this.controllers = [];
+    this.service = {};
+    this.live = { scenario: {} };
   }
 
   async load() {
-    const [schema, controllers] = await Promise.all([api('GET', '/api/scenario'), api('GET', '/api/controllers')]);
-    this.fields = schema.fields.filter((f) => !SKIP.has(f.name));
+    const [schema, controllers, live] = await Promise.all([api('GET', '/api/scenario'), api('GET', '/api/controllers'),
+      fetch('live-defaults.json').then((r) => (r.ok ? r.json() : {})).catch(() => ({}))]);
+    this.service = schema.service || {};          // the service's own limits, when it sends them
+    this.fields = schema.fields.filter((f) => !SKIP.has(f.name)).map((f) => ({ ...f, maximum: this.limitOf(f) }));
     this.controllers = controllers;
+    this.live = { scenario: {}, ...live };
     this.render();
     return this;
+  }
+
+  // a field's largest value on this service: the tighter of the model's and the service's limit
+  limitOf(f) {
+    const cap = { grid: this.service.max_grid, duration_s: this.service.max_duration_s }[f.name];
+    return cap !== undefined && f.maximum !== undefined ? Math.min(f.maximum, cap) : f.maximum;
+  }
+
+  field(name) { return this.fields.find((f) => f.name === name); }
+
+  controller(name) { return this.controllers.find((c) => c.name === name); }
+
+  // a controller parameter's default (e.g. sotl's θ, soc's saturation flow)
+  paramDefault(controller, name) {
+    const p = (this.controller(controller)?.params || []).find((x) => x.name === name);
+    return p ? p.default : undefined;
   }
 
   render() {
@@ -34,22 +89,25 @@ export class Builder {
       const label = document.createElement('label');
       label.textContent = LABELS[field.name] || field.name;
       label.htmlFor = `f-${field.name}`;
+      const value = this.live.scenario[field.name] ?? field.default;
       let input;
       if (field.choices) {
         input = document.createElement('select');
-        for (const c of field.choices) input.append(new Option(c, c, false, c === field.default));
+        for (const c of field.choices) input.append(new Option(c, c, false, c === value));
       } else {
         input = document.createElement('input');
         if (field.name === 'grid') {
-          input.value = `${field.default[0]}x${field.default[1]}`;
-        } else {
-          input.type = 'number';
-          input.value = field.default;
-          if (field.minimum !== undefined) { input.min = field.minimum; input.max = field.maximum; }
-          input.step = Number.isInteger(field.default) && !['q'].includes(field.name) ? 1 : 'any';
+          input.value = `${value[0]}x${value[1]}`;
+          input.inputMode = 'text';
+        } else {   // text, not type=number: the page can then echo exactly what was typed ("abc", "1e")
+          input.type = 'text';
+          input.value = value;
+          input.inputMode = INTEGER.has(field.name) ? 'numeric' : 'decimal';
+          input.autocomplete = 'off';
         }
-        if (field.minimum !== undefined) input.title = `${field.minimum} … ${field.maximum} ${field.unit || ''}`;
       }
+      const range = field.minimum !== undefined ? ` (${fmtLimit(field.minimum)} … ${fmtLimit(field.maximum)}${field.unit ? ` ${field.unit}` : ''})` : '';
+      label.title = input.title = `${HELP[field.name] || field.name}${range}`;
       input.id = `f-${field.name}`;
       input.name = field.name;
       const err = document.createElement('span');
@@ -67,7 +125,7 @@ export class Builder {
 
   renderParams() {
     const box = this.form.querySelector('#controller-params');
-    const spec = this.controllers.find((c) => c.name === this.form.elements.controller.value);
+    const spec = this.controller(this.form.elements.controller.value);
     box.innerHTML = `<legend>${spec ? spec.name : ''} parameters</legend>`;
     if (!spec) return;
     const desc = document.createElement('p');
@@ -86,8 +144,8 @@ export class Builder {
         input.dataset.choice = '1';
       } else {
         input = document.createElement('input');
-        Object.assign(input, { type: 'number', id: `p-${p.name}`, value: p.default, min: p.minimum, max: p.maximum,
-          step: p.integer ? 1 : 'any', title: `${p.description}: ${p.minimum} … ${p.maximum}` });
+        Object.assign(input, { type: 'text', inputMode: p.integer ? 'numeric' : 'decimal', autocomplete: 'off', id: `p-${p.name}`,
+          value: p.default, title: `${p.description}: ${p.minimum} … ${p.maximum}${p.unit ? ` ${p.unit}` : ''}` });
       }
       input.dataset.param = p.name;
       const err = document.createElement('span');
@@ -104,7 +162,7 @@ export class Builder {
     for (const field of this.fields) {
       const el = this.form.elements[field.name];
       if (field.name === 'grid') {
-        const m = el.value.trim().toLowerCase().split('x').map((s) => Number(s.trim()));
+        const m = el.value.trim().toLowerCase().split(/[x×*, ]+/).map((s) => Number(s.trim()));
         out.grid = m.length === 2 && m.every(Number.isFinite) ? m : el.value;
       } else if (field.choices) {
         out[field.name] = el.value;
@@ -116,6 +174,64 @@ export class Builder {
       out.controller_params[el.dataset.param] = el.dataset.choice ? el.value : Number(el.value);
     }
     return out;
+  }
+
+  // every bad field at once, as [{key: 'scenario.q', msg}], in the service's words
+  validate() {
+    const errors = [];
+    const add = (key, msg) => { if (msg) errors.push({ key, msg }); };
+    for (const field of this.fields) {
+      if (field.choices || field.minimum === undefined) continue;
+      const el = this.form.elements[field.name];
+      if (field.name === 'grid') {
+        const raw = el.value.trim();
+        const parts = raw.toLowerCase().split(/[x×*, ]+/);
+        const max = field.maximum;
+        if (parts.length !== 2 || parts.some((s) => s === '' || !Number.isInteger(Number(s)))) {
+          add('scenario.grid', `grid: must be rows x cols, two whole numbers such as 4x4 (got ${shown(raw)})`);
+        } else if (parts.some((s) => Number(s) < field.minimum || Number(s) > max)) {
+          add('scenario.grid', `grid: rows and columns must be between ${field.minimum} and ${max}` +
+            `${this.service.max_grid !== undefined ? ' on this service' : ''} (got ${raw})`);
+        }
+        continue;
+      }
+      add(`scenario.${field.name}`, checkNumber(field.name, el.value,
+        { ...field, integer: INTEGER.has(field.name) }));
+    }
+    const vmax = Number(this.form.elements.v_max?.value);
+    for (const name of ['p_fast', 'p_slow']) {
+      const el = this.form.elements[name];
+      if (el && Number(el.value) >= vmax && !errors.some((e) => e.key === `scenario.${name}`)) {
+        add(`scenario.${name}`, `${name}: must be below v_max = ${vmax}, or vehicles would never move (got ${el.value})`);
+      }
+    }
+    const spec = this.controller(this.form.elements.controller.value);
+    for (const p of spec ? spec.params : []) {
+      if (p.choices) continue;
+      const el = this.form.querySelector(`[data-param="${p.name}"]`);
+      if (el) add(`scenario.controller_params.${p.name}`, checkNumber(p.name, el.value, { ...p, integer: p.integer }));
+    }
+    return errors;
+  }
+
+  // show client-side errors beside their fields; returns the ones no field showed
+  showList(errors) {
+    const rest = [];
+    for (const { key, msg } of errors) {
+      const el = document.querySelector(`.error[data-error="${key}"]`);
+      if (el) el.textContent = msg; else rest.push(msg);
+    }
+    return rest;
+  }
+
+  // mirror the running session in the form (what-if changes): the form shows what runs
+  set(values) {
+    for (const [name, v] of Object.entries(values)) {
+      const el = this.form.elements[name];
+      if (!el || el.value === String(v) || document.activeElement === el) continue;
+      el.value = v;
+      if (name === 'controller') this.renderParams();
+    }
   }
 
   clearErrors(root = document) {

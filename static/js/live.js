@@ -1,11 +1,12 @@
 // The live view: a WebSocket client of /api/live/{id}, a top-down canvas per simulation
-// (vehicles by class, signal heads by state, each intersection's cost intervals as bars) and
-// the charts of average delay and queues over time.
+// (vehicles by class, signal heads by state, each intersection's last decision as a glyph of its
+// controller's family, the clicked intersection ringed, values on hover) and the charts of
+// average delay and queues over time with every what-if change marked.
 import uPlot from '../vendor/uPlot.esm.js';
 import { apiToken, decode, wsUrl } from './api.js';
+import { COLORS, drawGlyph, family, FAMILY_INFO, fmtNum, glyphFrame, values } from './glyphs.js';
 
-export const COLORS = { fast: '#2563eb', slow: '#d97706', green: '#16a34a', setup: '#f59e0b', red: '#dc2626',
-  road: '#e5e7eb', box: '#cbd5e1', bar: '#64748b', chosen: '#16a34a', uncertain: '#f59e0b' };
+export { COLORS };
 
 // the wire dtypes of base64 arrays (docs/api.md, "Messages from the server")
 const TYPED = { i1: Int8Array, u1: Uint8Array, i2: Int16Array, i4: Int32Array, f4: Float32Array };
@@ -55,142 +56,268 @@ export class LiveClient extends EventTarget {
   close() { this.ws.close(); }
 }
 
+// the drawing offset of each approach's signal head from the cell before its stop line: one cell
+// to the right of the travel direction (S-, N-, E-, W-bound), off the road, beside the box
+const HEAD_OFFSET = [[-1, 0], [1, 0], [0, 1], [0, -1]];
+
 export class LiveView {
-  // one canvas for run `runIndex` of a session
-  constructor(container, client, runIndex, onPick) {
-    this.client = client;
+  // one canvas for run `runIndex` of a session; `side` names it ("left", "right" or "")
+  constructor(container, runIndex, side, { onPick, getState }) {
     this.run = runIndex;
+    this.side = side;
     this.onPick = onPick;
+    this.getState = getState;     // () => ({ since, scale, theta, selected })
+    this.glyphs = [];
     this.el = document.createElement('div');
     this.el.className = 'view';
     this.title = document.createElement('h3');
+    this.box = document.createElement('div');
+    this.box.className = 'canvas-box';
     this.canvas = document.createElement('canvas');
     this.canvas.dataset.run = runIndex;
-    this.measures = document.createElement('div');
-    this.measures.className = 'measures';
-    this.legend = document.createElement('div');
-    this.legend.className = 'measures legend';
-    this.el.append(this.title, this.canvas, this.measures, this.legend);
+    this.tip = document.createElement('div');
+    this.tip.className = 'tip';
+    this.tip.hidden = true;
+    this.box.append(this.canvas, this.tip);
+    this.el.append(this.title, this.box);
     container.append(this.el);
     this.canvas.addEventListener('click', (ev) => this.pick(ev));
+    this.canvas.addEventListener('mousemove', (ev) => this.hover(ev));
+    this.canvas.addEventListener('mouseleave', () => { this.tip.hidden = true; this.hovered = null; });
   }
 
   setup(hello) {
-    this.legend.innerHTML = `<span><i style="background:${COLORS.fast}"></i>fast</span><span><i style="background:${COLORS.slow}"></i>slow</span>` +
-      `<span><i style="background:${COLORS.green}"></i>green</span><span><i style="background:${COLORS.setup}"></i>setup</span>` +
-      `<span><i style="background:${COLORS.red}"></i>red</span><span>bars: cost interval per action (${hello.actions.join(', ')}); ` +
-      `<b style="color:${COLORS.chosen}">▲</b> chosen, <b style="color:${COLORS.uncertain}">?</b> uncertain</span>`;
+    this.hello = hello;
     const xy = hello.cell_xy;
     let w = 0, h = 0;
     for (let k = 0; k < xy.length; k += 2) { w = Math.max(w, xy[k] + 1); h = Math.max(h, xy[k + 1] + 1); }
     this.cellsW = w; this.cellsH = h;
-    const px = Math.max(1, Math.floor(Math.min(900 / w, 900 / h) * 4) / 4);
+    if (this.fitW) this.fit(this.fitW, this.fitH);
+  }
+
+  // size the canvas to fit maxW × maxH CSS pixels (maxH Infinity: the width decides)
+  fit(maxW, maxH) {
+    this.fitW = maxW; this.fitH = maxH;
+    if (!this.hello) return;
+    const px = Math.max(0.5, Math.min(maxW / this.cellsW, maxH / this.cellsH));
+    if (px === this.px) return;
     this.px = px;
-    this.canvas.width = Math.ceil(w * px);
-    this.canvas.height = Math.ceil(h * px);
+    const dpr = window.devicePixelRatio || 1;
+    this.cssW = Math.floor(this.cellsW * px);
+    this.cssH = Math.floor(this.cellsH * px);
+    Object.assign(this.canvas.style, { width: `${this.cssW}px`, height: `${this.cssH}px` });
+    this.canvas.width = Math.round(this.cssW * dpr);
+    this.canvas.height = Math.round(this.cssH * dpr);
+    this.dpr = dpr;
     // the roads once, into an offscreen canvas
     this.background = document.createElement('canvas');
     this.background.width = this.canvas.width;
     this.background.height = this.canvas.height;
     const g = this.background.getContext('2d');
+    g.setTransform(dpr, 0, 0, dpr, 0, 0);
     g.fillStyle = '#fff';
-    g.fillRect(0, 0, w * px, h * px);
+    g.fillRect(0, 0, this.cssW, this.cssH);
     g.fillStyle = COLORS.road;
-    for (let k = 0; k < xy.length; k += 2) g.fillRect(xy[k] * px, xy[k + 1] * px, px, px);
+    const xy = this.hello.cell_xy;
+    for (let k = 0; k < xy.length; k += 2) g.fillRect(xy[k] * px, xy[k + 1] * px, px + 0.3, px + 0.3);
     g.fillStyle = COLORS.box;
-    for (const [cx, cy] of hello.int_xy) g.fillRect((cx - 1) * px, (cy - 1) * px, 2 * px, 2 * px);
-    this.hello = hello;
+    for (const [cx, cy] of this.hello.int_xy) g.fillRect((cx - 1) * px, (cy - 1) * px, 2 * px, 2 * px);
+    if (this.lastFrame) this.draw(this.lastFrame);
   }
 
   draw(frame) {
     const hello = this.hello;
     const run = frame.runs[this.run];
-    if (!hello || !run) return;
+    if (!hello || !run || !this.px) return;
+    this.lastFrame = frame;
+    const st = this.getState(this.run);
     const g = this.canvas.getContext('2d');
     const px = this.px, xy = hello.cell_xy;
+    g.setTransform(1, 0, 0, 1, 0, 0);
     g.drawImage(this.background, 0, 0);
-    // vehicles, by class
+    g.setTransform(this.dpr, 0, 0, this.dpr, 0, 0);
+    // vehicles, by class: squares on their cells
     for (let k = 0; k < run.veh_cell.length; k++) {
       const c = run.veh_cell[k];
       g.fillStyle = run.veh_cls[k] ? COLORS.slow : COLORS.fast;
-      g.fillRect(xy[2 * c] * px, xy[2 * c + 1] * px, px, px);
+      g.fillRect(xy[2 * c] * px, xy[2 * c + 1] * px, Math.max(px, 1), Math.max(px, 1));
     }
-    // signal heads: one per approach, just before the stop line
-    const head = Math.max(px * 1.2, 3);
+    // signal heads: a dark-ringed disc beside each approach's stop line, off the road
+    const r = Math.max(2.2, Math.min(6, 0.5 * px));
     for (let a = 0; a < hello.appr_cell.length; a++) {
-      const i = a >> 2, c = hello.appr_cell[a];
+      const i = a >> 2, c = hello.appr_cell[a], [ox, oy] = HEAD_OFFSET[a & 3];
       const state = run.sig_setup[i] > 0 ? 'setup' : (run.sig_action[i] === hello.appr_axis[a] ? 'green' : 'red');
       g.fillStyle = COLORS[state];
-      g.fillRect(xy[2 * c] * px + px / 2 - head / 2, xy[2 * c + 1] * px + px / 2 - head / 2, head, head);
+      g.strokeStyle = COLORS.head;
+      g.lineWidth = 1;
+      g.beginPath();
+      g.arc((xy[2 * c] + ox + 0.5) * px, (xy[2 * c + 1] + oy + 0.5) * px, r, 0, 2 * Math.PI);
+      g.fill();
+      g.stroke();
     }
-    // cost intervals above each intersection: one bar per action, scaled to that intersection
-    const barH = Math.max(14, Math.min(40, 14 * px)), barW = Math.max(3, Math.min(10, 3 * px));
-    g.font = `${Math.max(9, Math.min(13, 4 * px))}px system-ui`;
-    const nA = hello.actions.length;   // dec_lo, dec_hi: [intersection × action]
+    // each intersection's last decision, in its family's glyph, on the shared scale
+    const fam = family(run.controller);
+    this.family = fam;
+    this.glyphs = [];
     for (let i = 0; i < hello.int_xy.length; i++) {
-      if (run.dec_t[i] < 0) continue;
-      const [cx, cy] = hello.int_xy[i];
-      const x0 = cx * px + 2 * px, y0 = cy * px - 2 * px;
-      let top = 0;
-      for (let a = 0; a < nA; a++) { const hi = run.dec_hi[nA * i + a]; if (Number.isFinite(hi)) top = Math.max(top, hi); }
-      for (let a = 0; a < nA; a++) {
-        const lo = run.dec_lo[nA * i + a], hi = run.dec_hi[nA * i + a];
-        const x = x0 + a * (barW + 2);
-        g.strokeStyle = '#cbd5e1';
-        g.strokeRect(x, y0 - barH, barW, barH);
-        if (!Number.isFinite(lo) || !Number.isFinite(hi)) continue;
-        const s = top > 0 ? barH / top : 0;
-        const yLo = y0 - lo * s, yHi = y0 - hi * s;
-        g.fillStyle = run.dec_chosen[i] === a ? COLORS.chosen : COLORS.bar;
-        g.fillRect(x, yHi, barW, Math.max(2, yLo - yHi));
-      }
-      // the chosen action marked below its bar; uncertain decisions flagged
-      const xc = x0 + run.dec_chosen[i] * (barW + 2) + barW / 2;
-      g.fillStyle = COLORS.chosen;
-      g.beginPath(); g.moveTo(xc, y0 + 1); g.lineTo(xc - 3, y0 + 6); g.lineTo(xc + 3, y0 + 6); g.fill();
-      if (!run.dec_certain[i]) { g.fillStyle = COLORS.uncertain; g.fillText('?', x0 + nA * (barW + 2) + 1, y0 - barH / 2); }
+      const out = drawGlyph(g, { hello, run, i, px, fam, scale: st.scale, theta: st.theta, since: st.since });
+      if (out) this.glyphs.push(out);
     }
-    const m = run.measures;
-    this.title.textContent = `${run.controller} · ${run.detection} · q ${run.q} veh/h · f ${run.slow_fraction}`;
-    this.measures.textContent = `t ${frame.t} s · vehicles ${m.vehicles_in_network} (+${m.vehicles_in_entry_queues} queued) · ` +
-      `halted ${m.halted_vehicles} · avg delay ${m.avg_delay_s ?? '–'} s · switches ${m.switches} · ` +
-      `uncertain ${m.uncertain_decision_share === null ? '–' : (100 * m.uncertain_decision_share).toFixed(1) + ' %'}` +
-      (m.gridlock_s === null || m.gridlock_s === undefined ? '' : ` · ⚠ gridlock since ${m.gridlock_s} s`);
+    // the clicked intersection, ringed
+    if (st.selected !== null && st.selected !== undefined) {
+      const [cx, cy] = hello.int_xy[st.selected];
+      g.strokeStyle = COLORS.pick;
+      g.lineWidth = 2.5;
+      const rr = Math.max(2.6 * px, 9);
+      g.beginPath(); g.arc(cx * px, cy * px, rr, 0, 2 * Math.PI); g.stroke();
+      const f = glyphFrame(hello, st.selected, px);
+      if (f && fam !== 'none') g.strokeRect(f[0] - 1.5, f[1] - 1.5, f[2] + 3, f[3] + 3);
+      g.lineWidth = 1;
+    }
+    if (this.hovered !== null && this.hovered !== undefined) this.showTip(this.hovered);
+  }
+
+  // the intersection under a mouse event: in its glyph frame, or within half a link of its centre
+  at(ev) {
+    if (!this.hello || !this.px) return null;
+    const rect = this.canvas.getBoundingClientRect();
+    const x = ev.clientX - rect.left, y = ev.clientY - rect.top;
+    for (const gl of this.glyphs) {
+      const [fx, fy, fw, fh] = gl.frame;
+      if (x >= fx && x <= fx + fw && y >= fy && y <= fy + fh) return gl.i;
+    }
+    let best = null, bestD = Infinity;
+    this.hello.int_xy.forEach(([cx, cy], i) => {
+      const d = Math.hypot(cx - x / this.px, cy - y / this.px);
+      if (d < bestD) { bestD = d; best = i; }
+    });
+    return bestD < this.hello.link_cells / 2 ? best : null;
   }
 
   pick(ev) {
-    if (!this.hello) return;
+    const i = this.at(ev);
+    if (i !== null) this.onPick(i, this.run);
+  }
+
+  hover(ev) {
+    const i = this.at(ev);
+    this.hovered = i;
+    if (i === null) { this.tip.hidden = true; return; }
     const rect = this.canvas.getBoundingClientRect();
-    const x = (ev.clientX - rect.left) * (this.canvas.width / rect.width) / this.px;
-    const y = (ev.clientY - rect.top) * (this.canvas.height / rect.height) / this.px;
-    let best = -1, bestD = Infinity;
-    this.hello.int_xy.forEach(([cx, cy], i) => {
-      const d = Math.hypot(cx - x, cy - y);
-      if (d < bestD) { bestD = d; best = i; }
-    });
-    if (best >= 0 && bestD < this.hello.link_cells / 2) this.onPick(best, this.run);
+    this.tipAt = [ev.clientX - rect.left, ev.clientY - rect.top];
+    this.showTip(i);
+  }
+
+  showTip(i) {
+    const run = this.lastFrame && this.lastFrame.runs[this.run];
+    if (!run) return;
+    this.tip.innerHTML = tipHtml(this.hello, run, i, this.getState(this.run).since, this.side);
+    this.tip.hidden = false;
+    const [x, y] = this.tipAt || [0, 0];
+    const w = this.tip.offsetWidth, h = this.tip.offsetHeight;
+    this.tip.style.left = `${Math.max(0, Math.min(x + 12, this.cssW - w))}px`;
+    this.tip.style.top = `${Math.max(0, y + 14 + h > this.cssH ? y - h - 8 : y + 14)}px`;
   }
 }
 
+// the values of intersection i's last decision, for the hover tip
+export function tipHtml(hello, run, i, since, side) {
+  const fam = family(run.controller), info = FAMILY_INFO[fam], nA = hello.actions.length;
+  const who = `${side ? `${side} · ` : ''}${run.controller}`;
+  const head = `<b>intersection ${i}</b> · ${who}`;
+  const t = run.dec_t[i];
+  if (fam === 'none') return `${head}<br>fixed cycle: serving ${hello.actions[run.sig_action[i]]}`;
+  if (t < 0 || t < since) return `${head}<br>no decision by ${run.controller} yet`;
+  const lines = hello.actions.map((name, a) => {
+    const [v0, v1] = values(fam, run, nA, i, a);
+    const v = fam === 'interval' ? (v0 === v1 ? fmtNum(v0) : `[${fmtNum(v0)}, ${fmtNum(v1)}]`) : fmtNum(v1);
+    const win = run.dec_win[nA * i + a];
+    const w = fam === 'interval' || fam === 'number' ? ` · T(${name}) = ${fmtNum(win)} s` : '';
+    return `${info.column(name)} = ${v} ${info.unit}${w}${a === run.dec_chosen[i] ? ' ← chosen' : ''}`;
+  });
+  const unc = fam === 'interval' ? (run.dec_certain[i] ? ' (certain)' : ' (uncertain)') : '';
+  return `${head}<br>decided at t = ${t} s${unc}<br>${lines.join('<br>')}`;
+}
+
+const PALETTE = ['#2563eb', '#dc2626'];
+
 export class Charts {
-  // average delay and queue lengths over simulated time, one line per simulation
-  constructor(delayEl, queueEl, names) {
-    const width = Math.max(300, delayEl.clientWidth || 400);
-    const palette = ['#2563eb', '#dc2626'];
+  // average delay and queue lengths over simulated time, one line per simulation; `names()`
+  // gives the series names now (they follow the running controllers), marks the changes
+  constructor(delayEl, queueEl, n) {
+    this.els = [delayEl, queueEl];
+    this.n = n;
     this.t = [];
-    this.delay = names.map(() => []);
-    this.halted = names.map(() => []);
-    this.queued = names.map(() => []);
-    delayEl.innerHTML = '';
-    queueEl.innerHTML = '';
-    this.delayPlot = new uPlot({ title: 'average delay per vehicle (s)', width, height: 200, scales: { x: { time: false } },
-      series: [{ label: 't (s)' }, ...names.map((n, k) => ({ label: n, stroke: palette[k] }))] },
-    [this.t, ...this.delay], delayEl);
-    this.queuePlot = new uPlot({ title: 'queues (vehicles)', width, height: 200, scales: { x: { time: false } },
-      series: [{ label: 't (s)' },
-        ...names.flatMap((n, k) => [{ label: `${n} halted`, stroke: palette[k] },
-          { label: `${n} entry queues`, stroke: palette[k], dash: [4, 4] }])] },
-    [this.t, ...this.halted.flatMap((h, k) => [h, this.queued[k]])], queueEl);
+    this.delay = Array.from({ length: n }, () => []);
+    this.halted = Array.from({ length: n }, () => []);
+    this.queued = Array.from({ length: n }, () => []);
+    this.marks = [];        // [{t, text}]: every what-if change
+    this.names = Array.from({ length: n }, () => '');
+    this.width = 300;
+    this.height = 160;
+  }
+
+  labels() {
+    return {
+      delay: this.names.map((nm) => nm),
+      queue: this.names.flatMap((nm) => [`${nm} halted`, `${nm} entry queues`]),
+    };
+  }
+
+  // (re)build both plots: at start, when a series' name changes, when the size changes
+  build() {
+    const markPlugin = {
+      hooks: {
+        draw: (u) => {
+          const g = u.ctx;
+          g.save();
+          for (const m of this.marks) {
+            const x = Math.round(u.valToPos(m.t, 'x', true));
+            if (!(x >= u.bbox.left && x <= u.bbox.left + u.bbox.width)) continue;
+            g.strokeStyle = '#0f172a';
+            g.setLineDash([4, 3]);
+            g.lineWidth = 1;
+            g.beginPath(); g.moveTo(x, u.bbox.top); g.lineTo(x, u.bbox.top + u.bbox.height); g.stroke();
+            g.setLineDash([]);
+            g.fillStyle = '#0f172a';
+            g.font = `${Math.round(10 * devicePixelRatio)}px system-ui, sans-serif`;
+            g.fillText(m.text, x + 3, u.bbox.top + 11 * devicePixelRatio);
+          }
+          g.restore();
+        },
+      },
+    };
+    const common = (title) => ({ title, width: this.width, height: this.height, plugins: [markPlugin],
+      scales: { x: { time: false } }, axes: [{ label: 't (s)', size: 34, labelSize: 14 }, { size: 46 }],
+      legend: { live: true } });
+    const lab = this.labels();
+    for (const el of this.els) el.innerHTML = '';
+    this.delayPlot = new uPlot({ ...common('average delay per vehicle (s)'),
+      series: [{ label: 't (s)' }, ...lab.delay.map((label, k) => ({ label, stroke: PALETTE[k], width: 1.5 }))] },
+    [this.t, ...this.delay], this.els[0]);
+    this.queuePlot = new uPlot({ ...common('queues (vehicles)'),
+      series: [{ label: 't (s)' }, ...lab.queue.map((label, j) => ({ label, stroke: PALETTE[j >> 1], width: 1.5,
+        dash: j & 1 ? [5, 4] : undefined }))] },
+    [this.t, ...this.halted.flatMap((h, k) => [h, this.queued[k]])], this.els[1]);
+  }
+
+  setNames(names) {
+    if (names.join('\n') === this.names.join('\n')) return;
+    this.names = names.slice();
+    this.build();
+  }
+
+  resize(width, height) {
+    width = Math.max(200, Math.floor(width));
+    if (width === this.width && height === this.height && this.delayPlot) return;
+    this.width = width; this.height = height;
+    this.build();
+  }
+
+  mark(t, text) {
+    this.marks.push({ t, text });
+    this.delayPlot?.redraw(false);
+    this.queuePlot?.redraw(false);
   }
 
   add(frame) {
@@ -201,24 +328,8 @@ export class Charts {
       this.halted[k].push(run.measures.halted_vehicles);
       this.queued[k].push(run.measures.vehicles_in_entry_queues);
     });
-    if (this.t.length > 2000) for (const arr of [this.t, ...this.delay, ...this.halted, ...this.queued]) arr.shift();
+    if (this.t.length > 3000) for (const arr of [this.t, ...this.delay, ...this.halted, ...this.queued]) arr.shift();
     this.delayPlot.setData([this.t, ...this.delay]);
     this.queuePlot.setData([this.t, ...this.halted.flatMap((h, k) => [h, this.queued[k]])]);
   }
-}
-
-// a record's number as the table shows it (the rows carry the float32 values as recorded)
-const num = (x) => (x === null ? '–' : `${+x.toFixed(3)}`);
-
-export function historyTable(msg, actions) {
-  const rows = msg.rows.slice().reverse().map((r) => {
-    const cost = actions.map((a) => { const [lo, hi] = r.cost[a]; return lo === null ? '–' : (lo === hi ? num(lo) : `[${num(lo)}, ${num(hi)}]`); });
-    const win = actions.map((a) => num(r.window[a]));
-    return `<tr><td>${r.t}</td><td>${r.current}</td>${cost.map((c) => `<td>${c}</td>`).join('')}` +
-      `${win.map((c) => `<td>${c}</td>`).join('')}<td>${r.chosen}</td>` +
-      `<td class="${r.certain ? '' : 'uncertain'}">${r.certain ? 'certain' : 'uncertain'}</td></tr>`;
-  }).join('');
-  return `<h3>Intersection ${msg.intersection} (simulation ${msg.run + 1}): last ${msg.rows.length} decisions</h3>` +
-    `<table><thead><tr><th>t (s)</th><th>current</th>${actions.map((a) => `<th>C(${a})</th>`).join('')}` +
-    `${actions.map((a) => `<th>T(${a})</th>`).join('')}<th>chosen</th><th></th></tr></thead><tbody>${rows}</tbody></table>`;
 }

@@ -10,10 +10,9 @@ const CELLS = 14;
 const fmt = (c) => `[${c[0]}, ${c[1]}]`;
 const list = (xs) => xs.join(', ');
 
-function lane(g, step, stop, y, px, label) {
+function lane(g, step, stop, y, px, label, x0) {
   g.fillStyle = '#1f2937'; g.font = '12px system-ui';
   g.fillText(label, 4, y + px / 2 + 4);
-  const x0 = 90;
   for (let k = 0; k < CELLS; k++) { g.fillStyle = '#e5e7eb'; g.fillRect(x0 + k * px, y, px - 2, px - 2); }
   g.fillStyle = COLORS.red; g.fillRect(x0 + stop * px - 3, y - 6, 3, px + 8);
   step.cells.forEach((c, k) => {
@@ -21,17 +20,17 @@ function lane(g, step, stop, y, px, label) {
     g.fillStyle = COLORS.fast;
     g.fillRect(x0 + c * px + 3, y + 3, px - 8, px - 8);
     if (standing) { g.strokeStyle = COLORS.red; g.lineWidth = 3; g.strokeRect(x0 + c * px + 2, y + 2, px - 6, px - 6); g.lineWidth = 1; }
-    g.fillStyle = standing ? COLORS.red : '#1f2937'; g.font = '11px system-ui';
-    g.fillText(`v=${step.velocity[k]}`, x0 + c * px + 2, y - 3);
+    g.fillStyle = standing ? COLORS.red : '#1f2937'; g.font = `${px < 30 ? 10 : 11}px system-ui`;
+    g.fillText(px < 30 ? `${step.velocity[k]}` : `v=${step.velocity[k]}`, x0 + c * px + 2, y - 3);
   });
   g.fillStyle = '#475569'; g.font = '10px system-ui';
   for (let k = 0; k < CELLS; k++) g.fillText(k, x0 + k * px + px / 3, y + px + 10);
 }
 
-function bars(g, costs, { current, chosen, pair = [] }, x0, y0, h) {
+function bars(g, costs, { current, chosen, pair = [] }, x0, y0, h, step = 90) {
   const top = Math.max(...costs.map((c) => c[1]));
   costs.forEach(([lo, hi], a) => {
-    const x = x0 + a * 90;
+    const x = x0 + a * step;
     g.strokeStyle = pair.includes(a + 1) ? '#1f2937' : '#cbd5e1';
     g.lineWidth = pair.includes(a + 1) ? 2 : 1;
     g.strokeRect(x, y0 - h, 24, h);
@@ -144,16 +143,27 @@ export class Teaching {
     } else if (s.choice) {
       extra = `<p class="counts">choice: <b id="teach-choice">${s.choice}</b></p>`;
     }
-    this.el.innerHTML = `<h3>${this.index + 1} / ${this.steps.length}: ${s.title}</h3><canvas width="720" height="190"></canvas>` +
+    this.el.innerHTML = `<h3>${this.index + 1} / ${this.steps.length}: ${s.title}</h3><canvas></canvas>` +
       `${extra}<p class="explain">${s.text}</p>`;
-    const g = this.el.querySelector('canvas').getContext('2d');
+    // the drawing fits the page's width (down to a phone's): the whole lane, stop line included
+    const canvas = this.el.querySelector('canvas');
+    const W = Math.max(280, Math.min(720, this.el.clientWidth - 4)), H = 190, dpr = window.devicePixelRatio || 1;
+    Object.assign(canvas.style, { width: `${W}px`, height: `${H}px` });
+    canvas.width = Math.round(W * dpr); canvas.height = Math.round(H * dpr);
+    const g = canvas.getContext('2d');
+    g.setTransform(dpr, 0, 0, dpr, 0, 0);
     if (s.fig1) {
       const [e1, e2] = s.fig1.endpoints;
-      lane(g, e1.steps[s.t], s.fig1.stop_cell, 30, 40, `V_max = ${e1.vmax}`);
-      lane(g, e2.steps[s.t], s.fig1.stop_cell, 120, 40, `V_max = ${e2.vmax}`);
+      const x0 = W < 500 ? 70 : 90, px = Math.min(40, Math.floor((W - x0 - 4) / CELLS));
+      lane(g, e1.steps[s.t], s.fig1.stop_cell, 30, px, `V_max = ${e1.vmax}`, x0);
+      lane(g, e2.steps[s.t], s.fig1.stop_cell, 120, px, `V_max = ${e2.vmax}`, x0);
     } else {
-      bars(g, s.fig2.costs, s.view, 40, 160, 120);
-      if (s.view.candidate) { g.fillStyle = '#1f2937'; g.font = '13px system-ui'; g.fillText(`candidate: action ${s.view.candidate}`, 340, 40); }
+      const step = Math.min(90, Math.floor((W - 60) / s.fig2.costs.length));
+      bars(g, s.fig2.costs, s.view, 20, 160, 120, step);
+      if (s.view.candidate) {
+        g.fillStyle = '#1f2937'; g.font = '13px system-ui';
+        g.fillText(`candidate: action ${s.view.candidate}`, Math.min(340, W - 150), 16);
+      }
     }
   }
 }

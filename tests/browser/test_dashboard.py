@@ -1,17 +1,15 @@
 """The dashboard in a real browser: loads cleanly, the live canvas moves, the q control
-changes the simulation on the server, a sweep from the jobs page reaches 100 %, compare and
-teaching modes render, and the viser page draws a scene."""
+changes the simulation on the server, compare and teaching modes render, the token reaches the
+server. (The fit, labels, glyphs, first run and jobs: their own modules; viser: test_viser.py.)"""
 
 from __future__ import annotations
 
-import io
 import time
 
 import httpx
 import pytest
 
 from tests.app.conftest import LiveServer
-from tests.browser.conftest import ARTIFACTS
 
 
 def fill_small_scenario(page, grid="2x2", duration="1200"):
@@ -31,11 +29,10 @@ def start_live(page, server, path="/"):
 def test_dashboard_loads_without_console_errors(page, server):
     page.goto(server.url + "/")
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")
-    assert page.locator("#f-q").input_value() == "540"
-    assert page.locator("#p-cycle_s").input_value() == "60"    # the fixed controller's default, from the API
-    page.select_option("#f-controller", "soc2m")
-    assert page.locator("#p-t_crit_s").input_value() == "120"
-    assert page.console_errors == []
+    assert page.locator("#f-q").input_value() == "300"          # the live default (static/live-defaults.json)
+    assert page.locator("#p-t_crit_s").input_value() == "120"   # soc2m's default, from the API
+    page.select_option("#f-controller", "fixed")
+    assert page.locator("#p-cycle_s").input_value() == "60"
 
 
 def test_validation_message_is_shown_beside_the_field(page, server):
@@ -83,7 +80,6 @@ def test_live_canvas_changes_between_frames(page, server):
     page.locator("#history table").wait_for(timeout=10000)
     assert "Intersection 0" in page.locator("#history").text_content()
     assert page.locator("#history tbody tr").count() > 0
-    assert page.console_errors == []
 
 
 def test_moving_the_q_control_changes_what_the_server_simulates(page, server):
@@ -99,7 +95,6 @@ def test_moving_the_q_control_changes_what_the_server_simulates(page, server):
         time.sleep(0.1)
     assert sessions[sid]["scenarios"][0]["q"] == 1080
     page.wait_for_function("document.querySelector('.view h3').textContent.includes('q 1080')")
-    assert page.console_errors == []
 
 
 def start_compare(page, server):
@@ -107,6 +102,7 @@ def start_compare(page, server):
     page.goto(server.url + "/#compare")
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")
     fill_small_scenario(page)
+    page.select_option("#f-controller", "fixed")
     page.select_option("#f-compare", "soc2m")
     page.click("#btn-start")
     page.wait_for_function("window.socsim.client && window.socsim.client.frames > 3", timeout=20000)
@@ -115,8 +111,7 @@ def start_compare(page, server):
 def test_compare_mode_shows_two_controllers_in_step(page, server):
     start_compare(page, server)
     titles = page.locator(".view h3").all_text_contents()
-    assert len(titles) == 2 and titles[0].startswith("fixed") and titles[1].startswith("soc2m")
-    assert page.console_errors == []
+    assert len(titles) == 2 and titles[0].startswith("left · fixed") and titles[1].startswith("right · soc2m")
 
 
 def test_compare_mode_what_if_changes_the_chosen_side_only(page, server):
@@ -125,38 +120,19 @@ def test_compare_mode_what_if_changes_the_chosen_side_only(page, server):
     page.select_option("#whatif-side", "1")                  # the right side
     assert page.locator("#whatif-controller").input_value() == "soc2m"
     page.select_option("#whatif-controller", "sotl")
-    page.wait_for_function("document.querySelectorAll('.view h3')[1].textContent.startsWith('sotl')", timeout=10000)
-    assert page.locator(".view h3").first.text_content().startswith("fixed"), "the left side kept its controller"
+    page.wait_for_function("document.querySelectorAll('.view h3')[1].textContent.startsWith('right · sotl')", timeout=10000)
+    assert page.locator(".view h3").first.text_content().startswith("left · fixed"), "the left side kept its controller"
     page.select_option("#whatif-side", "0")
     assert page.locator("#whatif-controller").input_value() == "fixed"
     page.select_option("#whatif-detection", "vsn")
     page.wait_for_function("document.querySelectorAll('.view h3')[0].textContent.includes('vsn')", timeout=10000)
     titles = page.locator(".view h3").all_text_contents()
-    assert titles[0].startswith("fixed · vsn") and titles[1].startswith("sotl · rvd"), titles
+    assert titles[0].startswith("left · fixed · vsn") and titles[1].startswith("right · sotl · rvd"), titles
     # q stays common to both sides
     page.evaluate("(() => { const el = document.getElementById('whatif-q'); el.value = '1080';"
                   " el.dispatchEvent(new Event('input')); el.dispatchEvent(new Event('change')); })()")
     page.wait_for_function("[...document.querySelectorAll('.view h3')].every(h => h.textContent.includes('q 1080'))",
                            timeout=10000)
-    assert page.console_errors == []
-
-
-def test_sweep_from_the_jobs_page_reaches_100_percent(page, server):
-    page.goto(server.url + "/#jobs")
-    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
-    fill_small_scenario(page, duration="600")
-    page.fill("#job-vary-values", "180,540")
-    page.fill("#job-runs", "2")
-    page.click("#btn-job")
-    page.wait_for_function("document.querySelector('.job .job-pct') && "
-                           "document.querySelector('.job .job-pct').textContent === '100 %'", timeout=120000)
-    assert page.locator(".job progress").evaluate("p => p.value") == 1
-    page.locator(".job table.results tbody tr").nth(1).wait_for(timeout=20000)
-    assert "[" in page.locator(".job table.results tbody tr").first.text_content()   # the interval
-    assert page.locator(".job table.results th", has_text="gridlocked runs").count() == 1
-    assert page.locator(".job table.results td[data-gridlocked]").first.text_content().startswith("0 of 2")
-    page.locator(".job img").wait_for(timeout=20000)
-    assert page.console_errors == []
 
 
 def test_a_reading_option_is_a_choice_and_reaches_the_server(page, server):
@@ -174,7 +150,6 @@ def test_a_reading_option_is_a_choice_and_reaches_the_server(page, server):
     page.wait_for_function("window.socsim.client && window.socsim.client.frames > 2", timeout=20000)
     sessions = httpx.get(server.url + "/api/live").json()
     assert any(sc["controller_params"].get("window") == "queue" for s in sessions for sc in s["scenarios"]), sessions
-    assert page.console_errors == []
 
 
 def test_teaching_mode_steps_through_fig1_and_fig2(page, server):
@@ -207,97 +182,6 @@ def test_teaching_mode_steps_through_fig1_and_fig2(page, server):
     assert "switches to action 3" in text()
     page.click("#btn-teach-prev")
     assert "certainly cheaper than action 1? [12, 18] < [20, 30] needs 18 < 20: yes" in text()
-    assert page.console_errors == []
-
-
-def _colours(png: bytes) -> int:
-    from PIL import Image
-
-    img = Image.open(io.BytesIO(png)).convert("RGB").resize((300, 200))
-    return len(set(img.tobytes()[k:k + 3] for k in range(0, 300 * 200 * 3, 3)))
-
-
-@pytest.mark.slow
-def test_viser_page_connects_and_renders_a_scene(page, browser, server):
-    page.goto(server.viser_url)
-    page.locator("canvas").first.wait_for(timeout=30000)
-    deadline = time.monotonic() + 30
-    session = None
-    while time.monotonic() < deadline:   # the viser client started a live session on the server
-        sessions = httpx.get(server.url + "/api/live", timeout=5).json()
-        session = next((s for s in sessions if s["t"] > 20 and s["clients"] >= 1), None)
-        if session:
-            break
-        time.sleep(0.3)
-    assert session is not None, "the viser view did not start a live session"
-    # a second visitor joins the same session and gets the camera aimed at the grid too
-    context = browser.new_context(viewport={"width": 1500, "height": 1000})
-    second = context.new_page()
-    try:
-        second.goto(server.viser_url)
-        second.locator("canvas").first.wait_for(timeout=30000)
-        time.sleep(2.0)
-        ARTIFACTS.mkdir(exist_ok=True)
-        for name, pg in (("viser", page), ("viser-second", second)):
-            colours = _colours(pg.screenshot(path=str(ARTIFACTS / f"{name}.png")))
-            assert colours > 50, f"{name}: the viser page looks blank ({colours} colours)"
-        assert len(httpx.get(server.url + "/api/live", timeout=5).json()) == 1, "both visitors share one session"
-    finally:
-        context.close()
-
-
-def test_every_viser_visitor_gets_the_camera_aimed_at_the_grid(browser, tmp_path):
-    import numpy as np
-
-    from app.live import LiveManager
-    from app.live.viser_view import SCALE, ViserView
-    from core.network import Network
-    from tests.app.conftest import free_port, make_settings
-
-    from core.config import Scenario
-
-    settings = make_settings(tmp_path, viser_port=free_port(), viser_host="127.0.0.1", max_duration_s=3600)
-    live = LiveManager(max_sessions=1, idle_s=1.0, connect_grace_s=60.0)
-    # the service is at its session limit: the visitors get no session (the GUI says why) but an aimed camera
-    busy = live.create([Scenario(grid=(1, 1), duration_s=600)], paused=True)
-    view = ViserView(settings, live)
-    contexts = []
-    try:
-        for _ in range(2):
-            ctx = browser.new_context(viewport={"width": 900, "height": 700})
-            contexts.append(ctx)
-            ctx.new_page().goto(f"http://127.0.0.1:{settings.viser_port}")
-        deadline = time.monotonic() + 30
-        while len(view.server.get_clients()) < 2 and time.monotonic() < deadline:
-            time.sleep(0.1)
-        clients = list(view.server.get_clients().values())
-        assert len(clients) == 2
-        time.sleep(1.5)   # the clients report their cameras back after applying the server's pose
-        # the grid's centre in scene units (x east, y north; the view draws cell (x, y) at (x, -y) × SCALE)
-        net = Network.grid(*view.scenario.grid, view.scenario.link_cells)
-        xy = net.cell_xy.astype(float) + 0.5
-        centre = np.array([xy[:, 0].max() / 2, -xy[:, 1].max() / 2, 0.0]) * SCALE
-        for client in clients:
-            np.testing.assert_allclose(client.camera.look_at, centre, atol=1e-3)
-            assert client.camera.position[2] > 1.0, "looking down from above the grid"
-        assert "max_live_sessions" in view.gui_error.value
-        # once a session can start, the next visitor starts it and is aimed like the others
-        busy.stop()
-        busy.ended.wait(5)
-        ctx = browser.new_context(viewport={"width": 900, "height": 700})
-        contexts.append(ctx)
-        ctx.new_page().goto(f"http://127.0.0.1:{settings.viser_port}")
-        while len(view.server.get_clients()) < 3 and time.monotonic() < deadline + 30:
-            time.sleep(0.1)
-        time.sleep(1.5)
-        assert view.session is not None and view.session.n_clients == 1
-        for client in view.server.get_clients().values():
-            np.testing.assert_allclose(client.camera.look_at, centre, atol=1e-3)
-    finally:
-        for ctx in contexts:
-            ctx.close()
-        view.stop()
-        live.stop()
 
 
 @pytest.fixture(scope="module")
@@ -312,6 +196,7 @@ def test_with_a_token_the_dashboard_sends_it_on_post_and_on_the_websocket(page, 
     page.goto(token_server.url + "/")
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")
     fill_small_scenario(page)
+    page.expected_errors.append("401")
     page.click("#btn-start")      # no token entered: the POST is refused
     page.wait_for_function("document.getElementById('live-error').textContent.includes('Bearer')")
     page.fill("#api-token", "s3cret")
@@ -323,4 +208,4 @@ def test_with_a_token_the_dashboard_sends_it_on_post_and_on_the_websocket(page, 
     page.reload()
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")
     assert page.locator("#api-token").input_value() == "s3cret"
-    assert [e for e in page.console_errors if "401" not in e] == []
+    page.expected_errors.append("401")
