@@ -10,14 +10,16 @@ WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY core ./core
 COPY app ./app
-RUN pip install --quiet '.[plots,dask,postgres]' \
+COPY static ./static
+# editable: the service serves the dashboard from static/ beside app/ (app/main.py)
+RUN pip install --quiet -e '.[plots,dask,postgres]' \
  && useradd --create-home --uid 1000 socsim \
  && mkdir -p /data /var/cache/socsim/numba \
  && chown -R socsim /data /var/cache/socsim
 
 USER socsim
 # Compile the kernels once into the image's numba cache (workers then load them).
-RUN python -c "from core.experiments import warm_kernels; from core.controllers import registry; \
+RUN python -c "from core.run import warm_kernels; from core.controllers import registry; \
 warm_kernels((c, d) for c in registry.names() for d in ('rvd', 'vsn'))"
 
 WORKDIR /data

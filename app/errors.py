@@ -10,24 +10,28 @@ the value itself (FastAPI's own 422s are rewritten the same way, without their `
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Any, Mapping, Optional, Sequence
 
 from fastapi import Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from app.safety import clean_loc, clean_msg
-from core.config import ConfigError
+from core.config import ConfigError, Scenario
+from core.controllers import registry
 
 
 class FieldError(Exception):
-    """A request refused because of one field: 422 (invalid) or 413/429 (over a limit)."""
+    """A request refused because of a field: 422 (invalid) or 413/429 (over a limit).
+    ``more``: further ``(loc, msg)`` of the same request, reported in the same answer."""
 
-    def __init__(self, loc: list, msg: str, status_code: int = 422, kind: str = "value_error"):
+    def __init__(self, loc: list, msg: str, status_code: int = 422, kind: str = "value_error",
+                 more: Sequence[tuple[list, str]] = ()):
         self.loc = loc
         self.msg = msg
         self.status_code = status_code
         self.kind = kind
+        self.more = list(more)
         super().__init__(f"{'.'.join(map(str, loc))}: {msg}")
 
 
@@ -62,13 +66,49 @@ def from_config_error(err: ConfigError, vary: Optional[dict] = None) -> FieldErr
     return FieldError(config_loc(err, vary), str(err))
 
 
-def error_body(loc: list, msg: str, kind: str) -> dict:
-    """The ``{"detail": [{"loc", "msg", "type"}]}`` body of one refused field, made safe."""
-    return {"detail": [{"loc": clean_loc(loc), "msg": clean_msg(msg), "type": clean_msg(kind, 60)}]}
+def parse_scenario(data: Any, prefix: tuple = ()) -> Scenario:
+    """``Scenario.from_dict(data)``, or one 422 that names every bad field at once: each field is
+    checked alone against the defaults (``controller_params`` with its controller), so that a
+    user sees all of them; a rule between fields (a braking probability against v_max, the
+    decision history's size) is reported from the whole when every field passes alone.
+    ``prefix``: where the scenario sits in the body (``("compare",)``)."""
+    try:
+        return Scenario.from_dict(data)
+    except ConfigError as first:
+        errors = _each_field_error(data) if isinstance(data, Mapping) else []
+        errors = errors or [first]
+
+        def loc(err: ConfigError) -> list:
+            return ["body", *prefix, *str(err.field).split(".")] if prefix else config_loc(err)
+
+        raise FieldError(loc(errors[0]), str(errors[0]),
+                         more=[(loc(e), str(e)) for e in errors[1:]]) from None
+
+
+def _each_field_error(data: Mapping) -> list[ConfigError]:
+    errors = []
+    for key, value in data.items():
+        single = {key: value}
+        if key == "controller_params":
+            controller = data.get("controller", Scenario.controller)
+            if controller not in registry.names():
+                continue  # the controller's own error says it
+            single["controller"] = controller
+        try:
+            Scenario.from_dict(single)
+        except ConfigError as err:
+            errors.append(err)
+    return errors
+
+
+def error_body(loc: list, msg: str, kind: str, more: Sequence[tuple[list, str]] = ()) -> dict:
+    """The ``{"detail": [{"loc", "msg", "type"}, …]}`` body of the refused fields, made safe."""
+    return {"detail": [{"loc": clean_loc(at), "msg": clean_msg(text), "type": clean_msg(kind, 60)}
+                       for at, text in [(loc, msg), *more][:20]]}
 
 
 async def field_error_handler(_request: Request, exc: FieldError) -> JSONResponse:
-    return JSONResponse(error_body(exc.loc, exc.msg, exc.kind), status_code=exc.status_code)
+    return JSONResponse(error_body(exc.loc, exc.msg, exc.kind, exc.more), status_code=exc.status_code)
 
 
 async def validation_error_handler(_request: Request, exc: RequestValidationError) -> JSONResponse:

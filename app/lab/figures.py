@@ -81,7 +81,7 @@ def plot_figure(design: FigureDesign, points: Sequence[Mapping], path: str | Pat
     heading = f"Fig. {design.number}. {design.title}" if design.number > 0 else design.title  # 0: not a paper figure
     title = textwrap.fill(heading, width=62 * len(panels))
     fig.suptitle(title, fontsize=10.5)
-    fig.text(0.01, 0.01, caption, fontsize=6.5, color="#555555", ha="left", va="bottom", wrap=True)
+    fig.text(0.01, 0.01, caption, fontsize=8, color="#555555", ha="left", va="bottom", wrap=True)
     fig.tight_layout(rect=(0, 0.07, 1, 0.93 if "\n" in title else 0.95))
     path = Path(path)
     fig.savefig(path, format="png", metadata={"Title": heading, "Description": caption})

@@ -1,7 +1,8 @@
 from fastapi import APIRouter
 
-from app.services import catalog
+from app.deps import SettingsDep
 from app.models import ControllerPublic
+from app.services import catalog
 
 router = APIRouter(tags=["controllers"])
 
@@ -12,6 +13,7 @@ def list_controllers() -> list[dict]:
     return catalog.controllers()
 
 
-@router.get("/scenario", summary="Every scenario field with its default and range (the dashboard's builder)")
-def scenario_fields() -> dict:
-    return catalog.scenario_schema()
+@router.get("/scenario", summary="Every scenario field with its default and range (the dashboard's builder), "
+                                  "and this service's own limits")
+def scenario_fields(settings: SettingsDep) -> dict:
+    return catalog.scenario_schema(settings)

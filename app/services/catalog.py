@@ -17,8 +17,9 @@ def controllers() -> list[dict]:
     return registry.describe_all()
 
 
-def scenario_schema() -> dict:
-    """Every scenario field with its default and, for numbers, its inclusive range."""
+def scenario_schema(settings=None) -> dict:
+    """Every scenario field with its default and, for numbers, its inclusive range; with
+    ``settings``, the service's own tighter limits under ``service``."""
     defaults = Scenario().to_dict()
     fields = []
     for name, default in defaults.items():
@@ -31,4 +32,8 @@ def scenario_schema() -> dict:
         if name == "controller":
             entry["choices"] = registry.names()
         fields.append(entry)
-    return {"fields": fields}
+    out = {"fields": fields}
+    if settings is not None:
+        out["service"] = {"max_grid": settings.max_grid, "max_duration_s": settings.max_duration_s,
+                          "max_runs_per_job": settings.max_runs_per_job}
+    return out

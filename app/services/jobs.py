@@ -10,14 +10,14 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
 
 from app.db import lock_queue
-from app.errors import Conflict, FieldError, NotFound, from_config_error
+from app.errors import Conflict, FieldError, NotFound, from_config_error, parse_scenario
 from app.jobs import JobManager
 from app.jobs.plan import plan_record
 from app.lab.sweep import plan_runs
 from app.safety import excerpt, screen_grid
 from app.models import FINISHED, Job, JobCreate, JobPublic, JobsPublic, JobStatus, utcnow
 from app.settings import Settings
-from core.config import ConfigError, Scenario
+from core.config import ConfigError
 from core.run import json_plain
 
 
@@ -60,10 +60,7 @@ def plan(body: JobCreate, settings: Settings):
     bad_grid = screen_grid(body.scenario, body.vary)
     if bad_grid is not None:
         raise FieldError(*bad_grid)
-    try:
-        base = Scenario.from_dict(body.scenario)
-    except ConfigError as err:
-        raise from_config_error(err) from None
+    base = parse_scenario(body.scenario)
     check_limits(base.to_dict(), settings, None)
     check_run_count(body.runs * math.prod(len(values) for values in (body.vary or {}).values()), settings)
     try:

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from app.errors import FieldError, from_config_error
+from app.errors import FieldError, parse_scenario
 from app.live import CommandError, LiveManager, LiveSession, SessionLimit, parse_speed
 from app.models import LiveCreate, LivePublic
 from app.safety import screen_grid
 from app.services.jobs import check_limits
 from app.settings import Settings
-from core.config import ConfigError, Scenario
+from core.config import ConfigError
 from core.run import json_plain
 
 COMPARE_FIELDS = ("controller", "controller_params", "detection")
@@ -19,10 +19,7 @@ def create_live(body: LiveCreate, settings: Settings, live: LiveManager) -> Live
     bad_grid = screen_grid(body.scenario)
     if bad_grid is not None:
         raise FieldError(*bad_grid)
-    try:
-        base = Scenario.from_dict(body.scenario)
-    except ConfigError as err:
-        raise from_config_error(err) from None
+    base = parse_scenario(body.scenario)
     check_limits(base.to_dict(), settings, None)
     scenarios = [base]
     if body.compare is not None:

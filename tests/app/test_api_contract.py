@@ -348,3 +348,31 @@ def test_a_job_answers_with_its_normalised_scenario(client):
     assert scenario == Scenario(grid=(1, 1), duration_s=300, q=180).to_dict()
     assert scenario["grid"] == [1, 1] and scenario["q"] == 180.0 and scenario["link_cells"] == 40
     assert client.get(f"/api/jobs/{r.json()['id']}").json()["scenario"] == scenario
+
+
+def test_every_bad_field_is_reported_at_once_and_nothing_is_stored(client):
+    """q = −5 with grid 0x0 and an unknown detection: three entries in one 422, each naming its
+    field and limit; a rule between fields (p_fast against v_max) once every field passes."""
+    r = submit(client, {"scenario": {"q": -5, "grid": [0, 0], "detection": "radar", "duration_s": 60}})
+    assert r.status_code == 422
+    detail = r.json()["detail"]
+    assert [d["loc"] for d in detail] == [["body", "scenario", "q"], ["body", "scenario", "grid"],
+                                          ["body", "scenario", "detection"]]
+    assert "between 0 and 3600" in detail[0]["msg"] and "between 1 and 64" in detail[1]["msg"]
+    assert "rvd, vsn" in detail[2]["msg"]
+    live = client.post("/api/live", json={"scenario": {"q": -5, "grid": [0, 0]}})
+    assert live.status_code == 422 and len(live.json()["detail"]) == 2
+    cross = submit(client, {"scenario": {"v_max": 1, "p_fast": 0.5, "p_slow": 1.0}})
+    assert cross.status_code == 422
+    assert [d["loc"] for d in cross.json()["detail"]] == [["body", "scenario", "p_slow"]]
+    params = submit(client, {"scenario": {"controller": "soc2m", "controller_params": {"window": "x"}, "q": 9999}})
+    assert [d["loc"] for d in params.json()["detail"]] == [["body", "scenario", "controller_params", "window"],
+                                                           ["body", "scenario", "q"]]  # in the order sent
+    assert client.get("/api/jobs").json()["count"] == 0
+
+
+def test_the_scenario_schema_carries_the_service_limits(tmp_path):
+    settings = make_settings(tmp_path, max_grid=8, max_duration_s=7200, max_runs_per_job=50)
+    with TestClient(create_app(settings)) as c:
+        assert c.get("/api/scenario").json()["service"] == {"max_grid": 8, "max_duration_s": 7200,
+                                                           "max_runs_per_job": 50}
