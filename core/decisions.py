@@ -127,7 +127,7 @@ def read_records(history: np.ndarray, t_now: int, since: int, action_names) -> d
     size = history.shape[0]
     first = max(int(since), int(t_now) - size, 0)
     steps = np.arange(first, int(t_now), dtype=np.int64)
-    rows = history[steps % size] if size else np.zeros((0, 0, len(fields)), np.float32)
+    rows = history[steps % size] if size else history[:0]  # [step, intersection, column]
     out = {"t": steps}
     out.update({name: rows[:, :, k] for k, name in enumerate(fields)})
     return out

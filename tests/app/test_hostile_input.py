@@ -173,6 +173,7 @@ def test_a_lone_surrogate_anywhere_gets_a_422_that_encodes(server, raw, path, lo
     assert jobs_count(server) == before
 
 
+@pytest.mark.slow
 def test_a_50_mb_value_is_never_echoed(module_server):
     big = module_server(SOCSIM_MAX_BODY_BYTES=64 * 2**20, SOCSIM_WORKERS=1)
     for body in ({"scenario": {"controller": "a" * 50_000_000}}, {"scenario": {"a" * 50_000_000: 1}},
@@ -205,6 +206,7 @@ def test_a_55_mb_body_is_refused_before_it_is_read_and_health_stays_fast(live_se
 
 
 # -- row 5: a WebSocket client that never reads: bounded memory, dropped with 4408 ----------
+@pytest.mark.slow
 def test_a_websocket_client_that_never_reads_is_dropped_with_4408_and_memory_stays_bounded(live_server):
     server = live_server(SOCSIM_WORKERS=1)
     sid = httpx.post(server.url + "/api/live", timeout=30, json={

@@ -28,7 +28,10 @@ def overlap(a, b):
     return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
 
 
-@pytest.mark.parametrize("controller", ["maxpressure", "sotl", "soc", "soc2m", "socm", "fixed"])
+# one of each glyph family in the fast loop (signed, counter, number, interval); the rest slow
+@pytest.mark.parametrize("controller", ["maxpressure", "sotl", "soc", "soc2m",
+                                        pytest.param("socm", marks=pytest.mark.slow),
+                                        pytest.param("fixed", marks=pytest.mark.slow)])
 def test_each_controller_draws_its_glyph_inside_its_frame(page, server, controller):
     ready(page, server)
     small(page, controller=controller)

@@ -99,6 +99,7 @@ def _visit(browser, settings, contexts, n_clients, view):
     return pg
 
 
+@pytest.mark.slow
 def test_every_viser_visitor_sees_the_whole_grid_from_above(browser, tmp_path):
     from app.live.viser_scene import project
     from core.config import Scenario
@@ -140,6 +141,7 @@ def test_every_viser_visitor_sees_the_whole_grid_from_above(browser, tmp_path):
         live.stop()
 
 
+@pytest.mark.slow
 def test_with_a_token_a_viser_visitor_without_it_cannot_start_or_steer(browser, tmp_path):
     settings, live, view = _view(tmp_path, api_token="s3cret")
     contexts = []
