@@ -5,14 +5,11 @@ from __future__ import annotations
 
 import os
 import signal
-import sys
-import threading
-import time
 from typing import Any, Callable
 
+from app.lab.executors import end_with_parent
+
 WORKER_NICE = 19
-PARENT_POLL_S = 0.5      # how often a worker looks whether its server is still there
-PR_SET_PDEATHSIG = 1     # linux/prctl.h
 
 _lowered = False
 
@@ -36,33 +33,12 @@ def lower_priority() -> None:
 
 def init_worker(parent_pid: int) -> None:
     """A pool worker's initializer: ignore Ctrl-C (the server decides what stops), run at
-    background priority, and end with the server, whatever ends it (SIGKILL included):
-
-    - on Linux the kernel kills the worker (``PR_SET_PDEATHSIG``) when the thread of the server
-      that started it ends, which a SIGKILL of the server does; the job's thread that owns the
-      pool outlives its workers, so nothing else ends them that way;
-    - everywhere, a watcher thread ends the worker once its parent is no longer ``parent_pid``
-      (it was re-parented: the server died), also between two chunks of a run.
-    """
+    background priority, and end with the server, whatever ends it (SIGKILL included;
+    :func:`app.lab.executors.end_with_parent`). The job's thread that owns the pool outlives its
+    workers, so the kernel's parent-death signal fires only when the server dies."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     lower_priority()
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:   # the server died before the signal was armed
-        os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent_pid,), name="socsim-parent-watch", daemon=True).start()
-
-
-def _watch_parent(parent_pid: int) -> None:
-    while True:
-        time.sleep(PARENT_POLL_S)
-        if os.getppid() != parent_pid:
-            os._exit(1)
+    end_with_parent(parent_pid)
 
 
 def niced(fn: Callable, item: Any) -> Any:

@@ -12,7 +12,9 @@ import multiprocessing
 import os
 import pickle
 import signal
+import sys
 import threading
+import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Callable, Iterable, Iterator, Optional
@@ -97,9 +99,41 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _worker_init() -> None:
+PARENT_POLL_S = 0.5      # how often a worker looks whether its parent is still there
+PR_SET_PDEATHSIG = 1     # linux/prctl.h
+
+
+def end_with_parent(parent_pid: int) -> None:
+    """Make this worker process end with its parent, whatever ends the parent (SIGKILL too):
+
+    - on Linux the kernel kills it (``PR_SET_PDEATHSIG``) when the parent's thread that
+      started it ends;
+    - everywhere, a watcher thread ends it once its parent is no longer ``parent_pid`` (it was
+      re-parented: the parent died), also in the middle of a run.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:   # the parent died before the signal was armed
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="socsim-parent-watch", daemon=True).start()
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while True:
+        time.sleep(PARENT_POLL_S)
+        if os.getppid() != parent_pid:
+            os._exit(1)
+
+
+def _worker_init(parent_pid: int) -> None:
     # Ctrl-C goes to the whole process group; the parent decides what to stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    end_with_parent(parent_pid)
 
 
 class ProcessExecutor(Executor):
@@ -129,7 +163,7 @@ class ProcessExecutor(Executor):
             if self._pool is None:
                 self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                                  mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_worker_init)
+                                                 initializer=_worker_init, initargs=(os.getpid(),))
             return self._pool
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator:

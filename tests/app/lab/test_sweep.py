@@ -365,3 +365,37 @@ def test_the_paper_design_has_234_points():
     fig6 = PAPER_FIGURES[6].plan(runs=1, grid=(1, 1), duration_s=60)
     assert sorted({s.scenario["slow_fraction"] for s in fig6}) == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
     assert {s.scenario["detection"] for s in PAPER_FIGURES[7].plan(1, (1, 1), 60)} == {"vsn"}
+
+
+@pytest.mark.slow
+def test_a_killed_sweep_takes_its_worker_processes_with_it(tmp_path):
+    """SIGKILL of ``socsim sweep`` mid-run: within 10 s no process it started is alive (its
+    workers watch their parent, app.lab.executors.end_with_parent)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests.app.conftest import alive, children, cmdline
+
+    proc = subprocess.Popen([sys.executable, "-m", "app", "sweep", "--grid", "16x16", "--hours", "6",
+                             "--controller", "soc2m", "--runs", "4", "--workers", "2", "--no-progress",
+                             "--out", str(tmp_path / "runs.jsonl")], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while len([c for c in children(proc.pid) if "spawn_main" in cmdline(c)]) < 2:
+            assert time.monotonic() < deadline and proc.poll() is None, "the pool did not start"
+            time.sleep(0.1)
+        time.sleep(1.0)                                  # the workers are mid-run
+        family = children(proc.pid)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+        deadline = time.monotonic() + 10
+        while [p for p in family if alive(p)]:
+            assert time.monotonic() < deadline, [(p, cmdline(p)) for p in family if alive(p)]
+            time.sleep(0.1)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
