@@ -16,8 +16,6 @@ two differences:
 from __future__ import annotations
 
 import logging
-import multiprocessing
-import os
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -41,23 +39,14 @@ def describe(item: Any) -> str:
 
 
 class ServicePool(ProcessExecutor):
+    worker_init = staticmethod(init_worker)   # background priority, and the end_with_parent rule
+
     def __init__(self, workers: Optional[int] = None, retries: int = 2,
                  on_retry: Optional[Callable[[int, int], None]] = None):
         super().__init__(workers)
         self.retries = retries
         self.on_retry = on_retry      # (items lost, times the pool was rebuilt) → None
         self.rebuilds = 0
-        self._parent = os.getpid()
-
-    def _get_pool(self) -> ProcessPoolExecutor:
-        with self._lock:
-            if self._cancelled.is_set():
-                raise RuntimeError("ServicePool: closed")
-            if self._pool is None:
-                self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                                 mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=init_worker, initargs=(self._parent,))
-            return self._pool
 
     def _rebuild(self, broken: ProcessPoolExecutor) -> ProcessPoolExecutor:
         with self._lock:

@@ -146,6 +146,9 @@ class ProcessExecutor(Executor):
     workers, which stops running items at once.
     """
 
+    #: what each worker runs first, given the parent's pid (a subclass may run more)
+    worker_init = staticmethod(_worker_init)
+
     def __init__(self, workers: Optional[int] = None):
         if workers is None:
             workers = default_workers()
@@ -159,11 +162,11 @@ class ProcessExecutor(Executor):
     def _get_pool(self) -> ProcessPoolExecutor:
         with self._lock:
             if self._cancelled.is_set():
-                raise RuntimeError("ProcessExecutor: closed")
+                raise RuntimeError(f"{type(self).__name__}: closed")
             if self._pool is None:
                 self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                                  mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_worker_init, initargs=(os.getpid(),))
+                                                 initializer=type(self).worker_init, initargs=(os.getpid(),))
             return self._pool
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator:
