@@ -21,18 +21,15 @@ import json
 import os
 import platform
 import random
-import signal
-import socket
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
 from report import write_report  # noqa: E402
+from service import service  # noqa: E402
 
 import httpx
 
@@ -40,12 +37,6 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 RUN_S = 2.0  # about one 8 x 8, 6 h run on one core
 WARM_UP_S = 2.0  # the clients poll this long before latencies count
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def cpu_times() -> tuple[int, int]:
@@ -124,28 +115,9 @@ def main() -> int:
     parser.add_argument("--out", default=str(HERE / "results"))
     args = parser.parse_args()
 
-    port = free_port()
-    url = f"http://127.0.0.1:{port}"
-    tmp = tempfile.TemporaryDirectory(prefix="socsim-bench-api-")
-    env = {**os.environ, "SOCSIM_DATABASE_URL": f"sqlite:///{tmp.name}/bench.db", "SOCSIM_PORT": str(port),
-           "SOCSIM_HOST": "127.0.0.1", "SOCSIM_WORKERS": str(args.workers), "SOCSIM_API_TOKEN": "",
-           "SOCSIM_MAX_RUNS_PER_JOB": "100000", "SOCSIM_MAX_GRID": "8"}
-    log = open(Path(tmp.name) / "server.log", "wb")
-    server = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1",
-                               "--port", str(port), "--log-level", "warning"],
-                              cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(url + "/api/health", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline or server.poll() is not None:
-                raise SystemExit(f"server did not start; see {log.name}")
-            time.sleep(0.2)
-
+    env = {"SOCSIM_WORKERS": str(args.workers), "SOCSIM_API_TOKEN": "", "SOCSIM_MAX_RUNS_PER_JOB": "100000",
+           "SOCSIM_MAX_GRID": "8"}
+    with service(env, prefix="socsim-bench-api-") as (_server, url, port):
         runs = max(4, int(args.workers * (args.seconds + 20) / RUN_S) + args.workers)
         body = {"scenario": {"grid": [8, 8], "duration_s": 21600, "controller": "fixed"}, "runs": runs}
         job = httpx.post(url + "/api/jobs", json=body, timeout=10).json()
@@ -165,14 +137,6 @@ def main() -> int:
         busy1, total1 = cpu_times()
         after = httpx.get(f"{url}/api/jobs/{job_id}", timeout=5).json()
         httpx.delete(f"{url}/api/jobs/{job_id}", timeout=10)
-    finally:
-        if server.poll() is None:
-            os.killpg(server.pid, signal.SIGTERM)
-            try:
-                server.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(server.pid, signal.SIGKILL)
-        log.close()
 
     if os.environ.get("BENCH_DEBUG"):
         t0 = min(t for _, t in latencies)

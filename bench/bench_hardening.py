@@ -21,18 +21,15 @@ import asyncio
 import json
 import os
 import platform
-import signal
-import socket
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
 from report import write_report  # noqa: E402
+from service import service  # noqa: E402
 
 import httpx  # noqa: E402
 
@@ -40,12 +37,6 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 TOKEN = "bench-token"
 BODY = 55_000_000
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def rss_mb(pid: int) -> float:
@@ -156,27 +147,9 @@ def main() -> int:
     parser.add_argument("--out", default=str(HERE / "results"))
     args = parser.parse_args()
 
-    port = free_port()
-    url = f"http://127.0.0.1:{port}"
-    tmp = tempfile.TemporaryDirectory(prefix="socsim-bench-hardening-")
-    env = {**os.environ, "SOCSIM_DATABASE_URL": f"sqlite:///{tmp.name}/bench.db", "SOCSIM_PORT": str(port),
-           "SOCSIM_WORKERS": "1", "SOCSIM_API_TOKEN": TOKEN, "SOCSIM_MAX_EVENT_STREAMS": str(args.streams),
+    env = {"SOCSIM_WORKERS": "1", "SOCSIM_API_TOKEN": TOKEN, "SOCSIM_MAX_EVENT_STREAMS": str(args.streams),
            "SOCSIM_VISER_PORT": "0", "SOCSIM_MAX_DURATION_S": "21600"}
-    log = open(Path(tmp.name) / "server.log", "wb")
-    server = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1",
-                               "--port", str(port), "--log-level", "warning"],
-                              cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(url + "/api/health", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline or server.poll() is not None:
-                raise SystemExit(f"server did not start; see {log.name}")
-            time.sleep(0.2)
+    with service(env, prefix="socsim-bench-hardening-") as (server, url, port):
         body = {"scenario": {"grid": [16, 16], "duration_s": 21600}, "runs": 50}
         job_id = httpx.post(url + "/api/jobs", json=body, timeout=10,
                             headers={"Authorization": f"Bearer {TOKEN}"}).json()["id"]
@@ -184,14 +157,6 @@ def main() -> int:
         result = asyncio.run(measure(port, job_id, args))
         result["server_rss_mb"] = {"before": rss_before, "after": rss_mb(server.pid)}
         httpx.delete(f"{url}/api/jobs/{job_id}", timeout=10, headers={"Authorization": f"Bearer {TOKEN}"})
-    finally:
-        if server.poll() is None:
-            os.killpg(server.pid, signal.SIGTERM)
-            try:
-                server.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(server.pid, signal.SIGKILL)
-        log.close()
 
     report = {"benchmark": "hardening-health-latency", "when": datetime.now(timezone.utc).isoformat(timespec="seconds"),
               "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
