@@ -52,7 +52,7 @@ class Upload(threading.Thread):
             sock.setblocking(True)
             sock.settimeout(10)
             try:
-                while b"\r\n\r\n" not in self.response:
+                while not self._complete():   # headers and the whole body (the two may come apart)
                     more = sock.recv(65536)
                     if not more:
                         break
@@ -60,6 +60,16 @@ class Upload(threading.Thread):
             except OSError:
                 pass
         self.seconds = time.monotonic() - t0
+
+    def _complete(self) -> bool:
+        head, sep, body = self.response.partition(b"\r\n\r\n")
+        if not sep:
+            return False
+        for line in head.split(b"\r\n")[1:]:
+            name, _, value = line.partition(b":")
+            if name.strip().lower() == b"content-length":
+                return len(body) >= int(value.strip())
+        return True
 
     @property
     def status(self) -> Optional[int]:
