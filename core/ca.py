@@ -106,9 +106,8 @@ def nasch_velocity(v, gap, vmax, p53, brake_key, serial, t):
     comparison, exactly, without the conversion to a double."""
     v = min(v + 1, vmax)
     v = min(v, gap)
-    if v > 0 and draw53(brake_key, serial, t) < p53:
-        v -= 1
-    return v
+    brake = draw53(brake_key, serial, t) < p53
+    return v - np.int64(brake and v > 0)
 
 
 @inline_kernel
@@ -244,17 +243,21 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
             leader_gap = length  # nobody ahead
         if leader_gap < 0:  # only on a ring, across its seam
             leader_gap += length
+        if leader_gap == 0:
+            vel[lane, slot] = 0
+            halted += 1
+            stopped[lane, slot] += 1
+            r = r - 1 if r > 0 else cap - 1
+            continue
         c = cls[lane, slot]
         vmax = cls_vmax[nonneg(c)]
         gap = gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, x, leader_gap, vmax)
         v = nasch_velocity(vel[lane, slot], gap, vmax, cls_p53[nonneg(c)], brake_key, serial[lane, slot], t)
         vel[lane, slot] = v
         speed_sum += v
-        if v == 0:
-            halted += 1
-            stopped[lane, slot] += 1
-            r = r - 1 if r > 0 else cap - 1
-            continue
+        still = np.int64(v == 0)
+        halted += still
+        stopped[lane, slot] += still
         old_cell = lane_cell[lane, nonneg(x)]
         occ[nonneg(old_cell)] = -1
         old_link = cell_link[nonneg(old_cell)]
