@@ -29,9 +29,10 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
+from numba import prange
 
 from core.demand import vehicle_serial
-from core.jit import inline_kernel, kernel, nonneg
+from core.jit import inline_kernel, kernel, nonneg, parallel_kernel
 from core.metrics import record_exit
 from core.rng import draw53
 from core.signals import is_green
@@ -56,6 +57,8 @@ Traffic = namedtuple(
         "link_count",   # [link] vehicles on each link (box cells belong to no link)
         "appr_open",    # [approach] stop line open this step (stopline_open)
         "clock",        # [1] seconds simulated so far = index of the next step
+        "lane_exit",    # [lane, 6] scratch of move_lanes_parallel, this step's per lane: 1 if a vehicle
+                        #   left, its class, travel time, stopped time; velocity sum; halted count
     ],
 )
 
@@ -69,6 +72,7 @@ Env = namedtuple(
         "cls_p53",        # [class] braking probability p as a threshold on draw53 (rng.threshold53(p))
         "ff_speed",       # [class] mean free-flow speed v_max - p (1.8 and 1.2 cells/s)
         "entry_drop",     # [1] 1: an arrival at a blocked entry is not generated (Scenario.entry = "drop")
+        "threads",        # [1] threads the step may use (Simulation(threads=…)); > 1: lanes move side by side
     ],
 )
 
@@ -94,6 +98,7 @@ def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: in
         link_count=np.zeros(n_links, np.int64),
         appr_open=np.zeros(n_approaches, np.bool_),
         clock=np.zeros(1, np.int64),
+        lane_exit=np.zeros((n_lanes, 6), np.int64),
     )
 
 
@@ -285,10 +290,29 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
 
 @kernel
 def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link):
-    """The vehicle update of one step on every lane; returns (velocity sum, halted count)."""
+    """The vehicle update of one step on every lane; returns (velocity sum, halted count).
+    With ``env.threads`` > 1 the lanes move side by side (:func:`move_lanes_parallel`: lanes
+    share no vehicle and no cell a vehicle may enter this step, see the module docstring);
+    the exits are then recorded in lane order, so the measures are the serial loop's, bit
+    for bit."""
+    brake_key = env.keys[2]
+    if env.threads[0] > 1:
+        move_lanes_parallel(
+            t, tr.occ, tr.appr_open, tr.link_count, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_cls,
+            tr.lv_gen, tr.lv_stopped, tr.lv_serial, tr.lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead,
+            lane_wrap, cell_link, brake_key, env.cls_vmax, env.cls_p53)
+        speed_sum = 0
+        halted = 0
+        for lane in range(lane_len.shape[0]):
+            speed_sum += tr.lane_exit[lane, 4]
+            halted += tr.lane_exit[lane, 5]
+            if tr.lane_exit[lane, 0]:
+                record_exit(met, env.ff_speed, tr.lane_exit[lane, 1], tr.lane_exit[lane, 2], tr.lane_exit[lane, 3],
+                            lane_len[lane])
+                tr.n_veh[0] -= 1
+        return speed_sum, halted
     speed_sum = 0
     halted = 0
-    brake_key = env.keys[2]
     cls_vmax, cls_p53, ff_speed = env.cls_vmax, env.cls_p53, env.ff_speed
     occ, appr_open, link_count = tr.occ, tr.appr_open, tr.link_count
     lane_head, lane_count = tr.lane_head, tr.lane_count
@@ -312,3 +336,45 @@ def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_
             lane_count[lane] -= 1
             tr.n_veh[0] -= 1
     return speed_sum, halted
+
+
+@kernel
+def move_lane(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
+              lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link, brake_key,
+              cls_vmax, cls_p53):
+    """One lane of :func:`move_lanes_parallel`: :func:`advance_lane`, the exit left in
+    ``lane_exit[lane]`` with the lane's velocity sum and halted count."""
+    lane_exit[lane, 0] = 0
+    lane_exit[lane, 4] = 0
+    lane_exit[lane, 5] = 0
+    n = lane_count[lane]
+    if n == 0:
+        return 0
+    s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
+        t, lane, lane_len[lane], lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
+        lv_serial, lane_stop, lane_stop_ahead, lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax,
+        cls_p53)
+    if departed:
+        lane_exit[lane, 0] = 1
+        lane_exit[lane, 1] = exit_cls
+        lane_exit[lane, 2] = exit_travel
+        lane_exit[lane, 3] = exit_stopped
+        lane_head[lane] = (lane_head[lane] + 1) % lv_pos.shape[1]
+        lane_count[lane] -= 1
+    lane_exit[lane, 4] = s
+    lane_exit[lane, 5] = h
+    return 0
+
+
+@parallel_kernel
+def move_lanes_parallel(t, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen,
+                        lv_stopped, lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap,
+                        cell_link, brake_key, cls_vmax, cls_p53):
+    """:func:`advance_vehicles`' lane loop on numba's threads (:func:`move_lane` per lane); each
+    lane's exit, velocity sum and halted count are left in ``lane_exit`` for the caller (no
+    reduction: numba's would allocate)."""
+    for lane in prange(lane_len.shape[0]):
+        move_lane(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen,
+                  lv_stopped, lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap,
+                  cell_link, brake_key, cls_vmax, cls_p53)
+    return 0

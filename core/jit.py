@@ -3,6 +3,9 @@ and one index cast.
 
 * :func:`kernel` — ``numba.njit(cache=True, _nrt=False)``;
 * :func:`inline_kernel` — the same, inlined into its callers by numba (``inline="always"``);
+* :func:`parallel_kernel` — :func:`kernel` with ``prange`` loops shared among numba's
+  threads (``parallel=True``); used only where the iterations are independent and the result
+  is the serial loop's, bit for bit (tests/core/test_threads.py);
 * :data:`nonneg` — an index known to be ≥ 0, as an unsigned integer.
 
 Why ``_nrt=False``: no kernel allocates; every array is made in Python and passed in, and
@@ -18,6 +21,7 @@ fail to compile ("NRT required"), so the rule is checked, not assumed.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -30,6 +34,18 @@ def kernel(fn):
 def inline_kernel(fn):
     """:func:`kernel`, inlined into its callers by numba."""
     return njit(cache=True, _nrt=False, inline="always")(fn)
+
+
+def parallel_kernel(fn):
+    """:func:`kernel` whose ``prange`` loops run on numba's threads (as many as
+    ``numba.set_num_threads`` allows the calling thread)."""
+    return njit(cache=True, _nrt=False, parallel=True)(fn)
+
+
+def numba_threads() -> int:
+    """The most threads a parallel kernel can use in this process (``NUMBA_NUM_THREADS``,
+    by default the machine's cores): the rows per-thread scratch needs."""
+    return int(numba.config.NUMBA_NUM_THREADS)
 
 
 nonneg = np.uint64

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
+import numba
 import numpy as np
 
 import core
@@ -25,6 +26,7 @@ from core.controllers import registry
 from core.decisions import make_decisions, read_records
 from core.demand import CLASS_NAMES, queue_room
 from core.engine import World
+from core.jit import numba_threads
 from core.metrics import SERIES_COLUMNS, make_metrics, summarize
 from core.network import Network
 from core.signals import make_signals
@@ -54,16 +56,22 @@ class SimulationResult:
 class Simulation:
     """One run of one scenario on one network."""
 
-    def __init__(self, scenario: Scenario, network: Optional[Network] = None, decision_log_s: int = 0):
+    def __init__(self, scenario: Scenario, network: Optional[Network] = None, decision_log_s: int = 0,
+                 threads: int = 1):
         """``decision_log_s``: keep the decision records of the last that many steps (a ring,
         read with :meth:`decisions`) even without ``scenario.record_decisions``, which keeps
-        every step's."""
+        every step's. ``threads``: how many threads the predictive agents' decisions may use
+        within a step (at most numba's ``NUMBA_NUM_THREADS``; the run is the same, bit for bit,
+        with any number; it pays on big grids only, see README "Performance")."""
         if isinstance(decision_log_s, bool) or not isinstance(decision_log_s, int) or decision_log_s < 0:
             raise ValueError(f"decision_log_s: must be an integer >= 0 (got {decision_log_s!r})")
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads: must be an integer >= 1 (got {threads!r})")
+        self.threads = min(threads, numba_threads())
         self.scenario = scenario
         self.network = network if network is not None else Network.grid(*scenario.grid, scenario.link_cells)
         net = self.network
-        self.controller = registry.get(scenario.controller)(scenario, net)
+        self.controller = registry.get(scenario.controller)(scenario, net, self.threads)
         history = scenario.duration_s if scenario.record_decisions else min(decision_log_s, scenario.duration_s)
         keys = np.array([rng.stream_key(scenario.seed, s)
                          for s in (rng.STREAM_ARRIVAL, rng.STREAM_CLASS, rng.STREAM_BRAKE)], np.uint64)
@@ -76,6 +84,7 @@ class Simulation:
             cls_p53=np.array([rng.threshold53(p) for p in cls_p], np.int64),
             ff_speed=scenario.v_max - cls_p,
             entry_drop=np.array([scenario.entry == "drop"], np.bool_),
+            threads=np.array([self.threads], np.int64),
         )
         self.world = World(
             net=net.arrays,
@@ -104,6 +113,8 @@ class Simulation:
         if n < 0:
             raise ValueError(f"n: must be >= 0 (got {n})")
         t_end = min(self.t + n, self.scenario.duration_s)
+        if self.threads > 1:
+            numba.set_num_threads(self.threads)  # per calling thread: the parallel kernels' share
         while self.t < t_end:
             chunk_end = min(t_end, self.t + DEFAULT_CHUNK_S)
             self._make_queue_room(chunk_end - self.t)
@@ -163,7 +174,7 @@ class Simulation:
         if detection is not None:
             changes["detection"] = detection
         scenario = self.scenario.replace(**changes)
-        self.controller = registry.get(scenario.controller)(scenario, self.network)
+        self.controller = registry.get(scenario.controller)(scenario, self.network, self.threads)
         self.scenario = scenario
 
     # -- inspection (tests, live views) ---------------------------------------------------

@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
+from numba import get_thread_id, prange
 
 from core import decisions, engine
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
@@ -32,12 +33,13 @@ from core.controllers.interval_model import (
     interval_costs,
     interval_eq12_costs,
     interval_windows,
+    WaitMemo,
     make_wait_memo,
 )
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
-from core.jit import inline_kernel, kernel
+from core.jit import inline_kernel, kernel, numba_threads, parallel_kernel
 from core.params import Choice, ConfigError, Param
 
 AgentConfig = namedtuple(
@@ -66,6 +68,9 @@ AgentState = namedtuple(
         "scratch_v",
         "acc",        # [2 · actions] accumulators: S⁻ and S⁺ per action
         "memo",       # interval_model.WaitMemo: SOC_M's recorded red runs of the RVD estimate
+        "par_x",      # [thread, 2, link_cells] per-thread scratch_x of decide_parallel (1 row: serial decisions)
+        "par_v",      # [thread, 2, link_cells] per-thread scratch_v
+        "par_acc",    # [thread, 2 · actions] per-thread acc
     ],
 )
 
@@ -102,6 +107,8 @@ def make_observation_for(controller, interval_estimate: bool):
 
 
 def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) -> AgentState:
+    """The agents' state; with ``controller.threads`` > 1, per-thread scratch for
+    :func:`decide_parallel` (one row per numba thread)."""
     scenario, net, v = controller.scenario, controller.network, controller.values
     t_crit = v.get(T_CRIT.name, 0)  # the agents that declare no T_crit have none
     cap = t_crit if t_crit > 0 else NO_T_CRIT_CAP
@@ -113,13 +120,18 @@ def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) 
         tau=int(scenario.setup_time_s), min_green=int(scenario.min_green_s), t_crit=int(t_crit), clear_cap=int(cap),
         free_speed=float(value(v, FREE_SPEED)), headway=1.0 / value(v, SATURATION_FLOW))
     width = max(net.link_cells, 1)
+    n_acc = max(4, 2 * net.max_actions)
+    rows = numba_threads() if controller.threads > 1 else 1
     return AgentState(
         obs=make_observation_for(controller, interval_estimate),
         config=config,
         scratch_x=np.zeros((2, width), np.int64),
         scratch_v=np.zeros((2, width), np.int64),
-        acc=np.zeros(max(4, 2 * net.max_actions)),
+        acc=np.zeros(n_acc),
         memo=make_wait_memo(len(net.arrays.appr_int), memo_updates),
+        par_x=np.zeros((rows, 2, width), np.int64),
+        par_v=np.zeros((rows, 2, width), np.int64),
+        par_acc=np.zeros((rows, n_acc)),
     )
 
 
@@ -127,63 +139,99 @@ COST_QUEUE_EQ12, COST_INTERVAL_SIM, COST_INTERVAL_EQ12 = 0, 1, 2
 SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
 
 
+@kernel
+def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, appr_serving, act_appr, act_wait, obs_n, xlo, xhi,
+               vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time, cost_lo, cost_hi, window,
+               chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed,
+               headway, queue_window, common_horizon, sx, sv, acc):
+    """Algorithm 1 at intersection ``i`` (current action ``current``, ``m`` actions): the agent's
+    costs and windows, the critical-window rule, the selection rule, and the decision record.
+    It reads the shared observation and writes only intersection ``i``'s rows (and SOC_M's
+    records of ``i``'s approaches), so intersections may decide side by side
+    (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch."""
+    if cost_kind == COST_QUEUE_EQ12:
+        queue_eq12_costs(i, current, m, act_appr, act_wait, obs_n, xp, red_time, cost_lo, cost_hi, window, stop,
+                         tau, free_speed, headway)
+    elif cost_kind == COST_INTERVAL_EQ12:
+        interval_eq12_costs(i, current, m, act_appr, act_wait, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo,
+                            cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo, use_memo)
+    else:
+        interval_costs(i, current, m, int_appr, appr_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi,
+                       tau, min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon)
+        if queue_window:
+            queue_windows(i, current, m, act_appr, obs_n, xlo, xhi, red_time, window, stop, tau, free_speed,
+                          headway)
+        else:
+            interval_windows(i, current, m, act_appr, obs_n, xlo, xhi, vlo, vhi, red_time, window, stop,
+                             vmax_lo, vmax_hi, tau, cap, sx, sv)
+    lo, hi = cost_lo[i, :m], cost_hi[i, :m]
+    forced = critical_action(window, i, current, m, t_crit)
+    if forced >= 0:
+        chosen = forced
+    elif select_kind == SELECT_ALGORITHM2:
+        chosen = algorithm2(lo, hi, current)
+    elif select_kind == SELECT_MIN_CENTRE:
+        for a in range(m):
+            acc[a] = 0.5 * (lo[a] + hi[a])
+        chosen = argmin_keep(acc[0:m], current)
+    else:
+        chosen = argmin_keep(lo, current)
+    certain = forced >= 0 or choice_is_certain(lo, hi, chosen)
+    decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, certain)
+    return chosen
+
+
 @inline_kernel
 def decide_frame(w, s, cost_kind, select_kind):
     """Algorithm 1 for every deciding intersection, with the agent's traffic model
     (``cost_kind``) and selection rule (``select_kind``); each decision is recorded (certain
-    if forced by T_crit or if the chosen cost is certainly lowest)."""
+    if forced by T_crit or if the chosen cost is certainly lowest). With ``s.par_x`` sized
+    for more than one thread, the intersections decide in parallel (:func:`decide_parallel`)."""
     c, obs = s.config, s.obs
     observe(w.net, w.tr, obs, c.vsn, c.interval_estimate)
-    net = w.net
-    int_appr, appr_serving, int_n_actions = net.int_appr, net.appr_serving, net.int_n_actions
-    act_appr, act_wait = net.act_appr, net.act_wait
-    obs_n, xlo, xhi, vlo, vhi, xp = obs.n, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp
-    stop, vmax_lo, vmax_hi = obs.stop, obs.vmax_lo, obs.vmax_hi
-    action, deciding, request, red_time = w.sig.action, w.sig.deciding, w.sig.request, w.sig.red_time
-    cost_lo, cost_hi, window = w.dec.cost_lo, w.dec.cost_hi, w.dec.window
-    chosen_rec, certain_rec, decided = w.dec.chosen, w.dec.certain, w.dec.decided
-    n_decisions, n_uncertain = w.dec.n_decisions, w.dec.n_uncertain
-    tau, min_green, t_crit, cap = c.tau, c.min_green, c.t_crit, c.clear_cap
-    free_speed, headway = c.free_speed, c.headway
-    sx, sv, acc = s.scratch_x, s.scratch_v, s.acc
+    net, sig, dec = w.net, w.sig, w.dec
     t = w.tr.clock[0]
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
-    for i in range(action.shape[0]):
-        if not deciding[i]:
+    if s.par_x.shape[0] > 1:
+        decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.request, net.int_n_actions,
+                        net.int_appr, net.appr_serving, net.act_appr, net.act_wait, obs.n, obs.xlo, obs.xhi, obs.vlo,
+                        obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo.epoch, s.memo.t0,
+                        s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window,
+                        dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green,
+                        c.t_crit, c.clear_cap, c.free_speed, c.headway, c.queue_window, c.common_horizon, s.par_x,
+                        s.par_v, s.par_acc)
+        return
+    for i in range(sig.action.shape[0]):
+        if not sig.deciding[i]:
             continue
-        current = action[i]
-        m = int_n_actions[i]
-        if cost_kind == COST_QUEUE_EQ12:
-            queue_eq12_costs(i, current, m, act_appr, act_wait, obs_n, xp, red_time, cost_lo, cost_hi, window, stop,
-                             tau, free_speed, headway)
-        elif cost_kind == COST_INTERVAL_EQ12:
-            interval_eq12_costs(i, current, m, act_appr, act_wait, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo,
-                                cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, obs.epoch, s.memo,
-                                use_memo)
-        else:
-            interval_costs(i, current, m, int_appr, appr_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi,
-                           tau, min_green, cost_lo, cost_hi, window, sx, sv, acc, c.common_horizon)
-            if c.queue_window:
-                queue_windows(i, current, m, act_appr, obs_n, xlo, xhi, red_time, window, stop, tau, free_speed,
-                              headway)
-            else:
-                interval_windows(i, current, m, act_appr, obs_n, xlo, xhi, vlo, vhi, red_time, window, stop,
-                                 vmax_lo, vmax_hi, tau, cap, sx, sv)
-        lo, hi = cost_lo[i, :m], cost_hi[i, :m]
-        forced = critical_action(window, i, current, m, t_crit)
-        if forced >= 0:
-            chosen = forced
-        elif select_kind == SELECT_ALGORITHM2:
-            chosen = algorithm2(lo, hi, current)
-        elif select_kind == SELECT_MIN_CENTRE:
-            for a in range(m):
-                acc[a] = 0.5 * (lo[a] + hi[a])
-            chosen = argmin_keep(acc[0:m], current)
-        else:
-            chosen = argmin_keep(lo, current)
-        certain = forced >= 0 or choice_is_certain(lo, hi, chosen)
-        request[i] = chosen
-        decisions.record(chosen_rec, certain_rec, decided, n_decisions, n_uncertain, i, chosen, certain)
+        sig.request[i] = decide_one(
+            i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_appr, net.appr_serving,
+            net.act_appr, net.act_wait, obs.n, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo,
+            obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen,
+            dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap,
+            c.free_speed, c.headway, c.queue_window, c.common_horizon, s.scratch_x, s.scratch_v, s.acc)
+
+
+@parallel_kernel
+def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_actions, int_appr, appr_serving,
+                    act_appr, act_wait, obs_n, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch,
+                    memo_t0, memo_length, memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec,
+                    certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway,
+                    queue_window, common_horizon, par_x, par_v, par_acc):
+    """:func:`decide_frame`'s loop with the intersections shared among numba's threads (the
+    decisions of one step are independent: :func:`decide_one`); each thread has its own
+    scratch row of ``par_x``, ``par_v``, ``par_acc``. Same decisions as the serial loop."""
+    for i in prange(action.shape[0]):
+        if deciding[i]:
+            tid = get_thread_id()
+            memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
+            request[i] = decide_one(
+                i, cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, appr_serving, act_appr,
+                act_wait, obs_n, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time,
+                cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
+                min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, par_x[tid], par_v[tid],
+                par_acc[tid])
+    return 0
 
 
 @kernel

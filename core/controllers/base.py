@@ -45,9 +45,12 @@ class Controller:
     uses_detection: ClassVar[bool] = False   # whether the scenario's detection matters
     run_chunk: ClassVar[Callable]            # the module's jitted step loop (see advance)
 
-    def __init__(self, scenario, network):
+    def __init__(self, scenario, network, threads: int = 1):
+        """``threads``: how many threads the controller's decisions may use (1: serial; the
+        predictive agents decide side by side with more, with the same decisions)."""
         self.scenario = scenario
         self.network = network
+        self.threads = threads
         self.values = dict(scenario.controller_params)
         self.state = self.make_state()
 
