@@ -40,9 +40,10 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
+from numba import prange
 
 from core.interval import endpoint_step
-from core.jit import inline_kernel, kernel
+from core.jit import inline_kernel, kernel, parallel_kernel
 
 Observation = namedtuple(
     "Observation",
@@ -85,12 +86,20 @@ def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed
 
 
 @kernel
-def observe(net, tr, obs, vsn, interval):
+def observe(net, tr, obs, vsn, interval, parallel=False):
     """Refresh the view of every incoming link for this step: VSN (``vsn``) the truth; RVD
     the estimate advanced by the last second and corrected by its detector events (the
-    interval estimate with ``interval``, else the point estimate)."""
+    interval estimate with ``interval``, else the point estimate). With ``parallel``, RVD's
+    approaches are updated side by side (:func:`rvd_parallel`; each reads and writes only
+    its own rows), with the same result."""
     if vsn:
         vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, obs)
+    elif parallel:
+        count_links(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
+                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_serial, obs)
+        rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_serial,
+                     obs.epoch, obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
+                     obs.vmax_hi, obs.free_speed, interval)
     else:
         rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_serial, obs, interval)
@@ -207,27 +216,52 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                     behind += 1
 
 
+@inline_kernel
+def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+                 seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
+    """RVD for approach ``a``: advance its estimate by the second just simulated, then apply
+    its detector events (``seen_*``, :func:`count_links`)."""
+    n = est_n[a]
+    if n > 0:
+        _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
+    entered = seen_n[a] > 0 and seen_serial[a] > last_serial[a]
+    crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
+    n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, crossed)
+    if entered:
+        n = _append(xlo, xhi, vlo, vhi, xp, vp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
+        last_serial[a] = seen_serial[a]
+    if entered or crossed > 0:
+        epoch[a] += 1
+    est_n[a] = n
+    last_n[a] = seen_n[a]
+
+
 @kernel
 def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                lv_pos, lv_vel, lv_serial, obs, interval):
     """RVD: advance the estimate by the second just simulated, then apply its events."""
     count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                 lv_pos, lv_vel, lv_serial, obs)
-    xlo, xhi, vlo, vhi, xp, vp = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp
-    est_n, last_n, last_serial, epoch = obs.n, obs.last_n, obs.last_serial, obs.epoch
-    seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
-    stop, vmax_lo, vmax_hi, free_speed = obs.stop, obs.vmax_lo, obs.vmax_hi, obs.free_speed
-    for a in range(est_n.shape[0]):
-        n = est_n[a]
-        if n > 0:
-            _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
-        entered = seen_n[a] > 0 and seen_serial[a] > last_serial[a]
-        crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
-        n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, crossed)
-        if entered:
-            n = _append(xlo, xhi, vlo, vhi, xp, vp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
-            last_serial[a] = seen_serial[a]
-        if entered or crossed > 0:
-            epoch[a] += 1
-        est_n[a] = n
-        last_n[a] = seen_n[a]
+    for a in range(obs.n.shape[0]):
+        rvd_approach(a, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_serial,
+                     obs.epoch, obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
+                     obs.vmax_hi, obs.free_speed, interval)
+
+
+@kernel
+def rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+            seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
+    """:func:`rvd_approach` as a call of its own (the body of :func:`rvd_parallel`'s loop)."""
+    rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+                 seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval)
+    return 0
+
+
+@parallel_kernel
+def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+                 seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
+    """:func:`rvd_update`'s approach loop on numba's threads (after :func:`count_links`)."""
+    for a in prange(est_n.shape[0]):
+        rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+                seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval)
+    return 0

@@ -48,6 +48,13 @@ def numba_threads() -> int:
     return int(numba.config.NUMBA_NUM_THREADS)
 
 
+# numba starts its thread pool (the threading layer) when it compiles a parallel kernel or
+# when asked for it; a kernel that calls a parallel one and is loaded from the cache does
+# neither, and crashed the process (a segfault, even on the serial path). Starting the pool
+# here, before any kernel loads, costs ~1 ms; worker pools are spawned (app.lab.executors),
+# never forked, so no child inherits a started pool.
+numba.get_num_threads()
+
 nonneg = np.uint64
 """``a[nonneg(i)]``: the index ``i`` is known to be ≥ 0 (a position, a cell, a ring slot).
 

@@ -188,7 +188,7 @@ def decide_frame(w, s, cost_kind, select_kind):
     if forced by T_crit or if the chosen cost is certainly lowest). With ``s.par_x`` sized
     for more than one thread, the intersections decide in parallel (:func:`decide_parallel`)."""
     c, obs = s.config, s.obs
-    observe(w.net, w.tr, obs, c.vsn, c.interval_estimate)
+    observe(w.net, w.tr, obs, c.vsn, c.interval_estimate, s.par_x.shape[0] > 1)
     net, sig, dec = w.net, w.sig, w.dec
     t = w.tr.clock[0]
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs

@@ -45,3 +45,19 @@ def test_threads_are_checked_and_capped():
     with pytest.raises(ValueError, match="threads"):
         Simulation(scenario, threads=0)
     assert Simulation(scenario, threads=10_000).threads == numba_threads()
+
+
+def test_a_process_that_loads_the_kernels_from_the_cache_runs():
+    """A kernel that calls a parallel one, loaded from the on-disk cache into a process that
+    never compiled it, crashed that process (segfault) before numba's thread pool was started
+    at import (core.jit). The second interpreter here loads what the first compiled."""
+    import subprocess
+    import sys
+
+    code = ("from core.config import Scenario; from core.simulation import Simulation; "
+            "r = Simulation(Scenario(grid=(2, 2), duration_s=30, controller='soc2m')).run(); "
+            "print(r.measures['vehicles_generated'])")
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert int(done.stdout.split()[-1]) > 0
