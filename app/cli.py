@@ -47,6 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     run.add_argument("--timeseries", action="store_true", help="include the per-minute series in --json output")
     run.add_argument("--decisions", metavar="CSV", help="write every decision record to this CSV file")
+    run.add_argument("--threads", type=int, default=1,
+                     help="threads one run may use within a step (default 1; pays on big grids; the same "
+                          "results with any number)")
 
     sweep = sub.add_parser("sweep", help="run a cartesian product of scenarios with replications (resumable)",
                            description="The options of `socsim run` set the base scenario; each --vary "
@@ -229,7 +232,9 @@ def _summary(result: dict, wall_s: float) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
-    sim = Simulation(scenario)
+    if args.threads < 1:
+        raise ConfigError("threads", f"must be >= 1 (got {args.threads})")
+    sim = Simulation(scenario, threads=args.threads)
     bar, update = _progress_bar(scenario.duration_s)
     start = time.perf_counter()
     try:

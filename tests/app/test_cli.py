@@ -25,6 +25,16 @@ def test_run_json_has_the_documented_fields(capsys):
     assert set(out["by_class"]) == {"fast", "slow"}
 
 
+def test_run_on_two_threads_prints_the_same_measures(capsys):
+    args = ["run", "--controller", "soc2m", "--q", "540", "--hours", "0.1", "--grid", "3x3", "--json"]
+    assert main(args) == 0
+    serial = json.loads(capsys.readouterr().out)
+    assert main(args + ["--threads", "2"]) == 0
+    assert json.loads(capsys.readouterr().out) == serial
+    assert main(args + ["--threads", "0"]) == 2
+    assert "threads: must be >= 1 (got 0)" in capsys.readouterr().err
+
+
 def test_run_summary_and_decisions_csv(tmp_path, capsys):
     path = tmp_path / "decisions.csv"
     assert main(["run", "--hours", "0.05", "--grid", "1x2", "--decisions", str(path),
