@@ -31,8 +31,6 @@ def test_run_on_two_threads_prints_the_same_measures(capsys):
     serial = json.loads(capsys.readouterr().out)
     assert main(args + ["--threads", "2"]) == 0
     assert json.loads(capsys.readouterr().out) == serial
-    assert main(args + ["--threads", "0"]) == 2
-    assert "threads: must be >= 1 (got 0)" in capsys.readouterr().err
 
 
 def test_run_summary_and_decisions_csv(tmp_path, capsys):
@@ -55,6 +53,7 @@ def test_run_summary_and_decisions_csv(tmp_path, capsys):
     (["--hours", "0"], "hours: must be > 0"),
     (["--param", "cycle_s=5"], "controller_params.cycle_s"),
     (["--param", "colour=5"], "controller_params.colour: unknown parameter"),
+    (["--threads", "0"], "threads: must be >= 1 (got 0)"),
 ])
 def test_bad_input_exits_2_with_the_field_named(args, message):
     proc = subprocess.run([sys.executable, "-m", "app", "run", *args], capture_output=True, text=True)
