@@ -57,7 +57,7 @@ Traffic = namedtuple(
         "link_count",   # [link] vehicles on each link (box cells belong to no link)
         "appr_open",    # [approach] stop line open this step (stopline_open)
         "clock",        # [1] seconds simulated so far = index of the next step
-        "lane_exit",    # [lane, 6] scratch of move_lanes_parallel, this step's per lane: 1 if a vehicle
+        "lane_exit",    # [lane, 6] scratch of advance_vehicles, this step's per lane: 1 if a vehicle
                         #   left, its class, travel time, stopped time; velocity sum; halted count
     ],
 )
@@ -291,78 +291,65 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
 @kernel
 def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link):
     """The vehicle update of one step on every lane; returns (velocity sum, halted count).
-    With ``env.threads`` > 1 the lanes move side by side (:func:`move_lanes_parallel`: lanes
-    share no vehicle and no cell a vehicle may enter this step, see the module docstring);
-    the exits are then recorded in lane order, so the measures are the serial loop's, bit
-    for bit."""
-    brake_key = env.keys[2]
-    if env.threads[0] > 1:
+    Each lane moves by :func:`lane_step`; with ``env.threads`` > 1 the lanes move side by side
+    first (:func:`move_lanes_parallel`: lanes share no vehicle and no cell a vehicle may enter
+    this step, see the module docstring). Exits are recorded in lane order either way, so the
+    measures are the serial loop's, bit for bit."""
+    parallel = env.threads[0] > 1
+    if parallel:
         move_lanes_parallel(
             t, tr.occ, tr.appr_open, tr.link_count, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_cls,
             tr.lv_gen, tr.lv_stopped, tr.lv_serial, tr.lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead,
-            lane_wrap, cell_link, brake_key, env.cls_vmax, env.cls_p53)
-        speed_sum = 0
-        halted = 0
-        for lane in range(lane_len.shape[0]):
-            speed_sum += tr.lane_exit[lane, 4]
-            halted += tr.lane_exit[lane, 5]
-            if tr.lane_exit[lane, 0]:
-                record_exit(met, env.ff_speed, tr.lane_exit[lane, 1], tr.lane_exit[lane, 2], tr.lane_exit[lane, 3],
-                            lane_len[lane])
-                tr.n_veh[0] -= 1
-        return speed_sum, halted
+            lane_wrap, cell_link, env.keys[2], env.cls_vmax, env.cls_p53)
     speed_sum = 0
     halted = 0
-    cls_vmax, cls_p53, ff_speed = env.cls_vmax, env.cls_p53, env.ff_speed
-    occ, appr_open, link_count = tr.occ, tr.appr_open, tr.link_count
-    lane_head, lane_count = tr.lane_head, tr.lane_count
-    lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped, lv_serial = (
-        tr.lv_pos, tr.lv_vel, tr.lv_cls, tr.lv_gen, tr.lv_stopped, tr.lv_serial)
-    cap = lv_pos.shape[1]
+    lane_exit = tr.lane_exit
     for lane in range(lane_len.shape[0]):
-        n = lane_count[lane]
-        if n == 0:
-            continue
-        length = lane_len[lane]
-        s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
-            t, lane, length, lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen,
-            lv_stopped, lv_serial, lane_stop, lane_stop_ahead, lane_cell, occ, appr_open, link_count, cell_link,
-            brake_key, cls_vmax, cls_p53)
-        speed_sum += s
-        halted += h
-        if departed:
-            record_exit(met, ff_speed, exit_cls, exit_travel, exit_stopped, length)
-            lane_head[lane] = (lane_head[lane] + 1) % cap
-            lane_count[lane] -= 1
+        if not parallel:
+            lane_step(t, lane, tr.occ, tr.appr_open, tr.link_count, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel,
+                      tr.lv_cls, tr.lv_gen, tr.lv_stopped, tr.lv_serial, lane_exit, lane_cell, lane_len, lane_stop,
+                      lane_stop_ahead, lane_wrap, cell_link, env.keys[2], env.cls_vmax, env.cls_p53)
+        speed_sum += lane_exit[lane, 4]
+        halted += lane_exit[lane, 5]
+        if lane_exit[lane, 0]:
+            record_exit(met, env.ff_speed, lane_exit[lane, 1], lane_exit[lane, 2], lane_exit[lane, 3], lane_len[lane])
             tr.n_veh[0] -= 1
     return speed_sum, halted
+
+
+@inline_kernel
+def lane_step(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
+              lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link, brake_key,
+              cls_vmax, cls_p53):
+    """One lane's step: :func:`advance_lane`, the front vehicle leaving the lane's queue if it
+    left the network; ``lane_exit[lane]`` gets whether it left, its class, travel time and
+    stopped time, and the lane's velocity sum and halted count."""
+    n = lane_count[lane]
+    s, h, departed, exit_cls, exit_travel, exit_stopped = 0, 0, False, 0, 0, 0
+    if n > 0:
+        s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
+            t, lane, lane_len[lane], lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen,
+            lv_stopped, lv_serial, lane_stop, lane_stop_ahead, lane_cell, occ, appr_open, link_count, cell_link,
+            brake_key, cls_vmax, cls_p53)
+    if departed:
+        lane_head[lane] = (lane_head[lane] + 1) % lv_pos.shape[1]
+        lane_count[lane] -= 1
+    lane_exit[lane, 0] = 1 if departed else 0
+    lane_exit[lane, 1] = exit_cls
+    lane_exit[lane, 2] = exit_travel
+    lane_exit[lane, 3] = exit_stopped
+    lane_exit[lane, 4] = s
+    lane_exit[lane, 5] = h
 
 
 @kernel
 def move_lane(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
               lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link, brake_key,
               cls_vmax, cls_p53):
-    """One lane of :func:`move_lanes_parallel`: :func:`advance_lane`, the exit left in
-    ``lane_exit[lane]`` with the lane's velocity sum and halted count."""
-    lane_exit[lane, 0] = 0
-    lane_exit[lane, 4] = 0
-    lane_exit[lane, 5] = 0
-    n = lane_count[lane]
-    if n == 0:
-        return 0
-    s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
-        t, lane, lane_len[lane], lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
-        lv_serial, lane_stop, lane_stop_ahead, lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax,
-        cls_p53)
-    if departed:
-        lane_exit[lane, 0] = 1
-        lane_exit[lane, 1] = exit_cls
-        lane_exit[lane, 2] = exit_travel
-        lane_exit[lane, 3] = exit_stopped
-        lane_head[lane] = (lane_head[lane] + 1) % lv_pos.shape[1]
-        lane_count[lane] -= 1
-    lane_exit[lane, 4] = s
-    lane_exit[lane, 5] = h
+    """:func:`lane_step` as a call of its own (the body of :func:`move_lanes_parallel`'s loop)."""
+    lane_step(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
+              lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link, brake_key,
+              cls_vmax, cls_p53)
     return 0
 
 
@@ -370,9 +357,8 @@ def move_lane(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos
 def move_lanes_parallel(t, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen,
                         lv_stopped, lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap,
                         cell_link, brake_key, cls_vmax, cls_p53):
-    """:func:`advance_vehicles`' lane loop on numba's threads (:func:`move_lane` per lane); each
-    lane's exit, velocity sum and halted count are left in ``lane_exit`` for the caller (no
-    reduction: numba's would allocate)."""
+    """:func:`advance_vehicles`' lanes on numba's threads (:func:`move_lane` per lane), leaving
+    each lane's results in ``lane_exit`` for the caller (no reduction: numba's would allocate)."""
     for lane in prange(lane_len.shape[0]):
         move_lane(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen,
                   lv_stopped, lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap,

@@ -60,8 +60,8 @@ class Simulation:
                  threads: int = 1):
         """``decision_log_s``: keep the decision records of the last that many steps (a ring,
         read with :meth:`decisions`) even without ``scenario.record_decisions``, which keeps
-        every step's. ``threads``: how many threads the predictive agents' decisions may use
-        within a step (at most numba's ``NUMBA_NUM_THREADS``; the run is the same, bit for bit,
+        every step's. ``threads``: how many threads one step may use (lanes move, and the
+        predictive agents observe and decide, side by side) (at most numba's ``NUMBA_NUM_THREADS``; the run is the same, bit for bit,
         with any number; it pays on big grids only, see README "Performance")."""
         if isinstance(decision_log_s, bool) or not isinstance(decision_log_s, int) or decision_log_s < 0:
             raise ValueError(f"decision_log_s: must be an integer >= 0 (got {decision_log_s!r})")
