@@ -107,6 +107,11 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
                    help="a vehicle arriving at a blocked entry waits in the entry queue (default) or is not generated")
     p.add_argument("--demand", default="per_entry", choices=DEMANDS,
                    help="q is the demand of every entry (default) or of the whole network, split over the entries")
+    p.add_argument("--turn-left", type=float, default=0.0,
+                   help="share of vehicles turning left at each intersection (default 0: straight routes)")
+    p.add_argument("--turn-right", type=float, default=0.0, help="share turning right (default 0)")
+    p.add_argument("--turn-gap-cells", type=int, default=8,
+                   help="gap rule: a turn yields to a priority vehicle this close to its stop line (default 8)")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="controller parameter, repeatable (see `socsim controllers`)")
 
@@ -156,6 +161,9 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         detection=args.detection,
         entry=args.entry,
         demand=args.demand,
+        turn_left=args.turn_left,
+        turn_right=args.turn_right,
+        turn_gap_cells=args.turn_gap_cells,
         record_decisions=bool(getattr(args, "decisions", None)),
     )
 

@@ -1,16 +1,22 @@
 """The stochastic cellular automaton (SPEC §1; Nagel–Schreckenberg as in BBSS).
 
 Vehicles are stored per lane, in driving order: each lane is a FIFO ring buffer whose head
-is its front-most vehicle (routes are straight and nobody overtakes, so a vehicle keeps its
-place in its lane's queue from entry to exit). Vehicle ``(lane, m)`` is the m-th from the
-front. The global occupancy array ``occ[cell]`` holds the lane of the vehicle in each cell
+is its front-most vehicle (nobody overtakes, so a vehicle keeps its place in its lane's queue
+while it stays on the lane). Vehicle ``(lane, m)`` is the m-th from the front. A turning vehicle
+(``Scenario.turn_left`` / ``turn_right``, :mod:`core.network`) goes no further than its merge
+cell in the box, the one cell its lane shares with the lane of its new direction, and is handed
+over to that lane at the end of the step (:func:`hand_over`), in its place by position. The global occupancy array ``occ[cell]`` holds the lane of the vehicle in each cell
 (-1 if empty); box cells are shared by two lanes, so one array serves every lane.
 
 Rules, in the order of one step:
 
-* stop lines (:func:`stopline_open`): closed while the approach is red or in setup time,
-  while the first cell after the box is occupied ("don't block the box"), and while the box
-  holds a vehicle of the crossing stream; a vehicle already inside the box always continues;
+* stop lines (:func:`stopline_open`), for the movement of the approach's front vehicle:
+  closed while the approach is red or in setup time, while the first cell after the box on
+  the movement's way is occupied ("don't block the box"), while the box holds a vehicle of a
+  conflicting movement (``mv_conflict``: the box paths share a cell), and, by the gap rule,
+  while a conflicting movement of higher priority (``mv_rank``) may go and its front vehicle
+  is within ``turn_gap_cells`` of its stop line (:func:`apply_gap_rule`); a vehicle already inside the box always
+  continues (with turns, it also waits for box cells occupied at the start of the step);
 * velocity (:func:`nasch_velocity`): accelerate, brake to the gap (:func:`gap_ahead`),
   randomize with the class's braking probability; then move. A vehicle that moves past
   the last cell of its lane leaves the network.
@@ -19,9 +25,15 @@ The update is parallel (every velocity from the state at the start of the step).
 in one pass per lane, from the back of the queue to the front: when a vehicle is updated,
 its leader has not moved yet, so the gap is measured to the leader's position at the start
 of the step, exactly as in a two-stage parallel update. Lanes interact only at boxes, and
-only through the stop-line states, which are fixed before any vehicle moves: a vehicle
-crosses a stop line only if no crossing vehicle is in the box, so two lanes never compete
-for a box cell within a step and the order of lanes does not matter either.
+only through the stop-line states and the box cells' occupancy at the start of the step
+(``box_occ``), which are fixed before any vehicle moves: a vehicle crosses a stop line only
+if no conflicting vehicle is in the box and none can enter with it, so two lanes never
+compete for a box cell within a step and the order of lanes does not matter either.
+
+Routes: a vehicle's turn at each intersection it reaches is a counter-based draw keyed by its
+identity and the number of intersections it has passed (:func:`plan_turn`), so its whole route
+is fixed when it is generated, the same under every controller (common random numbers), and
+no draw is made with both shares 0 (every result of the straight grid is unchanged).
 """
 
 from __future__ import annotations
@@ -34,13 +46,17 @@ from numba import prange
 from core.demand import vehicle_serial
 from core.jit import inline_kernel, kernel, nonneg, parallel_kernel
 from core.metrics import record_exit
+from core.network import NO_MERGE
 from core.rng import draw53
 from core.signals import is_green
+from core.turns import apply_gap_rule, hand_over, plan_turn, turn_gap
 
 Traffic = namedtuple(
     "Traffic",
     [
         "occ",          # [cell] lane of the vehicle in the cell, or -1
+        "occ_mv",       # [cell] box cells: movement of the vehicle last moved into the cell (read where occ >= 0)
+        "box_occ",      # [cell] box cells: occ at the start of this step's movement (stopline_open); -1 elsewhere
         "lane_head",    # [lane] ring index of the front-most vehicle
         "lane_count",   # [lane] vehicles on the lane
         "lv_pos",       # [lane, ring] cell index along the lane
@@ -49,23 +65,31 @@ Traffic = namedtuple(
         "lv_gen",       # [lane, ring] second the vehicle was generated
         "lv_stopped",   # [lane, ring] seconds at v = 0 so far, entry queue included
         "lv_serial",    # [lane, ring] identity for the braking stream (core.demand.vehicle_serial)
+        "lv_mv",        # [lane, ring] movement 3 d + τ at the vehicle's next (or current) box
+        "lv_merge",     # [lane, ring] lane index of its merge cell there (NO_MERGE: it keeps its lane)
+        "lv_origin",    # [lane, ring] lane index where its route would have started: cells travelled = pos - origin
+        "lv_hops",      # [lane, ring] intersections passed (the index of its route's next draw)
         "n_veh",        # [1] vehicles in the network
         "q_gen",        # [entry, cap] entry queue ring buffers: generation second
         "q_cls",        # [entry, cap] class
         "q_head",       # [entry]
         "q_count",      # [entry]
         "link_count",   # [link] vehicles on each link (box cells belong to no link)
+        "link_in",      # [link] vehicles that have entered each link so far (what a detector at its entrance counts)
         "appr_open",    # [approach] stop line open this step (stopline_open)
+        "appr_front",   # [approach] turn of the front vehicle of its incoming link, -1 if none (with turns)
+        "appr_front_gap",  # [approach] cells from that vehicle to the stop line (1: adjacent)
         "clock",        # [1] seconds simulated so far = index of the next step
-        "lane_exit",    # [lane, 6] scratch of advance_vehicles, this step's per lane: 1 if a vehicle
-                        #   left, its class, travel time, stopped time; velocity sum; halted count
+        "lane_exit",    # [lane, 8] scratch of advance_vehicles, this step's per lane: 1 if a vehicle
+                        #   left, its class, travel time, stopped time; velocity sum; halted count;
+                        #   the route length of the one that left; vehicles now on their merge cell
     ],
 )
 
 Env = namedtuple(
     "Env",
     [
-        "keys",           # [3] uint64 stream keys: arrival, class, braking
+        "keys",           # [4] uint64 stream keys: arrival, class, braking, turns
         "demand_prob",    # [entry] arrival probability per second (q / 3600)
         "slow_fraction",  # [1] f
         "cls_vmax",       # [class] v_max
@@ -73,6 +97,9 @@ Env = namedtuple(
         "ff_speed",       # [class] mean free-flow speed v_max - p (1.8 and 1.2 cells/s)
         "entry_drop",     # [1] 1: an arrival at a blocked entry is not generated (Scenario.entry = "drop")
         "threads",        # [1] threads the step may use (Simulation(threads=…)); > 1: lanes move side by side
+        "turns",          # [1] True if vehicles turn (turn_left + turn_right > 0)
+        "turn_p53",       # [2] thresholds on draw53: left below [0], right below [1], else straight
+        "gap_cells",      # [1] the gap rule's distance (Scenario.turn_gap_cells)
     ],
 )
 
@@ -82,6 +109,8 @@ def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: in
     n_lanes, cap = len(lane_len), int(lane_len.max(initial=1))
     return Traffic(
         occ=np.full(n_cells, -1, np.int32),
+        occ_mv=np.zeros(n_cells, np.int8),
+        box_occ=np.full(n_cells, -1, np.int32),
         lane_head=np.zeros(n_lanes, np.int64),
         lane_count=np.zeros(n_lanes, np.int64),
         lv_pos=np.zeros((n_lanes, cap), np.int64),
@@ -90,15 +119,22 @@ def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: in
         lv_gen=np.zeros((n_lanes, cap), np.int64),
         lv_stopped=np.zeros((n_lanes, cap), np.int64),
         lv_serial=np.zeros((n_lanes, cap), np.int64),
+        lv_mv=np.zeros((n_lanes, cap), np.int8),
+        lv_merge=np.full((n_lanes, cap), NO_MERGE, np.int64),
+        lv_origin=np.zeros((n_lanes, cap), np.int64),
+        lv_hops=np.zeros((n_lanes, cap), np.int64),
         n_veh=np.zeros(1, np.int64),
         q_gen=np.zeros((n_entries, queue_cap), np.int64),
         q_cls=np.zeros((n_entries, queue_cap), np.int8),
         q_head=np.zeros(n_entries, np.int64),
         q_count=np.zeros(n_entries, np.int64),
         link_count=np.zeros(n_links, np.int64),
+        link_in=np.zeros(n_links, np.int64),
         appr_open=np.zeros(n_approaches, np.bool_),
+        appr_front=np.full(n_approaches, -1, np.int64),
+        appr_front_gap=np.zeros(n_approaches, np.int64),
         clock=np.zeros(1, np.int64),
-        lane_exit=np.zeros((n_lanes, 6), np.int64),
+        lane_exit=np.zeros((n_lanes, 8), np.int64),
     )
 
 
@@ -136,31 +172,34 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
 
 
 @kernel
-def stopline_open(int_box, int_appr, appr_axis, appr_serving, appr_lane, appr_stop, lane_cell, lane_axis,
-                  occ, action, setup_left, appr_open):
-    """Which stop lines vehicles may cross this step (SPEC §1 intersection rules)."""
+def stopline_open(int_box, int_appr, appr_dir, appr_serving, mv_exit, mv_conflict, mv_rank, occ, occ_mv, box_occ,
+                  appr_front, appr_front_gap, turns, gap_cells, action, setup_left, appr_open):
+    """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
+    docstring): per approach, for the movement of its front vehicle (straight without turns).
+    Also takes the box cells' occupancy at the start of the step (``box_occ``)."""
     for i in range(int_box.shape[0]):
-        box_axis_ns = False
-        box_axis_we = False
         for j in range(4):
-            lane = occ[int_box[i, j]]
-            if lane >= 0:
-                if lane_axis[lane] == 0:
-                    box_axis_ns = True
-                else:
-                    box_axis_we = True
+            box_occ[int_box[i, j]] = occ[int_box[i, j]]
         for d in range(4):
             a = int_appr[i, d]
-            axis = appr_axis[a]
-            exit_cell = lane_cell[appr_lane[a], appr_stop[a] + 2]
-            crossing_in_box = box_axis_we if axis == 0 else box_axis_ns
-            appr_open[a] = (is_green(action, setup_left, appr_serving, i, a)
-                            and occ[exit_cell] < 0 and not crossing_in_box)
+            turn = max(appr_front[a], 0) if turns else 0
+            mu = 3 * appr_dir[a] + turn
+            is_open = is_green(action, setup_left, appr_serving, i, a) and occ[mv_exit[a, turn]] < 0
+            for j in range(4):
+                cell = int_box[i, j]
+                if is_open and occ[cell] >= 0 and mv_conflict[mu, occ_mv[cell]]:
+                    is_open = False
+            appr_open[a] = is_open
+        if turns:
+            apply_gap_rule(i, int_appr, appr_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells,
+                           appr_open)
 
 
 @kernel
-def push_vehicle(tr, lane_cell, cell_link, lane, pos, cls, vel, t_gen, serial):
-    """Append a vehicle at the back of ``lane``'s queue, in the free cell ``pos``."""
+def push_vehicle(tr, env, net, lane, pos, cls, vel, t_gen, serial):
+    """Append a vehicle at the back of ``lane``'s queue, in the free cell ``pos``, with its
+    route from there (:func:`plan_turn`; its first draw)."""
+    lane_cell, cell_link = net.lane_cell, net.cell_link
     cap = tr.lv_pos.shape[1]
     m = (tr.lane_head[lane] + tr.lane_count[lane]) % cap
     tr.lane_count[lane] += 1
@@ -171,11 +210,19 @@ def push_vehicle(tr, lane_cell, cell_link, lane, pos, cls, vel, t_gen, serial):
     tr.lv_gen[lane, m] = t_gen
     tr.lv_stopped[lane, m] = 0
     tr.lv_serial[lane, m] = serial
+    mv, merge = plan_turn(env.turns[0], env.keys[3], env.turn_p53, serial, 0, lane, pos, net.lane_dir, net.lane_appr,
+                          net.mv_merge)
+    tr.lv_mv[lane, m] = mv
+    tr.lv_merge[lane, m] = merge
+    tr.lv_origin[lane, m] = 0
+    tr.lv_hops[lane, m] = 0
     cell = lane_cell[lane, pos]
     tr.occ[cell] = lane
+    tr.occ_mv[cell] = mv
     link = cell_link[cell]
     if link >= 0:
         tr.link_count[link] += 1
+        tr.link_in[link] += 1
     return m
 
 
@@ -197,7 +244,7 @@ def drop_blocked_arrivals(tr, met, lane_cell):
 
 
 @kernel
-def insert_from_queues(t, tr, lane_cell, cell_link, cls_vmax):
+def insert_from_queues(t, tr, env, net):
     """The head of each entry queue enters its lane's first cell if that cell is free.
 
     It enters at v_max, as a vehicle arriving from outside at free-flow speed, and takes
@@ -206,27 +253,32 @@ def insert_from_queues(t, tr, lane_cell, cell_link, cls_vmax):
     cap = tr.q_gen.shape[1]
     n_entries = tr.q_count.shape[0]
     for e in range(n_entries):
-        if tr.q_count[e] == 0 or tr.occ[lane_cell[e, 0]] >= 0:
+        if tr.q_count[e] == 0 or tr.occ[net.lane_cell[e, 0]] >= 0:
             continue
         h = tr.q_head[e]
         t_gen = tr.q_gen[e, h]
         cls = tr.q_cls[e, h]
         tr.q_head[e] = (h + 1) % cap
         tr.q_count[e] -= 1
-        m = push_vehicle(tr, lane_cell, cell_link, e, 0, cls, cls_vmax[cls], t_gen,
-                         vehicle_serial(t_gen, e, n_entries))
+        m = push_vehicle(tr, env, net, e, 0, cls, env.cls_vmax[cls], t_gen, vehicle_serial(t_gen, e, n_entries))
         tr.lv_stopped[e, m] = t - t_gen
 
 
 @inline_kernel
-def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, serial, lane_stop, lane_stop_ahead,
-                 lane_cell, occ, appr_open, link_count, cell_link, brake_key, cls_vmax, cls_p53):
-    """Update and move the ``n`` vehicles of one lane, back of the queue first.
-
-    ``pos`` … ``serial`` are the [lane, ring] buffers of :data:`Traffic`. Returns (velocity
+def advance_lane(t, lane, length, wrap, head, n, tr, env, net):
+    """Update and move the ``n`` vehicles of one lane, back of the queue first. Returns (velocity
     sum, halted count, whether the front vehicle left, and if so its class, travel time and
-    stopped time).
+    stopped time, the ring slot of the front vehicle, and how many vehicles reached their
+    merge cell).
     """
+    pos, vel, cls, gen, stopped, serial = tr.lv_pos, tr.lv_vel, tr.lv_cls, tr.lv_gen, tr.lv_stopped, tr.lv_serial
+    mvs, merges, hops = tr.lv_mv, tr.lv_merge, tr.lv_hops
+    occ, occ_mv, box_occ, appr_open, link_count, link_in = (tr.occ, tr.occ_mv, tr.box_occ, tr.appr_open,
+                                                           tr.link_count, tr.link_in)
+    lane_stop, lane_stop_ahead, lane_cell, lane_appr, lane_dir, mv_merge, cell_link = (
+        net.lane_stop, net.lane_stop_ahead, net.lane_cell, net.lane_appr, net.lane_dir, net.mv_merge, net.cell_link)
+    brake_key, turn_key, turn_p53, turns, cls_vmax, cls_p53 = (env.keys[2], env.keys[3], env.turn_p53, env.turns[0],
+                                                               env.cls_vmax, env.cls_p53)
     cap = pos.shape[1]
     r = head + n - 1  # ring index of the back vehicle (no modulo in the loop: divisions are slow)
     if r >= cap:
@@ -234,6 +286,7 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
     back_start = pos[lane, nonneg(r)]  # on a ring, the front vehicle's leader is the back vehicle
     speed_sum = 0
     halted = 0
+    merging = 0
     departed = False
     exit_cls, exit_travel, exit_stopped = 0, 0, 0
     for m in range(n - 1, -1, -1):
@@ -257,6 +310,8 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
         c = cls[lane, slot]
         vmax = cls_vmax[nonneg(c)]
         gap = gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, x, leader_gap, vmax)
+        if turns:
+            gap = turn_gap(lane, x, gap, merges[lane, slot], length, lane_cell, box_occ)
         v = nasch_velocity(vel[lane, slot], gap, vmax, cls_p53[nonneg(c)], brake_key, serial[lane, slot], t)
         vel[lane, slot] = v
         speed_sum += v
@@ -279,88 +334,102 @@ def advance_lane(t, lane, length, wrap, head, n, pos, vel, cls, gen, stopped, se
             new_cell = lane_cell[lane, nonneg(new)]
             occ[nonneg(new_cell)] = lane
             new_link = cell_link[nonneg(new_cell)]
+            if new_link < 0:
+                occ_mv[nonneg(new_cell)] = mvs[lane, slot]
             if new_link != old_link:
                 if old_link >= 0:
                     link_count[nonneg(old_link)] -= 1
                 if new_link >= 0:
                     link_count[nonneg(new_link)] += 1
+                    link_in[nonneg(new_link)] += 1
+                    if old_link < 0:  # out of a box: its route's next movement
+                        h = hops[lane, slot] + 1
+                        hops[lane, slot] = h
+                        mv, merge = plan_turn(turns, turn_key, turn_p53, serial[lane, slot], h, lane, new, lane_dir,
+                                              lane_appr, mv_merge)
+                        mvs[lane, slot] = mv
+                        merges[lane, slot] = merge
+            if turns and new == merges[lane, slot]:
+                merging += 1
         r = r - 1 if r > 0 else cap - 1
-    return speed_sum, halted, departed, exit_cls, exit_travel, exit_stopped
+    return speed_sum, halted, departed, exit_cls, exit_travel, exit_stopped, merging
 
 
 @kernel
-def advance_vehicles(t, tr, met, env, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link):
+def advance_vehicles(t, tr, met, env, net):
     """The vehicle update of one step on every lane; returns (velocity sum, halted count).
     Each lane moves by :func:`lane_step`; with ``env.threads`` > 1 the lanes move side by side
     first (:func:`move_lanes_parallel`: lanes share no vehicle and no cell a vehicle may enter
-    this step, see the module docstring). Exits are recorded in lane order either way, so the
-    measures are the serial loop's, bit for bit."""
+    this step, see the module docstring). Exits are recorded, and turning vehicles handed over
+    (:func:`hand_over`), in lane order either way, so the result is the serial loop's, bit for
+    bit."""
     parallel = env.threads[0] > 1
     if parallel:
-        move_lanes_parallel(
-            t, tr.occ, tr.appr_open, tr.link_count, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_cls,
-            tr.lv_gen, tr.lv_stopped, tr.lv_serial, tr.lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead,
-            lane_wrap, cell_link, env.keys[2], env.cls_vmax, env.cls_p53)
+        move_lanes_parallel(t, tr, env, net)
     speed_sum = 0
     halted = 0
     lane_exit = tr.lane_exit
+    lane_len = net.lane_len
+    merging = 0
     for lane in range(lane_len.shape[0]):
         if not parallel:
-            lane_step(t, lane, tr.occ, tr.appr_open, tr.link_count, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel,
-                      tr.lv_cls, tr.lv_gen, tr.lv_stopped, tr.lv_serial, lane_exit, lane_cell, lane_len, lane_stop,
-                      lane_stop_ahead, lane_wrap, cell_link, env.keys[2], env.cls_vmax, env.cls_p53)
+            lane_step(t, lane, tr, env, net)
         speed_sum += lane_exit[lane, 4]
         halted += lane_exit[lane, 5]
+        merging += lane_exit[lane, 7]
         if lane_exit[lane, 0]:
-            record_exit(met, env.ff_speed, lane_exit[lane, 1], lane_exit[lane, 2], lane_exit[lane, 3], lane_len[lane])
+            record_exit(met, env.ff_speed, lane_exit[lane, 1], lane_exit[lane, 2], lane_exit[lane, 3],
+                        lane_exit[lane, 6])
             tr.n_veh[0] -= 1
+    if merging > 0:
+        for lane in range(lane_len.shape[0]):
+            if lane_exit[lane, 7] > 0:
+                hand_over(lane, tr, net)
     return speed_sum, halted
 
 
 @inline_kernel
-def lane_step(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
-              lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link, brake_key,
-              cls_vmax, cls_p53):
+def lane_step(t, lane, tr, env, net):
     """One lane's step: :func:`advance_lane`, the front vehicle leaving the lane's queue if it
     left the network; ``lane_exit[lane]`` gets whether it left, its class, travel time and
-    stopped time, and the lane's velocity sum and halted count."""
-    n = lane_count[lane]
-    s, h, departed, exit_cls, exit_travel, exit_stopped = 0, 0, False, 0, 0, 0
+    stopped time, the lane's velocity sum and halted count, the route length of the one that
+    left and how many reached their merge cell."""
+    n = tr.lane_count[lane]
+    length = net.lane_len[lane]
+    s, h, departed, exit_cls, exit_travel, exit_stopped, merging = 0, 0, False, 0, 0, 0, 0
+    head = tr.lane_head[lane]
     if n > 0:
-        s, h, departed, exit_cls, exit_travel, exit_stopped = advance_lane(
-            t, lane, lane_len[lane], lane_wrap[lane], lane_head[lane], n, lv_pos, lv_vel, lv_cls, lv_gen,
-            lv_stopped, lv_serial, lane_stop, lane_stop_ahead, lane_cell, occ, appr_open, link_count, cell_link,
-            brake_key, cls_vmax, cls_p53)
+        s, h, departed, exit_cls, exit_travel, exit_stopped, merging = advance_lane(
+            t, lane, length, net.lane_wrap[lane], head, n, tr, env, net)
+    route = 0
     if departed:
-        lane_head[lane] = (lane_head[lane] + 1) % lv_pos.shape[1]
-        lane_count[lane] -= 1
+        route = length - tr.lv_origin[lane, head]
+        tr.lane_head[lane] = (head + 1) % tr.lv_pos.shape[1]
+        tr.lane_count[lane] -= 1
+    lane_exit = tr.lane_exit
     lane_exit[lane, 0] = 1 if departed else 0
     lane_exit[lane, 1] = exit_cls
     lane_exit[lane, 2] = exit_travel
     lane_exit[lane, 3] = exit_stopped
     lane_exit[lane, 4] = s
     lane_exit[lane, 5] = h
+    lane_exit[lane, 6] = route
+    lane_exit[lane, 7] = merging
 
 
 @kernel
-def move_lane(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
-              lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link, brake_key,
-              cls_vmax, cls_p53):
+def move_lane(t, lane, tr, env, net):
     """:func:`lane_step` as a call of its own (the body of :func:`move_lanes_parallel`'s loop)."""
-    lane_step(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen, lv_stopped,
-              lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap, cell_link, brake_key,
-              cls_vmax, cls_p53)
+    lane_step(t, lane, tr, env, net)
     return 0
 
 
 @parallel_kernel
-def move_lanes_parallel(t, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen,
-                        lv_stopped, lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap,
-                        cell_link, brake_key, cls_vmax, cls_p53):
+def move_lanes_parallel(t, tr, env, net):
     """:func:`advance_vehicles`' lanes on numba's threads (:func:`move_lane` per lane), leaving
     each lane's results in ``lane_exit`` for the caller (no reduction: numba's would allocate)."""
-    for lane in prange(lane_len.shape[0]):
-        move_lane(t, lane, occ, appr_open, link_count, lane_head, lane_count, lv_pos, lv_vel, lv_cls, lv_gen,
-                  lv_stopped, lv_serial, lane_exit, lane_cell, lane_len, lane_stop, lane_stop_ahead, lane_wrap,
-                  cell_link, brake_key, cls_vmax, cls_p53)
+    for lane in prange(net.lane_len.shape[0]):
+        move_lane(t, lane, tr, env, net)
     return 0
+
+

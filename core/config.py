@@ -15,7 +15,7 @@ from typing import Any, Mapping
 from core.controllers import registry
 from core.params import Choice, ConfigError, Param, check_choice, check_number
 
-__all__ = ["Scenario", "LIMITS", "CHOICES", "ConfigError", "Param", "Choice", "check_choice", "DETECTIONS",
+__all__ = ["Scenario", "LIMITS", "KEY_NEUTRAL", "CHOICES", "ConfigError", "Param", "Choice", "check_choice", "DETECTIONS",
            "ENTRIES", "DEMANDS", "MAX_DECISION_HISTORY"]
 
 DETECTIONS = ("rvd", "vsn")
@@ -37,7 +37,14 @@ LIMITS: dict[str, tuple[float, float, str]] = {
     "seed": (0, 2**63 - 1, ""),
     "setup_time_s": (0, 60, "s"),
     "min_green_s": (1, 600, "s"),
+    "turn_left": (0.0, 1.0, ""),
+    "turn_right": (0.0, 1.0, ""),
+    "turn_gap_cells": (1, 40, "cells"),
 }
+
+# Fields added after results were stored under keys without them: at these values a run is the
+# run it was before the field existed, so the run key (core.run.scenario_key) leaves them out.
+KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8}
 
 # Fields with named values: one table, used by validation and by the docs/API.
 CHOICES: dict[str, tuple[str, ...]] = {
@@ -72,13 +79,16 @@ class Scenario:
     record_decisions: bool = False           # keep every decision record of every step
     entry: str = "queue"                     # blocked entry: "queue" (SPEC §1) or "drop" (BBSS's open boundary)
     demand: str = "per_entry"                # q at every entry, or "network": q for the network, split equally
+    turn_left: float = 0.0                   # share of vehicles turning left at each intersection (routes drawn per vehicle)
+    turn_right: float = 0.0                  # share turning right; 0 and 0: straight routes (the paper's grid)
+    turn_gap_cells: int = 8                  # gap rule: a turn yields to a priority stream's vehicle this close to its line
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "grid", _check_grid(self.grid))
-        for name in ("link_cells", "v_max", "duration_s", "seed", "setup_time_s", "min_green_s"):
+        for name in ("link_cells", "v_max", "duration_s", "seed", "setup_time_s", "min_green_s", "turn_gap_cells"):
             set_(self, name, _check_number(name, getattr(self, name), integer=True))
-        for name in ("q", "slow_fraction", "p_fast", "p_slow"):
+        for name in ("q", "slow_fraction", "p_fast", "p_slow", "turn_left", "turn_right"):
             set_(self, name, _check_number(name, getattr(self, name), integer=False))
         for name, allowed in CHOICES.items():
             check_choice(name, getattr(self, name), allowed)
@@ -86,6 +96,12 @@ class Scenario:
             if getattr(self, name) >= self.v_max:
                 raise ConfigError(name, f"must be below v_max = {self.v_max}, or vehicles would never move "
                                         f"(got {getattr(self, name)!r})")
+        if self.turn_left + self.turn_right > 1.0:
+            raise ConfigError("turn_right", f"turn_left + turn_right must be at most 1 (got {self.turn_left!r} + "
+                                            f"{self.turn_right!r})")
+        if self.turn_gap_cells < self.v_max:
+            raise ConfigError("turn_gap_cells", f"must be at least v_max = {self.v_max}, or a priority vehicle could "
+                                                f"enter the box with a yielding one (got {self.turn_gap_cells!r})")
         if not isinstance(self.record_decisions, bool):
             raise ConfigError("record_decisions", f"must be true or false (got {self.record_decisions!r})")
         if self.record_decisions and self.duration_s * self.n_intersections > MAX_DECISION_HISTORY:

@@ -31,8 +31,8 @@ the steps at which anything else changed approach ``a``'s estimate: an entry or 
 under RVD, every step under VSN (the truth is observed afresh).
 
 The events themselves are derived from the simulation state, which is how a detector sees
-it: per step, how many vehicles are on each incoming link and which vehicle is the newest on
-it (:func:`count_links`; vehicle serials grow with generation time along a lane).
+it: per step, how many vehicles are on each incoming link, how many have entered it so far
+and where the newest sits (:func:`count_links`).
 """
 
 from __future__ import annotations
@@ -54,9 +54,9 @@ Observation = namedtuple(
         "xp",             # [approach, k] point estimate (float) for SOC and SOTL
         "vp",             # [approach, k] its speed: the measured speed (VSN, entry event), else the last advance
         "last_n",         # [approach] RVD: vehicles counted on the link one step earlier
-        "last_serial",    # [approach] RVD: newest vehicle seen entering the link
+        "last_in",        # [approach] RVD: vehicles that had entered the link by one step earlier (detector count)
         "seen_n",         # [approach] scratch: vehicles on the link now (detector count)
-        "seen_serial",    # [approach] scratch: newest vehicle on the link now
+        "seen_in",        # [approach] scratch: vehicles that have entered the link by now
         "seen_cell",      # [approach] scratch: its cell
         "seen_speed",     # [approach] scratch: its speed
         "epoch",          # [approach] steps at which the estimate changed other than by a red update
@@ -77,8 +77,8 @@ def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed
     return Observation(
         n=np.zeros(n_approaches, np.int64), xlo=z(), xhi=z(), vlo=z(), vhi=z(), xp=z(np.float64),
         vp=z(np.float64),
-        last_n=np.zeros(n_approaches, np.int64), last_serial=np.full(n_approaches, -1, np.int64),
-        seen_n=np.zeros(n_approaches, np.int64), seen_serial=np.full(n_approaches, -1, np.int64),
+        last_n=np.zeros(n_approaches, np.int64), last_in=np.full(n_approaches, -1, np.int64),
+        seen_n=np.zeros(n_approaches, np.int64), seen_in=np.full(n_approaches, -1, np.int64),
         seen_cell=np.zeros(n_approaches, np.int64), seen_speed=np.zeros(n_approaches, np.int64),
         epoch=np.zeros(n_approaches, np.int64),
         stop=int(link_cells), vmax_lo=int(vmax[0]), vmax_hi=int(vmax[1]), free_speed=float(free_speed),
@@ -96,13 +96,13 @@ def observe(net, tr, obs, vsn, interval, parallel=False):
         vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, obs)
     elif parallel:
         count_links(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
-                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_serial, obs)
-        rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_serial,
-                     obs.epoch, obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
+                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.link_in, obs)
+        rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_in,
+                     obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
                      obs.vmax_hi, obs.free_speed, interval)
     else:
         rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
-                   tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_serial, obs, interval)
+                   tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.link_in, obs, interval)
 
 
 @kernel
@@ -187,13 +187,14 @@ def _append(xlo, xhi, vlo, vhi, xp, vp, a, n, cell, speed, vmax_lo, vmax_hi):
 
 @kernel
 def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head,
-                lane_count, lv_pos, lv_vel, lv_serial, obs):
+                lane_count, lv_pos, lv_vel, link_in, obs):
     """What the road-side detectors see, per approach: the vehicles on its incoming link and
-    the newest of them, without walking every vehicle. A lane's queue holds, from its back,
+    the newest of them (and how many have entered the link so far, ``link_in``: turning
+    vehicles join a link whatever their age), without walking every vehicle. A lane's queue holds, from its back,
     the vehicles of its first link, of its first box, of its second link, …; the link counts
     and the box cells' occupancy give where each link's newest vehicle sits."""
     cap = lv_pos.shape[1]
-    seen_n, seen_serial, seen_cell, seen_speed = obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed
+    seen_n, seen_in, seen_cell, seen_speed = obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed
     for lane in range(lane_count.shape[0]):
         behind = 0  # vehicles of the lane upstream of the link being looked at
         n = lane_count[lane]
@@ -207,7 +208,7 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                 r = lane_head[lane] + n - 1 - behind
                 if r >= cap:
                     r -= cap
-                seen_serial[a] = lv_serial[lane, r]
+                seen_in[a] = link_in[appr_link_in[a]]
                 seen_cell[a] = lv_pos[lane, r] - appr_first[a]
                 seen_speed[a] = lv_vel[lane, r]
             behind += c
@@ -217,19 +218,19 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
 
 
 @inline_kernel
-def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
                  seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
     """RVD for approach ``a``: advance its estimate by the second just simulated, then apply
     its detector events (``seen_*``, :func:`count_links`)."""
     n = est_n[a]
     if n > 0:
         _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
-    entered = seen_n[a] > 0 and seen_serial[a] > last_serial[a]
+    entered = seen_n[a] > 0 and seen_in[a] > last_in[a]  # the newest vehicle is new: someone entered
     crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
     n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, crossed)
     if entered:
         n = _append(xlo, xhi, vlo, vhi, xp, vp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
-        last_serial[a] = seen_serial[a]
+        last_in[a] = seen_in[a]
     if entered or crossed > 0:
         epoch[a] += 1
     est_n[a] = n
@@ -238,30 +239,30 @@ def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoc
 
 @kernel
 def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
-               lv_pos, lv_vel, lv_serial, obs, interval):
+               lv_pos, lv_vel, link_in, obs, interval):
     """RVD: advance the estimate by the second just simulated, then apply its events."""
     count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
-                lv_pos, lv_vel, lv_serial, obs)
+                lv_pos, lv_vel, link_in, obs)
     for a in range(obs.n.shape[0]):
-        rvd_approach(a, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_serial,
-                     obs.epoch, obs.seen_n, obs.seen_serial, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
+        rvd_approach(a, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_in,
+                     obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
                      obs.vmax_hi, obs.free_speed, interval)
 
 
 @kernel
-def rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+def rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
             seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
     """:func:`rvd_approach` as a call of its own (the body of :func:`rvd_parallel`'s loop)."""
-    rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+    rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
                  seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval)
     return 0
 
 
 @parallel_kernel
-def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
                  seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
     """:func:`rvd_update`'s approach loop on numba's threads (after :func:`count_links`)."""
     for a in prange(est_n.shape[0]):
-        rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_serial, epoch, seen_n, seen_serial, seen_cell,
+        rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
                 seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval)
     return 0

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 
-from core import ca, decisions, demand, metrics, signals
+from core import ca, decisions, demand, metrics, signals, turns
 from core.jit import inline_kernel
 
 World = namedtuple("World", ["net", "tr", "env", "sig", "dec", "met"])
@@ -42,14 +42,17 @@ def end_step(w):
                       dec.decided, sig.action)
     signals.apply_requests(sig.action, sig.setup_left, sig.green_time, sig.request, sig.switches,
                            sig.deciding, sig.timing)
-    ca.stopline_open(net.int_box, net.int_appr, net.appr_axis, net.appr_serving, net.appr_lane, net.appr_stop,
-                     net.lane_cell, net.lane_axis, tr.occ, sig.action, sig.setup_left, tr.appr_open)
+    if env.turns[0]:
+        turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, tr.link_count, tr.occ,
+                       tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, tr.appr_front, tr.appr_front_gap)
+    ca.stopline_open(net.int_box, net.int_appr, net.appr_dir, net.appr_serving, net.mv_exit, net.mv_conflict,
+                     net.mv_rank, tr.occ, tr.occ_mv, tr.box_occ, tr.appr_front, tr.appr_front_gap, env.turns[0],
+                     env.gap_cells[0], sig.action, sig.setup_left, tr.appr_open)
     if env.entry_drop[0]:
         ca.drop_blocked_arrivals(tr, met, net.lane_cell)
-    ca.insert_from_queues(t, tr, net.lane_cell, net.cell_link, env.cls_vmax)
+    ca.insert_from_queues(t, tr, env, net)
     n_updated = tr.n_veh[0]
-    speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net.lane_cell, net.lane_len, net.lane_stop,
-                                            net.lane_stop_ahead, net.lane_wrap, net.cell_link)
+    speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net)
     signals.advance_timers(sig.action, sig.setup_left, sig.green_time, sig.red_time, sig.setup_steps)
     metrics.record_step(t, n_updated, tr.n_veh[0], speed_sum, halted, met.minute_acc, met.series, met.veh_steps,
                         met.generated, met.completed, tr.q_count, sig.switches)

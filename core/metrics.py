@@ -139,7 +139,7 @@ def summarize(tr, env, met, sig, dec, t_now: int, n_intersections: int) -> dict:
     n = int(tr.n_veh[0])
     in_net = lane_queue_mask(tr.lane_head, tr.lane_count, tr.lv_pos.shape[1])
     cls_net = tr.lv_cls[in_net].astype(np.int64)
-    accrued_net = (t_now - tr.lv_gen[in_net]) - tr.lv_pos[in_net] / env.ff_speed[cls_net]
+    accrued_net = (t_now - tr.lv_gen[in_net]) - (tr.lv_pos[in_net] - tr.lv_origin[in_net]) / env.ff_speed[cls_net]
     stopped_net = tr.lv_stopped[in_net]
 
     cap = tr.q_gen.shape[1]

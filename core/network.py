@@ -21,6 +21,14 @@ Everything the kernels need is in :class:`NetArrays` (plain arrays, no objects).
 * approach ``a = 4 i + d`` with ``d`` the travel direction of its lane (0 southbound, i.e.
   the north approach; 1 northbound; 2 eastbound; 3 westbound); axis 0 is NS, 1 is WE;
 * global cell ids: the non-box cells lane by lane, then the 4 box cells of each intersection.
+
+Turning movements (docs/model.md, "Turning movements"): a vehicle of approach ``a`` makes turn
+``τ`` (0 straight, 1 left, 2 right) at ``a``'s intersection; its *movement* is ``μ = 3 d + τ``
+with ``d`` the approach's direction. A turning vehicle leaves its lane for the lane of its new
+direction at the one box cell the two lanes share (its *merge* cell): a left turn at the second
+box cell of its own lane, which is the first of the new lane; a right turn at the first box
+cell of its own lane, the second of the new lane. So a left turn crosses three box cells (the
+third is the opposing stream's), a right turn one, a straight movement two.
 """
 
 from __future__ import annotations
@@ -35,6 +43,16 @@ AXIS_OF_DIRECTION = (0, 0, 1, 1)        # 0 = north–south (action NS), 1 = wes
 ACTION_NAMES = ("NS", "WE")
 # Box cells (index 2*row + col inside the box) crossed by each direction, in driving order.
 BOX_PATH = ((0, 2), (3, 1), (2, 3), (1, 0))
+STRAIGHT, LEFT, RIGHT = 0, 1, 2
+TURN_NAMES = ("straight", "left", "right")
+# Direction after a turn (right-hand traffic): TURNED[d][τ].
+TURNED = ((SOUTHBOUND, EASTBOUND, WESTBOUND), (NORTHBOUND, WESTBOUND, EASTBOUND),
+          (EASTBOUND, NORTHBOUND, SOUTHBOUND), (WESTBOUND, SOUTHBOUND, NORTHBOUND))
+# Index in its own lane's box path of a turn's merge cell, and that cell's index in the new lane's.
+MERGE_AT = (-1, 1, 0)
+JOIN_AT = (-1, 0, 1)
+N_MOVEMENTS = 12           # 3 d + τ
+NO_MERGE = 1 << 20         # lv_merge of a vehicle that keeps its lane: beyond every lane's end
 
 NetArrays = namedtuple(
     "NetArrays",
@@ -65,6 +83,15 @@ NetArrays = namedtuple(
         "act_appr",       # [intersection, action, k] approaches green under the action, -1 padded
         "act_wait",       # [intersection, action, k] approaches red under the action, -1 padded
         "appr_serving",   # [approach, action] True if the action (of the approach's intersection) serves it
+        # Turning movements (module docstring): per approach and turn τ, and per movement μ = 3 d + τ.
+        "lane_dir",       # [lane] travel direction (0 S, 1 N, 2 E, 3 W)
+        "appr_dir",       # [approach] travel direction of its lane
+        "mv_lane",        # [approach, τ] lane the vehicle drives on after the box
+        "mv_merge",       # [approach, τ] index on the approach's lane of the merge cell (NO_MERGE: straight)
+        "mv_join",        # [approach, τ] index of the merge cell on the new lane
+        "mv_exit",        # [approach, τ] global id of the first cell after the box (don't block the box)
+        "mv_conflict",    # [μ, ν] True if the movements' box paths share a cell (different approaches only)
+        "mv_rank",        # [μ] priority of a movement at a conflict, 0 highest (straight, right, left)
     ],
 )
 
@@ -196,6 +223,7 @@ class Network:
             int_box=int_box,
             int_appr=int_appr,
             **action_tables(int_appr, appr[:, 1]),
+            **movement_tables(rows, cols, [d for d, _, _ in lanes], appr[:, 2], appr[:, 3], lane_cell),
         )
         return cls(rows, cols, link_cells, arrays, cell_xy)
 
@@ -221,6 +249,7 @@ class Network:
             appr_link_in=empty, appr_link_out=empty,
             int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
             **action_tables(np.zeros((0, 4), np.int32), empty),
+            **movement_tables(0, 0, [SOUTHBOUND] * lanes, empty, empty, lane_cell),
         )
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
@@ -244,6 +273,57 @@ def action_tables(int_appr: np.ndarray, appr_axis: np.ndarray) -> dict:
     width = max(1, int(max((served >= 0).sum(2).max(initial=0), (waiting >= 0).sum(2).max(initial=0))))
     return {"int_n_actions": np.full(n_int, n_act, np.int32), "act_appr": served[:, :, :width].copy(),
             "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving}
+
+
+def movement_paths() -> list:
+    """The box cells (0 NW, 1 NE, 2 SW, 3 SE) each movement μ = 3 d + τ crosses, in order."""
+    paths = []
+    for d in range(4):
+        for turn in range(3):
+            own = BOX_PATH[d]
+            if turn == STRAIGHT:
+                paths.append(tuple(own))
+            elif turn == LEFT:
+                paths.append((own[0], own[1], BOX_PATH[TURNED[d][LEFT]][1]))
+            else:
+                paths.append((own[0],))
+    return paths
+
+
+def movement_tables(rows: int, cols: int, lane_dirs: list, appr_lane: np.ndarray, appr_stop: np.ndarray,
+                    lane_cell: np.ndarray) -> dict:
+    """The grid's turning movements (module docstring): where each turn of each approach merges
+    into which lane, the first cell after the box, and the movement × movement conflicts."""
+    n_appr = len(appr_lane)
+    mv_lane = np.zeros((n_appr, 3), np.int32)
+    mv_merge = np.full((n_appr, 3), NO_MERGE, np.int32)
+    mv_join = np.full((n_appr, 3), -1, np.int32)
+    mv_exit = np.zeros((n_appr, 3), np.int32)
+    for a in range(n_appr):
+        i, d = divmod(a, 4)
+        r, c = divmod(i, cols)
+        for turn in range(3):
+            d2 = TURNED[d][turn]
+            lane2 = (c, cols + c, 2 * cols + r, 2 * cols + rows + r)[d2]
+            b = 4 * i + d2  # the new lane's approach at this intersection
+            mv_lane[a, turn] = lane2
+            if turn != STRAIGHT:
+                mv_merge[a, turn] = appr_stop[a] + MERGE_AT[turn]
+                mv_join[a, turn] = appr_stop[b] + JOIN_AT[turn]
+                assert appr_lane[b] == lane2
+            mv_exit[a, turn] = lane_cell[lane2, appr_stop[b] + 2]
+    paths = [set(p) for p in movement_paths()]
+    conflict = np.zeros((N_MOVEMENTS, N_MOVEMENTS), np.bool_)
+    for mu in range(N_MOVEMENTS):
+        for nu in range(N_MOVEMENTS):
+            conflict[mu, nu] = mu // 3 != nu // 3 and bool(paths[mu] & paths[nu])
+    rank_of_turn = (0, 2, 1)  # straight, then right, then left yields
+    order = sorted(range(N_MOVEMENTS), key=lambda mu: (rank_of_turn[mu % 3], mu // 3))
+    rank = np.zeros(N_MOVEMENTS, np.int32)
+    rank[order] = np.arange(N_MOVEMENTS)
+    return {"lane_dir": np.array(lane_dirs, np.int8), "appr_dir": (np.arange(n_appr) % 4).astype(np.int8),
+            "mv_lane": mv_lane, "mv_merge": mv_merge, "mv_join": mv_join, "mv_exit": mv_exit,
+            "mv_conflict": conflict, "mv_rank": rank}
 
 
 NO_STOP = 1 << 20  # "no stop line ahead": farther than any vehicle looks

@@ -1,7 +1,8 @@
 """Counter-based random numbers for the kernels.
 
 Every random draw is a pure function of ``(stream key, a, b)``: ``uniform(key, entry, t)``
-for arrivals and classes, ``uniform(key, vehicle serial, t)`` for braking. Nothing is
+for arrivals and classes, ``uniform(key, vehicle serial, t)`` for braking,
+``draw53(key, vehicle serial, intersections passed)`` for a vehicle's turns. Nothing is
 consumed, so a draw never depends on how many draws came before it. That is what makes
 common random numbers hold by construction: the arrivals and vehicle classes at an entry
 depend on the seed alone, never on the controller, and a given vehicle sees the same
@@ -23,6 +24,7 @@ from core.jit import inline_kernel
 STREAM_ARRIVAL = 1
 STREAM_CLASS = 2
 STREAM_BRAKE = 3
+STREAM_TURN = 4
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

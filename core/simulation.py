@@ -28,7 +28,7 @@ from core.demand import CLASS_NAMES, queue_room
 from core.engine import World
 from core.jit import numba_threads
 from core.metrics import SERIES_COLUMNS, make_metrics, summarize
-from core.network import Network
+from core.network import TURN_NAMES, Network
 from core.signals import make_signals
 
 DEFAULT_CHUNK_S = 600
@@ -74,7 +74,8 @@ class Simulation:
         self.controller = registry.get(scenario.controller)(scenario, net, self.threads)
         history = scenario.duration_s if scenario.record_decisions else min(decision_log_s, scenario.duration_s)
         keys = np.array([rng.stream_key(scenario.seed, s)
-                         for s in (rng.STREAM_ARRIVAL, rng.STREAM_CLASS, rng.STREAM_BRAKE)], np.uint64)
+                         for s in (rng.STREAM_ARRIVAL, rng.STREAM_CLASS, rng.STREAM_BRAKE, rng.STREAM_TURN)],
+                        np.uint64)
         cls_p = np.array([scenario.p_fast, scenario.p_slow])
         env = Env(
             keys=keys,
@@ -85,6 +86,10 @@ class Simulation:
             ff_speed=scenario.v_max - cls_p,
             entry_drop=np.array([scenario.entry == "drop"], np.bool_),
             threads=np.array([self.threads], np.int64),
+            turns=np.array([scenario.turn_left + scenario.turn_right > 0], np.bool_),
+            turn_p53=np.array([rng.threshold53(scenario.turn_left),
+                               rng.threshold53(scenario.turn_left + scenario.turn_right)], np.int64),
+            gap_cells=np.array([scenario.turn_gap_cells], np.int64),
         )
         self.world = World(
             net=net.arrays,
@@ -197,6 +202,10 @@ class Simulation:
             "cls": tr.lv_cls[lane, ring],
             "serial": tr.lv_serial[lane, ring],
             "generated_s": tr.lv_gen[lane, ring],
+            "movement": tr.lv_mv[lane, ring].astype(np.int64),  # 3 d + τ at its next (or current) box
+            "turn": tr.lv_mv[lane, ring].astype(np.int64) % 3,  # 0 straight, 1 left, 2 right there
+            "travelled": pos - tr.lv_origin[lane, ring],        # cells along its route so far
+            "boxes_passed": tr.lv_hops[lane, ring],              # intersections it has driven through
         }
 
     @property
@@ -232,11 +241,14 @@ class Simulation:
         return {"decided": d.decided.copy(), "chosen": d.chosen.copy(), "certain": d.certain.copy(),
                 "cost_lo": d.cost_lo.copy(), "cost_hi": d.cost_hi.copy(), "window": d.window.copy()}
 
-    def place_vehicle(self, lane: int, pos: int, cls: int = 0, vel: Optional[int] = None) -> None:
+    def place_vehicle(self, lane: int, pos: int, cls: int = 0, vel: Optional[int] = None,
+                      turn: Optional[str] = None) -> None:
         """Put a vehicle directly in the network (tests, demonstrations).
 
         Vehicles join the back of their lane's queue, so place each lane's vehicles from the
-        front (largest ``pos``) to the back.
+        front (largest ``pos``) to the back. ``turn`` ("straight", "left", "right"): its
+        movement at the next box, on an incoming link only (default: its route's draw, straight
+        without turns); later boxes follow its route's draws.
         """
         net, tr = self.network.arrays, self.world.tr
         if not (0 <= lane < len(net.lane_len)) or not (0 <= pos < net.lane_len[lane]):
@@ -252,8 +264,17 @@ class Simulation:
         self._placed += 1
         serial = (1 << 48) + self._placed  # never collides with generated vehicles' serials
         self.world.met.generated[cls] += 1
-        push_vehicle(tr, net.lane_cell, net.cell_link, lane, pos, cls, vmax if vel is None else vel,
-                     self.t, serial)
+        if turn is not None:
+            if turn not in TURN_NAMES:
+                raise ValueError(f"turn: must be one of {', '.join(TURN_NAMES)} (got {turn!r})")
+            if net.lane_appr[lane, pos] < 0:
+                raise ValueError(f"turn: cell {pos} of lane {lane} is on no incoming link")
+        m = push_vehicle(tr, self.world.env, net, lane, pos, cls, vmax if vel is None else vel, self.t, serial)
+        if turn is not None:
+            self.world.env.turns[0] = True  # the turning machinery on (with shares 0 every draw is straight)
+            k = TURN_NAMES.index(turn)
+            tr.lv_mv[lane, m] = 3 * int(net.lane_dir[lane]) + k
+            tr.lv_merge[lane, m] = net.mv_merge[net.lane_appr[lane, pos], k]
 
     # ----------------------------------------------------------------------------------
     def _make_queue_room(self, steps: int) -> None:

@@ -1,0 +1,160 @@
+"""Turning movements in the cellular automaton (docs/model.md, "Turning movements"): a
+vehicle's route draws, the gap rule at the stop lines, and the hand-over of a turning vehicle
+from its lane to the lane of its new direction at their shared box cell (its merge cell).
+:mod:`core.ca` calls these only with turns on (``Env.turns``), except :func:`plan_turn`,
+which is straight without them and makes no draw."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.jit import inline_kernel, kernel, nonneg
+from core.network import LEFT, NO_MERGE, RIGHT, STRAIGHT
+from core.rng import draw53
+
+
+@inline_kernel
+def apply_gap_rule(i, int_appr, appr_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells, appr_open):
+    """The gap rule at intersection ``i``, highest-priority front movement first: an open stop
+    line closes while another approach's front vehicle with a conflicting movement of higher
+    priority is within ``gap_cells`` of its stop line and that stop line stays open (a priority
+    vehicle that cannot go, its exit blocked or its own way not clear, holds nobody up).
+    ``gap_cells`` ≥ v_max: a priority vehicle farther away cannot reach the box this step."""
+    done = 0  # bit d: approach d's line is final
+    for _ in range(4):
+        best, best_rank = -1, 1 << 30
+        for d in range(4):
+            a = int_appr[i, d]
+            rank = mv_rank[3 * appr_dir[a] + max(appr_front[a], 0)]
+            if not (done >> d) & 1 and rank < best_rank:
+                best, best_rank = d, rank
+        done |= 1 << best
+        a = int_appr[i, best]
+        if not appr_open[a] or appr_front[a] < 0:
+            continue
+        mu = 3 * appr_dir[a] + appr_front[a]
+        for d in range(4):
+            b = int_appr[i, d]
+            if b == a or appr_front[b] < 0 or appr_front_gap[b] > gap_cells or not appr_open[b]:
+                continue
+            nu = 3 * appr_dir[b] + appr_front[b]
+            if mv_conflict[mu, nu] and mv_rank[nu] < mv_rank[mu]:
+                appr_open[a] = False
+                break
+
+
+@kernel
+def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count, lv_pos,
+                lv_mv, appr_front, appr_front_gap):
+    """The front vehicle of every incoming link: its turn and its distance to the stop line
+    (with turns; read by :func:`stopline_open`). A lane's queue holds, from its back, the
+    vehicles of its first link, of its first box, of its second link, … (as in
+    :func:`core.detection.count_links`), so the link counts say where each one sits."""
+    cap = lv_pos.shape[1]
+    for lane in range(lane_count.shape[0]):
+        behind = 0
+        n = lane_count[lane]
+        for j in range(lane_apprs.shape[1]):
+            a = lane_apprs[lane, j]
+            if a < 0:
+                break
+            c = link_count[appr_link_in[a]]
+            if c > 0:
+                r = (lane_head[lane] + n - behind - c) % cap
+                appr_front[a] = lv_mv[lane, r] % 3
+                appr_front_gap[a] = appr_stop[a] - lv_pos[lane, r]
+            else:
+                appr_front[a] = -1
+            behind += c
+            for b in range(2):
+                if occ[lane_cell[lane, appr_stop[a] + b]] == lane:
+                    behind += 1
+
+
+@inline_kernel
+def plan_turn(turns, turn_key, turn_p53, serial, hops, lane, pos, lane_dir, lane_appr, mv_merge):
+    """A vehicle's movement at the next box of its lane from ``pos`` on, and the lane index of
+    its merge cell there: its route's draw number ``hops`` (module docstring); straight past
+    the last box, and always without turns (no draw)."""
+    turn = STRAIGHT
+    a = lane_appr[lane, nonneg(pos)]
+    if turns and a >= 0:
+        k = draw53(turn_key, serial, hops)
+        turn = LEFT if k < turn_p53[0] else (RIGHT if k < turn_p53[1] else STRAIGHT)
+    merge = mv_merge[nonneg(a), turn] if a >= 0 else NO_MERGE
+    return np.int8(3 * lane_dir[lane] + turn), merge
+
+
+@inline_kernel
+def turn_gap(lane, x, gap, merge, length, lane_cell, box_occ):
+    """With turns, a vehicle's gap also ends at its merge cell (it reaches it and is handed over,
+    :func:`hand_over`) and before a box cell occupied at the start of the step (by a vehicle
+    handed over from or to another lane, whom the lane's own queue does not hold)."""
+    gap = min(gap, merge - x)
+    for k in range(1, gap + 1):
+        if x + k >= length:
+            break
+        if box_occ[nonneg(lane_cell[lane, nonneg(x + k)])] >= 0:
+            return k - 1
+    return gap
+
+
+@kernel
+def hand_over(lane, tr, net):
+    """The turning vehicles of ``lane`` standing on their merge cell leave its queue and join
+    the queue of their new lane, in place by position (the merge cell is a box cell of both
+    lanes, so nobody else moves and no cell changes hands). Front to back; the cells
+    travelled so far carry over (``lv_origin``)."""
+    cap = tr.lv_pos.shape[1]
+    k = 0
+    while k < tr.lane_count[lane]:
+        r = (tr.lane_head[lane] + k) % cap
+        x = tr.lv_pos[lane, r]
+        if x != tr.lv_merge[lane, r]:
+            k += 1
+            continue
+        turn = tr.lv_mv[lane, r] % 3
+        a = net.lane_stop[lane, x - (1 if turn == LEFT else 0)]   # the approach whose box it is in
+        lane2 = net.mv_lane[a, turn]
+        join = net.mv_join[a, turn]
+        # take it out of this lane (the vehicles behind it close up by one slot)
+        pos, vel, cls, gen = x, tr.lv_vel[lane, r], tr.lv_cls[lane, r], tr.lv_gen[lane, r]
+        stopped, serial, mv, origin = tr.lv_stopped[lane, r], tr.lv_serial[lane, r], tr.lv_mv[lane, r], tr.lv_origin[lane, r]
+        hops = tr.lv_hops[lane, r]
+        for j in range(k, tr.lane_count[lane] - 1):
+            _copy_slot(tr, lane, (tr.lane_head[lane] + j + 1) % cap, lane, (tr.lane_head[lane] + j) % cap)
+        tr.lane_count[lane] -= 1
+        # into the new lane behind every vehicle ahead of the merge cell there
+        n2 = tr.lane_count[lane2]
+        ahead = 0
+        while ahead < n2 and tr.lv_pos[lane2, (tr.lane_head[lane2] + ahead) % cap] > join:
+            ahead += 1
+        for j in range(n2 - 1, ahead - 1, -1):
+            _copy_slot(tr, lane2, (tr.lane_head[lane2] + j) % cap, lane2, (tr.lane_head[lane2] + j + 1) % cap)
+        s = (tr.lane_head[lane2] + ahead) % cap
+        tr.lane_count[lane2] = n2 + 1
+        tr.lv_pos[lane2, s] = join
+        tr.lv_vel[lane2, s] = vel
+        tr.lv_cls[lane2, s] = cls
+        tr.lv_gen[lane2, s] = gen
+        tr.lv_stopped[lane2, s] = stopped
+        tr.lv_serial[lane2, s] = serial
+        tr.lv_mv[lane2, s] = mv
+        tr.lv_merge[lane2, s] = NO_MERGE
+        tr.lv_origin[lane2, s] = join - (pos - origin)
+        tr.lv_hops[lane2, s] = hops
+        tr.occ[net.lane_cell[lane2, join]] = lane2
+
+
+@inline_kernel
+def _copy_slot(tr, lane_from, r_from, lane_to, r_to):
+    tr.lv_pos[lane_to, r_to] = tr.lv_pos[lane_from, r_from]
+    tr.lv_vel[lane_to, r_to] = tr.lv_vel[lane_from, r_from]
+    tr.lv_cls[lane_to, r_to] = tr.lv_cls[lane_from, r_from]
+    tr.lv_gen[lane_to, r_to] = tr.lv_gen[lane_from, r_from]
+    tr.lv_stopped[lane_to, r_to] = tr.lv_stopped[lane_from, r_from]
+    tr.lv_serial[lane_to, r_to] = tr.lv_serial[lane_from, r_from]
+    tr.lv_mv[lane_to, r_to] = tr.lv_mv[lane_from, r_from]
+    tr.lv_merge[lane_to, r_to] = tr.lv_merge[lane_from, r_from]
+    tr.lv_origin[lane_to, r_to] = tr.lv_origin[lane_from, r_from]
+    tr.lv_hops[lane_to, r_to] = tr.lv_hops[lane_from, r_from]

@@ -1,0 +1,257 @@
+"""Turning movements (docs/model.md, "Turning movements"): routes drawn per vehicle, the hand-
+over through the box, movement conflicts and the gap rule; the physics invariants at every step
+with turns, for every controller; the straight grid unchanged (its fingerprints:
+tests/core/test_fingerprints.py)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from core.config import KEY_NEUTRAL, ConfigError, Scenario
+from core.controllers import registry
+from core.network import BOX_PATH, LEFT, RIGHT, STRAIGHT, TURNED, Network, movement_paths
+from core.run import scenario_key
+from core.simulation import Simulation
+
+
+# -- scenario fields ------------------------------------------------------------------------
+def test_straight_routes_are_the_default_and_keep_the_stored_run_keys():
+    base = Scenario()
+    assert (base.turn_left, base.turn_right) == (0.0, 0.0)
+    data = base.to_dict()
+    before = {k: v for k, v in data.items() if k not in KEY_NEUTRAL}  # a run stored before turns existed
+    assert scenario_key(data) == scenario_key(before)
+    assert scenario_key(Scenario(turn_left=0.1).to_dict()) != scenario_key(data)
+    assert scenario_key(Scenario(turn_gap_cells=4).to_dict()) != scenario_key(data)
+
+
+@pytest.mark.parametrize("fields, name", [
+    ({"turn_left": 0.7, "turn_right": 0.4}, "turn_right"),
+    ({"turn_left": -0.1}, "turn_left"),
+    ({"turn_right": 1.5}, "turn_right"),
+    ({"turn_gap_cells": 1}, "turn_gap_cells"),          # below v_max = 2
+    ({"turn_gap_cells": 41}, "turn_gap_cells"),
+])
+def test_bad_turn_fields_are_refused_by_name(fields, name):
+    with pytest.raises(ConfigError) as err:
+        Scenario(**fields)
+    assert err.value.field == name
+
+
+# -- geometry -------------------------------------------------------------------------------
+def test_box_paths_and_conflicts():
+    paths = movement_paths()
+    net = Network.grid(3, 3).arrays
+    for d in range(4):
+        assert paths[3 * d + STRAIGHT] == BOX_PATH[d]
+        assert len(paths[3 * d + LEFT]) == 3 and len(paths[3 * d + RIGHT]) == 1
+        opposite = {0: 1, 1: 0, 2: 3, 3: 2}[d]
+        # a left turn crosses the opposing through stream; a right turn does not
+        assert net.mv_conflict[3 * d + LEFT, 3 * opposite + STRAIGHT]
+        assert not net.mv_conflict[3 * d + RIGHT, 3 * opposite + STRAIGHT]
+        assert not net.mv_conflict[3 * d + STRAIGHT, 3 * opposite + STRAIGHT]
+        # movements of one approach never conflict (one lane: they are ordered)
+        assert not net.mv_conflict[3 * d:3 * d + 3, 3 * d:3 * d + 3].any()
+    assert (net.mv_conflict == net.mv_conflict.T).all()
+    # every two movements of different approaches that leave into the same link conflict
+    for i in range(9):
+        appr = net.int_appr[i]
+        for a in appr:
+            for b in appr:
+                if a == b:
+                    continue
+                for s in range(3):
+                    for u in range(3):
+                        if net.mv_exit[a, s] == net.mv_exit[b, u]:
+                            assert net.mv_conflict[3 * (a % 4) + s, 3 * (b % 4) + u]
+    # the merge cell is one global cell on both lanes, and the new lane is the turned direction's
+    for a in range(len(net.appr_int)):
+        for turn in (LEFT, RIGHT):
+            lane, lane2 = net.appr_lane[a], net.mv_lane[a, turn]
+            assert net.lane_cell[lane, net.mv_merge[a, turn]] == net.lane_cell[lane2, net.mv_join[a, turn]]
+            assert net.lane_dir[lane2] == TURNED[a % 4][turn]
+            assert net.lane_cell[lane, net.mv_merge[a, turn]] in net.int_box[net.appr_int[a]]
+
+
+# -- routes ---------------------------------------------------------------------------------
+def _passages(scenario, steps):
+    """Step by step: every vehicle's lane changes (turns, by kind) and boxes passed."""
+    sim = Simulation(scenario)
+    net = sim.network.arrays
+    last, passed, turns, first_planned, first_done = {}, {}, {LEFT: 0, RIGHT: 0}, {}, {}
+    for _ in range(steps):
+        v = sim.vehicles()
+        for serial, lane, hops, turn in zip(v["serial"].tolist(), v["lane"].tolist(), v["boxes_passed"].tolist(),
+                                            v["turn"].tolist()):
+            if serial in last and last[serial] != lane:
+                kind = TURNED[int(net.lane_dir[last[serial]])].index(int(net.lane_dir[lane]))
+                turns[kind] += 1
+                if serial not in first_done:
+                    first_done[serial] = kind
+            if hops == 0:
+                first_planned.setdefault(serial, turn)
+            elif hops >= 1 and serial not in first_done:
+                first_done[serial] = STRAIGHT
+            last[serial] = lane
+            passed[serial] = hops
+        sim.step(1)
+    return sum(passed.values()), turns, first_planned, first_done
+
+
+def test_routes_realise_their_shares_within_the_binomial_interval():
+    left, right = 0.2, 0.1
+    n, turns, planned, done = _passages(Scenario(grid=(3, 3), q=300, turn_left=left, turn_right=right,
+                                                 controller="fixed", duration_s=1800, seed=3), 1800)
+    assert n > 2000
+    for kind, share in ((LEFT, left), (RIGHT, right)):
+        # a turn counts when the vehicle is handed over, its passage when it leaves the box: at most
+        # one turn per vehicle in the network at the end is not yet a passage
+        sd = math.sqrt(n * share * (1 - share))
+        assert abs(turns[kind] - n * share) < 4 * sd + 60, (kind, turns[kind], n * share)
+    # the route is fixed when the vehicle is generated: its first box goes as drawn at entry
+    both = [s for s in done if s in planned]
+    assert len(both) > 500
+    assert all(done[s] == planned[s] for s in both)
+
+
+def test_the_same_seed_gives_every_controller_the_same_routes():
+    def first_turns(controller):
+        sim = Simulation(Scenario(grid=(2, 2), q=400, turn_left=0.3, turn_right=0.2, controller=controller,
+                                  duration_s=300, seed=9))
+        seen = {}
+        for _ in range(300):
+            v = sim.vehicles()
+            for serial, hops, turn in zip(v["serial"].tolist(), v["boxes_passed"].tolist(), v["turn"].tolist()):
+                seen.setdefault((serial, hops), turn)
+            sim.step(1)
+        return seen
+
+    a, b = first_turns("fixed"), first_turns("soc2m")
+    common = set(a) & set(b)
+    assert len(common) > 300
+    assert all(a[k] == b[k] for k in common)
+
+
+# -- invariants every step ----------------------------------------------------------------
+def _check_turn_run(scenario, steps):
+    sim = Simulation(scenario)
+    net = sim.network.arrays
+    tr, sig = sim.world.tr, sim.world.sig
+    crossings = handed = 0
+    for _ in range(steps):
+        v0 = sim.vehicles()
+        before = {s: (lane, pos, turn) for s, lane, pos, turn in
+                  zip(v0["serial"].tolist(), v0["lane"].tolist(), v0["pos"].tolist(), v0["turn"].tolist())}
+        occupied_before = tr.occ.copy()
+        sim.step(1)
+        v = sim.vehicles()
+
+        # one vehicle per cell, and the occupancy array agrees with the vehicles
+        assert len(np.unique(v["cell"])) == len(v["cell"])
+        assert (tr.occ >= 0).sum() == len(v["cell"])
+        assert np.array_equal(tr.occ[v["cell"]], v["lane"])
+
+        # a box never holds two vehicles of conflicting movements
+        for i in range(net.int_box.shape[0]):
+            mvs = [int(tr.occ_mv[c]) for c in net.int_box[i] if tr.occ[c] >= 0]
+            for x in mvs:
+                for y in mvs:
+                    assert not net.mv_conflict[x, y], f"box {i}: movements {x} and {y} at once"
+
+        # conservation: generated = completed + in network + in entry queues
+        met = sim.world.met
+        assert met.generated.sum() == met.completed.sum() + len(v["cell"]) + tr.q_count.sum()
+
+        # crossing a stop line needs a green shown during this step, and a free exit on the way
+        green_during = (sig.setup_left == 0) & (sig.green_time >= 1)
+        for serial, lane, pos in zip(v["serial"].tolist(), v["lane"].tolist(), v["pos"].tolist()):
+            if serial not in before:
+                continue
+            lane0, pos0, turn0 = before[serial]
+            a = net.lane_appr[lane0, pos0]
+            if a < 0:
+                continue
+            if lane != lane0:
+                handed += 1
+                assert lane == net.mv_lane[a, turn0], "handed over to another lane than its movement's"
+            elif pos < net.appr_stop[a]:
+                continue
+            crossings += 1
+            i = net.appr_int[a]
+            assert green_during[i] and net.appr_serving[a, sig.action[i]], "crossed on red"
+            assert occupied_before[net.mv_exit[a, turn0]] < 0, "entered a blocked box"
+    return sim, crossings, handed
+
+
+def _every_controller():
+    for name in registry.names():
+        for detection in (("rvd", "vsn") if registry.get(name).uses_detection else ("rvd",)):
+            yield name, detection
+
+
+@pytest.mark.parametrize("controller, detection", list(_every_controller()))
+def test_invariants_with_turns_every_step_every_controller(controller, detection):
+    scenario = Scenario(grid=(2, 2), q=540, slow_fraction=0.3, turn_left=0.2, turn_right=0.1, controller=controller,
+                        detection=detection, duration_s=600, seed=5)
+    sim, crossings, handed = _check_turn_run(scenario, 600)
+    assert crossings > 150 and handed > 40   # the checks really saw traffic cross and turn
+    assert sim.world.sig.switches.sum() > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller, detection", list(_every_controller()))
+def test_no_gridlock_with_turns(controller, detection):
+    """Turns make cycles of links possible (a grid of straight routes has none), so spillback
+    can lock a block once the grid is oversaturated; the stop-line rules (don't block the box,
+    the gap rule yielding only to a vehicle that may go) must not lock it by themselves. At
+    q = 180 (undersaturated with two-phase permissive turns) the grid flows for 3 h; at
+    q = 360 (oversaturated: docs/model.md, "Turning movements") it does not lock within the
+    hour."""
+    sim = Simulation(Scenario(q=180, turn_left=0.2, turn_right=0.1, controller=controller, detection=detection,
+                              duration_s=10800, seed=2))
+    sim.step(10200)
+    done = int(sim.world.met.completed.sum())
+    result = sim.run().to_dict()
+    assert result["gridlock_s"] is None
+    assert result["vehicles_completed"] > 0.9 * result["vehicles_generated"]
+    assert result["vehicles_completed"] - done > 0.8 * 600 * 16 * 180 / 3600   # flowing in the last 10 minutes
+    busy = Simulation(Scenario(q=360, turn_left=0.2, turn_right=0.1, controller=controller, detection=detection,
+                               duration_s=3600, seed=2)).run().to_dict()
+    assert busy["gridlock_s"] is None
+
+
+# -- the gap rule, worked ---------------------------------------------------------------------
+def _yield_example(gap_cells, oncoming_at):
+    """One intersection, NS green: a left turner from the north at its stop line, an oncoming
+    straight vehicle from the south ``oncoming_at`` cells before its line. Returns the seconds
+    at which each first stood in the box."""
+    sim = Simulation(Scenario(grid=(1, 1), q=0, turn_left=0.0, turn_gap_cells=gap_cells, controller="fixed",
+                              controller_params={"cycle_s": 600}, duration_s=60))
+    net = sim.network.arrays
+    south_in, north_in = 0, 1                      # southbound lane (from the north), northbound lane
+    a_s, a_n = net.int_appr[0, 0], net.int_appr[0, 1]
+    sim.place_vehicle(south_in, int(net.appr_stop[a_s]) - 1, vel=0, turn="left")
+    sim.place_vehicle(north_in, int(net.appr_stop[a_n]) - oncoming_at, vel=2)
+    turner_id, oncoming_id = sim.vehicles()["serial"].tolist()   # lanes 0 then 1
+    box = set(net.int_box[0].tolist())
+    entered = {}
+    for t in range(40):
+        sim.step(1)
+        v = sim.vehicles()
+        for serial, cell in zip(v["serial"].tolist(), v["cell"].tolist()):
+            if cell in box:
+                entered.setdefault(serial, t)
+    return entered.get(turner_id), entered.get(oncoming_id)
+
+
+def test_a_left_turn_yields_to_an_oncoming_vehicle_within_the_gap():
+    turner, oncoming = _yield_example(gap_cells=8, oncoming_at=6)
+    assert oncoming is not None and turner is not None
+    assert oncoming < turner            # the oncoming vehicle goes first, then the turner
+
+
+def test_a_left_turn_goes_ahead_of_an_oncoming_vehicle_beyond_the_gap():
+    turner, oncoming = _yield_example(gap_cells=2, oncoming_at=12)
+    assert turner is not None and oncoming is not None
+    assert turner < oncoming
