@@ -19,7 +19,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from core.config import DEMANDS, DETECTIONS, ENTRIES, ConfigError, Scenario
+from core.config import DEMANDS, DETECTIONS, ENTRIES, STAGES, ConfigError, Scenario
 from core.controllers import registry
 from core.decisions import decision_columns
 from core.simulation import Simulation
@@ -110,6 +110,8 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
     p.add_argument("--turn-left", type=float, default=0.0,
                    help="share of vehicles turning left at each intersection (default 0: straight routes)")
     p.add_argument("--turn-right", type=float, default=0.0, help="share turning right (default 0)")
+    p.add_argument("--stages", default="two-phase", choices=STAGES,
+                   help="the intersections' stage set (default two-phase, the paper's NS / WE)")
     p.add_argument("--turn-gap-cells", type=int, default=8,
                    help="gap rule: a turn yields to a priority vehicle this close to its stop line (default 8)")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
@@ -164,6 +166,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         turn_left=args.turn_left,
         turn_right=args.turn_right,
         turn_gap_cells=args.turn_gap_cells,
+        stages=args.stages,
         record_decisions=bool(getattr(args, "decisions", None)),
     )
 

@@ -11,7 +11,7 @@ over to that lane at the end of the step (:func:`hand_over`), in its place by po
 Rules, in the order of one step:
 
 * stop lines (:func:`stopline_open`), for the movement of the approach's front vehicle:
-  closed while the approach is red or in setup time, while the first cell after the box on
+  closed while the movement is red (its stage is not served) or in setup time, while the first cell after the box on
   the movement's way is occupied ("don't block the box"), while the box holds a vehicle of a
   conflicting movement (``mv_conflict``: the box paths share a cell), and, by the gap rule,
   while a conflicting movement of higher priority (``mv_rank``) may go and its front vehicle
@@ -48,7 +48,7 @@ from core.jit import inline_kernel, kernel, nonneg, parallel_kernel
 from core.metrics import record_exit
 from core.network import NO_MERGE
 from core.rng import draw53
-from core.signals import is_green
+from core.signals import movement_green
 from core.turns import apply_gap_rule, hand_over, plan_turn, turn_gap
 
 Traffic = namedtuple(
@@ -172,7 +172,7 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
 
 
 @kernel
-def stopline_open(int_box, int_appr, appr_dir, appr_serving, mv_exit, mv_conflict, mv_rank, occ, occ_mv, box_occ,
+def stopline_open(int_box, int_appr, appr_dir, stage_mv, mv_exit, mv_conflict, mv_rank, occ, occ_mv, box_occ,
                   appr_front, appr_front_gap, turns, gap_cells, action, setup_left, appr_open):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
     docstring): per approach, for the movement of its front vehicle (straight without turns).
@@ -184,7 +184,7 @@ def stopline_open(int_box, int_appr, appr_dir, appr_serving, mv_exit, mv_conflic
             a = int_appr[i, d]
             turn = max(appr_front[a], 0) if turns else 0
             mu = 3 * appr_dir[a] + turn
-            is_open = is_green(action, setup_left, appr_serving, i, a) and occ[mv_exit[a, turn]] < 0
+            is_open = movement_green(action, setup_left, stage_mv, i, mu) and occ[mv_exit[a, turn]] < 0
             for j in range(4):
                 cell = int_box[i, j]
                 if is_open and occ[cell] >= 0 and mv_conflict[mu, occ_mv[cell]]:

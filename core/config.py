@@ -16,11 +16,12 @@ from core.controllers import registry
 from core.params import Choice, ConfigError, Param, check_choice, check_number
 
 __all__ = ["Scenario", "LIMITS", "KEY_NEUTRAL", "CHOICES", "ConfigError", "Param", "Choice", "check_choice", "DETECTIONS",
-           "ENTRIES", "DEMANDS", "MAX_DECISION_HISTORY"]
+           "ENTRIES", "DEMANDS", "STAGES", "MAX_DECISION_HISTORY"]
 
 DETECTIONS = ("rvd", "vsn")
 ENTRIES = ("queue", "drop")          # a vehicle arriving at a blocked entry: waits in the entry queue / is not generated
 DEMANDS = ("per_entry", "network")   # q is the demand at every entry / of the whole network, split over the entries
+STAGES = ("two-phase", "protected-lefts", "lead-lefts")  # core.network.STAGE_SETS
 MAX_DECISION_HISTORY = 5_000_000  # intersection-steps kept by record_decisions (40 bytes each)
 
 
@@ -44,13 +45,14 @@ LIMITS: dict[str, tuple[float, float, str]] = {
 
 # Fields added after results were stored under keys without them: at these values a run is the
 # run it was before the field existed, so the run key (core.run.scenario_key) leaves them out.
-KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8}
+KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8, "stages": "two-phase"}
 
 # Fields with named values: one table, used by validation and by the docs/API.
 CHOICES: dict[str, tuple[str, ...]] = {
     "detection": DETECTIONS,
     "entry": ENTRIES,
     "demand": DEMANDS,
+    "stages": STAGES,
 }
 
 
@@ -82,6 +84,7 @@ class Scenario:
     turn_left: float = 0.0                   # share of vehicles turning left at each intersection (routes drawn per vehicle)
     turn_right: float = 0.0                  # share turning right; 0 and 0: straight routes (the paper's grid)
     turn_gap_cells: int = 8                  # gap rule: a turn yields to a priority stream's vehicle this close to its line
+    stages: str = "two-phase"                # the intersections' control actions: a stage set (core.network.STAGE_SETS)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -110,6 +113,10 @@ class Scenario:
                               f"{MAX_DECISION_HISTORY:,} intersection-steps (about "
                               f"{MAX_DECISION_HISTORY * 40 // 2**20} MiB); shorten the run or use a smaller grid")
         spec = registry.get(self.controller)  # raises ConfigError("controller", ...)
+        if self.stages not in spec.stage_sets:
+            raise ConfigError("stages", f"controller '{self.controller}' controls {' and '.join(spec.stage_sets)} "
+                                        f"signals so far (got {self.stages!r}; fixed and maxpressure control every "
+                                        f"stage set)")
         set_(self, "controller_params", _FrozenParams(spec.validate_params(self.controller_params, self)))
 
     # ----------------------------------------------------------------------------------

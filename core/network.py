@@ -52,6 +52,14 @@ TURNED = ((SOUTHBOUND, EASTBOUND, WESTBOUND), (NORTHBOUND, WESTBOUND, EASTBOUND)
 MERGE_AT = (-1, 1, 0)
 JOIN_AT = (-1, 0, 1)
 N_MOVEMENTS = 12           # 3 d + τ
+_NS, _WE = (SOUTHBOUND, NORTHBOUND), (EASTBOUND, WESTBOUND)
+# Stage sets (Scenario.stages): each stage (control action) is a set of movements, green together.
+STAGE_SETS = {
+    "two-phase": (("NS", _NS, (STRAIGHT, LEFT, RIGHT)), ("WE", _WE, (STRAIGHT, LEFT, RIGHT))),
+    "protected-lefts": (("NS", _NS, (STRAIGHT, RIGHT)), ("NS-left", _NS, (LEFT,)),
+                        ("WE", _WE, (STRAIGHT, RIGHT)), ("WE-left", _WE, (LEFT,))),
+    "lead-lefts": (("NS-left", _NS, (LEFT,)), ("NS", _NS, (STRAIGHT, RIGHT)), ("WE", _WE, (STRAIGHT, LEFT, RIGHT))),
+}
 NO_MERGE = 1 << 20         # lv_merge of a vehicle that keeps its lane: beyond every lane's end
 
 NetArrays = namedtuple(
@@ -92,6 +100,7 @@ NetArrays = namedtuple(
         "mv_exit",        # [approach, τ] global id of the first cell after the box (don't block the box)
         "mv_conflict",    # [μ, ν] True if the movements' box paths share a cell (different approaches only)
         "mv_rank",        # [μ] priority of a movement at a conflict, 0 highest (straight, right, left)
+        "stage_mv",       # [intersection, action, μ] True if the action (stage) shows the movement green
     ],
 )
 
@@ -106,6 +115,7 @@ class Network:
     arrays: NetArrays
     cell_xy: np.ndarray  # [cell, 2] drawing coordinates in cells (x east, y south)
     action_names: tuple = ACTION_NAMES  # name of each action index
+    stages: str = "two-phase"           # the stage set (STAGE_SETS) the actions are
 
     @property
     def max_actions(self) -> int:
@@ -134,8 +144,15 @@ class Network:
 
     # ----------------------------------------------------------------------------------
     @classmethod
-    def grid(cls, rows: int, cols: int, link_cells: int = 40) -> "Network":
-        """The paper's network: ``rows`` × ``cols`` intersections, two-way streets."""
+    def for_scenario(cls, scenario) -> "Network":
+        """The network a :class:`core.config.Scenario` describes."""
+        return cls.grid(*scenario.grid, scenario.link_cells, stages=scenario.stages)
+
+    @classmethod
+    def grid(cls, rows: int, cols: int, link_cells: int = 40, stages: str = "two-phase") -> "Network":
+        """The paper's network: ``rows`` × ``cols`` intersections, two-way streets; its
+        intersections' actions are the stages of ``stages`` (:data:`STAGE_SETS`; the paper's
+        two-phase NS / WE by default)."""
         pitch = link_cells + 2
         width = (cols + 1) * link_cells + 2 * cols
         height = (rows + 1) * link_cells + 2 * rows
@@ -222,10 +239,11 @@ class Network:
             appr_link_out=appr[:, 5].copy(),
             int_box=int_box,
             int_appr=int_appr,
-            **action_tables(int_appr, appr[:, 1]),
+            **stage_tables(int_appr, stages),
             **movement_tables(rows, cols, [d for d, _, _ in lanes], appr[:, 2], appr[:, 3], lane_cell),
         )
-        return cls(rows, cols, link_cells, arrays, cell_xy)
+        names = tuple(name for name, _, _ in STAGE_SETS[stages])
+        return cls(rows, cols, link_cells, arrays, cell_xy, action_names=names, stages=stages)
 
     @classmethod
     def ring(cls, length: int, lanes: int = 1) -> "Network":
@@ -248,31 +266,40 @@ class Network:
             appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty, appr_first=empty,
             appr_link_in=empty, appr_link_out=empty,
             int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
-            **action_tables(np.zeros((0, 4), np.int32), empty),
+            **stage_tables(np.zeros((0, 4), np.int32), "two-phase"),
             **movement_tables(0, 0, [SOUTHBOUND] * lanes, empty, empty, lane_cell),
         )
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
 
 
-def action_tables(int_appr: np.ndarray, appr_axis: np.ndarray) -> dict:
-    """The two-action grid's action data: action α of every intersection serves the approaches
-    of axis α (0 NS, 1 WE), in the order of ``int_appr``; every other approach is red under α."""
+def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
+    """The action data of a stage set (:data:`STAGE_SETS`): per intersection and action, the
+    movements it shows green (``stage_mv``) and, per approach, the actions that show any of its
+    movements green (``appr_serving``, ``act_appr``; the others are ``act_wait``). For the
+    two-phase set, action α serves the approaches of axis α (0 NS, 1 WE), every movement."""
+    if stages not in STAGE_SETS:
+        raise ValueError(f"stages: one of {', '.join(STAGE_SETS)} (got {stages!r})")
+    table = STAGE_SETS[stages]
     n_int, n_dir = int_appr.shape
-    n_act = len(ACTION_NAMES)
+    n_act = len(table)
+    stage_mv = np.zeros((n_int, n_act, N_MOVEMENTS), np.bool_)
     served = np.full((n_int, n_act, n_dir), -1, np.int32)
     waiting = np.full((n_int, n_act, n_dir), -1, np.int32)
-    serving = np.zeros((len(appr_axis), n_act), np.bool_)
+    serving = np.zeros((n_int * n_dir, n_act), np.bool_)
     for i in range(n_int):
-        for act in range(n_act):
-            on = [a for a in int_appr[i] if appr_axis[a] == act]
-            off = [a for a in int_appr[i] if appr_axis[a] != act]
+        for act, (_, dirs, turns) in enumerate(table):
+            for d in dirs:
+                for turn in turns:
+                    stage_mv[i, act, 3 * d + turn] = True
+            on = [a for a in int_appr[i] if (a % 4) in dirs]
+            off = [a for a in int_appr[i] if (a % 4) not in dirs]
             served[i, act, :len(on)] = on
             waiting[i, act, :len(off)] = off
             serving[on, act] = True
     width = max(1, int(max((served >= 0).sum(2).max(initial=0), (waiting >= 0).sum(2).max(initial=0))))
     return {"int_n_actions": np.full(n_int, n_act, np.int32), "act_appr": served[:, :, :width].copy(),
-            "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving}
+            "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving, "stage_mv": stage_mv}
 
 
 def movement_paths() -> list:

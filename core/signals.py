@@ -1,7 +1,7 @@
 """Traffic signals and their safety rules (SPEC §2, paper Algorithm 1 lines 4 and 14–15).
 
-Each intersection has two control actions, 0 = NS (north and south approaches green) and
-1 = WE. Controllers never change a signal themselves: they write a *request* (the action
+Each intersection has m control actions (stages, network data: ``Scenario.stages``; the
+paper's grid has two, 0 = NS (north and south approaches green) and 1 = WE). Controllers never change a signal themselves: they write a *request* (the action
 they want) and this module alone decides what happens, so no controller can break:
 
 * the decision cadence — decisions are taken every step (1 s) and skipped during setup time
@@ -84,10 +84,10 @@ def apply_requests(action, setup_left, green_time, request, switches, deciding, 
 
 
 @inline_kernel
-def is_green(action, setup_left, appr_serving, i, a):
-    """True if approach ``a`` of intersection ``i`` shows green this step: no setup time and
-    the action served serves ``a`` (``appr_serving``, network data)."""
-    return setup_left[i] == 0 and appr_serving[a, action[i]]
+def movement_green(action, setup_left, stage_mv, i, mu):
+    """True if movement ``mu`` of intersection ``i`` shows green this step: no setup time and
+    the stage served shows it (``stage_mv``, network data)."""
+    return setup_left[i] == 0 and stage_mv[i, action[i], mu]
 
 
 @kernel

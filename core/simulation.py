@@ -69,7 +69,7 @@ class Simulation:
             raise ValueError(f"threads: must be an integer >= 1 (got {threads!r})")
         self.threads = min(threads, numba_threads())
         self.scenario = scenario
-        self.network = network if network is not None else Network.grid(*scenario.grid, scenario.link_cells)
+        self.network = network if network is not None else Network.for_scenario(scenario)
         net = self.network
         self.controller = registry.get(scenario.controller)(scenario, net, self.threads)
         history = scenario.duration_s if scenario.record_decisions else min(decision_log_s, scenario.duration_s)

@@ -52,7 +52,10 @@ HELLO_FIELDS = (
     Field("int_xy", "array", "[intersection][2]: the centre of each intersection's box, in cells"),
     Field("appr_cell", "i4", "[intersection × 4]: the cell just before each approach's stop line, by travel "
                              "direction S, N, E, W-bound"),
-    Field("appr_axis", "array", "per approach: the action that serves it (0 NS, 1 WE)"),
+    Field("appr_axis", "array", "per approach: its street's axis (0 NS, 1 WE; on the two-phase grid the action that "
+          "serves it)"),
+    Field("appr_serving", "array", "[approach][action]: 1 if the action (stage) shows any movement of the approach "
+          "green"),
     Field("scenarios", "array", "the scenario of each simulation, as it is at connect"),
     Field("speed", "number or null", "× real time; null: as fast as possible"),
     Field("paused", "boolean", "paused at connect"),

@@ -65,7 +65,7 @@ class ViserView:
         self._controller = self.scenario.controller
         self._legend_key = None
         self._user_at = 0.0
-        self.net = Network.grid(*self.scenario.grid, self.scenario.link_cells)
+        self.net = Network.for_scenario(self.scenario)
         xy = self.net.cell_xy.astype(np.float32) + 0.5
         self._extent = (float(xy[:, 0].max() * SCALE), float(xy[:, 1].max() * SCALE))
         self.camera_position, self.camera_look_at = self._camera_pose()
@@ -286,7 +286,7 @@ class ViserView:
                                                          colors=np.zeros((1, 3), np.uint8),
                                                          point_size=0.95 * SCALE, point_shape="square")
         appr_cell = arrays.lane_cell[arrays.appr_lane, arrays.appr_stop - 1]
-        self._appr_axis = np.asarray(arrays.appr_axis).astype(np.int64)
+        self._appr_serving = np.asarray(arrays.appr_serving)
         offset = HEAD_OFFSET[np.arange(len(appr_cell)) % 4] * [SCALE, -SCALE]
         pos = self._xyz[appr_cell].copy()
         pos[:, :2] += offset
@@ -367,9 +367,10 @@ class ViserView:
             points, colors = self._xyz[cells], CLASS_RGB[run["veh_cls"].astype(np.int64)]
         else:   # an empty cloud is drawn as one point hidden below the ground
             points, colors = np.array([[0, 0, -10]], np.float32), np.zeros((1, 3), np.uint8)
-        i_of = np.arange(len(self._appr_axis)) // 4
+        n_appr = len(self._appr_serving)
+        i_of = np.arange(n_appr) // 4
         setup = run["sig_setup"][i_of] > 0
-        green = run["sig_action"][i_of] == self._appr_axis
+        green = self._appr_serving[np.arange(n_appr), np.asarray(run["sig_action"])[i_of]]
         state = np.where(setup, 1, np.where(green, 0, 2))
         pos, scales, bar_rgb, fam, scale = self.bars(run, int(data["t"]))
         self._delay_t.append(float(data["t"]))

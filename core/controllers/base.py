@@ -43,6 +43,7 @@ class Controller:
     description: ClassVar[str]
     params: ClassVar[tuple[Param, ...]] = ()
     uses_detection: ClassVar[bool] = False   # whether the scenario's detection matters
+    stage_sets: ClassVar[tuple[str, ...]] = ("two-phase",)  # the Scenario.stages it controls (core.network.STAGE_SETS)
     run_chunk: ClassVar[Callable]            # the module's jitted step loop (see advance)
 
     def __init__(self, scenario, network, threads: int = 1):
@@ -91,5 +92,6 @@ class Controller:
             "name": cls.name,
             "description": cls.description,
             "uses_detection": cls.uses_detection,
+            "stage_sets": list(cls.stage_sets),
             "params": [p.to_dict() for p in cls.params],
         }

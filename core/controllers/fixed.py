@@ -1,8 +1,10 @@
 """Fixed-time control: a fixed cycle with equal greens, and offsets for a green wave.
 
-Intersection ``(r, c)`` requests NS during the first half of its cycle and WE during the
-second half, its cycle shifted by ``c · offset_we_s + r · offset_ns_s`` seconds. Each change
-of request starts the setup time, so each action shows green for ``cycle_s / 2 − τ`` seconds.
+Intersection ``(r, c)`` with m actions (stages) requests them in turn, each for
+``cycle_s // m`` seconds (the last one also for the remainder), its cycle shifted by
+``c · offset_we_s + r · offset_ns_s`` seconds: on the paper's two-phase grid NS during the
+first half of the cycle and WE during the second. Each change of request starts the setup
+time, so each action shows green for ``cycle_s / m − τ`` seconds.
 An eastbound green wave at speed v (cells/s) is ``offset_we_s ≈ (link_cells + 2) / v``.
 """
 
@@ -17,14 +19,16 @@ from core.params import ConfigError, Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.jit import inline_kernel, kernel
+from core.network import STAGE_SETS
 
 FixedState = namedtuple("FixedState", ["cycle", "offset"])
 
 
 @inline_kernel
-def plan_action(t, cycle, offset):
-    """The action the plan shows at second ``t``: NS in the first half-cycle, WE in the second."""
-    return 0 if (t - offset) % cycle < cycle // 2 else 1
+def plan_action(t, cycle, offset, m):
+    """The action the plan shows at second ``t``: action k in the k-th m-th of the cycle (NS in
+    the first half, WE in the second with two actions)."""
+    return min(((t - offset) % cycle) // (cycle // m), m - 1)
 
 
 @inline_kernel
@@ -34,7 +38,7 @@ def decide(w, s):
     for i in range(s.offset.shape[0]):
         if not w.sig.deciding[i]:
             continue
-        action = plan_action(t, s.cycle[0], s.offset[i])
+        action = plan_action(t, s.cycle[0], s.offset[i], w.net.int_n_actions[i])
         w.sig.request[i] = action
         decisions.record(dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, i, action, True)
 
@@ -52,8 +56,9 @@ class FixedTime(Controller):
     name = "fixed"
     description = ("Fixed-time signals: equal greens in a fixed cycle, per-intersection offsets "
                    "(set offset_we_s or offset_ns_s for a green wave).")
+    stage_sets = tuple(STAGE_SETS)
     params = (
-        Param("cycle_s", 60, 4, 600, "cycle length; each action gets half of it, setup time included",
+        Param("cycle_s", 60, 4, 600, "cycle length; each of the m actions gets an m-th of it (half on the two-phase grid), setup time included",
               integer=True, unit="s"),
         Param("offset_we_s", 0, 0, 600, "offset added per intersection eastwards", integer=True, unit="s"),
         Param("offset_ns_s", 0, 0, 600, "offset added per intersection southwards", integer=True, unit="s"),
@@ -62,11 +67,12 @@ class FixedTime(Controller):
 
     @classmethod
     def check_params(cls, values, scenario):
-        shortest = 2 * (scenario.setup_time_s + scenario.min_green_s)
+        m = len(STAGE_SETS[scenario.stages])
+        shortest = m * (scenario.setup_time_s + scenario.min_green_s)
         if values["cycle_s"] < shortest:
             raise ConfigError("controller_params.cycle_s",
-                              f"must be at least 2 × (setup_time_s + min_green_s) = {shortest} s "
-                              f"(got {values['cycle_s']})")
+                              f"must be at least {m} × (setup_time_s + min_green_s) = {shortest} s with "
+                              f"{m} stages (got {values['cycle_s']})")
 
     def _offsets(self) -> np.ndarray:
         net = self.network
@@ -78,4 +84,6 @@ class FixedTime(Controller):
         return FixedState(cycle=np.array([self.values["cycle_s"]], np.int64), offset=self._offsets())
 
     def initial_actions(self):
-        return np.array([plan_action(0, self.values["cycle_s"], o) for o in self._offsets()], np.int8)
+        m = self.network.arrays.int_n_actions
+        return np.array([plan_action(0, self.values["cycle_s"], o, m[i]) for i, o in enumerate(self._offsets())],
+                        np.int8)

@@ -1,9 +1,13 @@
 """Max-pressure control (Varaiya 2013), the modern baseline.
 
-Every ``slot_s`` seconds an intersection serves the action with the largest pressure, the
-sum over its movements of (vehicles upstream − vehicles downstream). With straight routes an
-approach is one movement: upstream = vehicles on the incoming link (plus the entry queue for
-a network entry link), downstream = vehicles on the link after the box. Queues are read
+Every ``slot_s`` seconds an intersection serves the action (stage) with the largest
+pressure, the sum over the movements it shows green of (vehicles upstream − vehicles
+downstream): upstream = the vehicles of the approach that the green can serve (from the front
+of its incoming link, then its entry queue, up to the first vehicle whose movement is red:
+one lane carries every movement, so that vehicle blocks the rest), downstream = the vehicles
+on the link the movement leaves the box into. Movements whose turn has share 0 carry no
+traffic and are left out, so with straight routes an approach is one movement whose upstream
+is its whole link, as before turns existed. Queues are read
 directly from the simulation (no detection model). Ties keep the current action. The
 decision record holds −pressure as each action's cost (lower is better, like every cost).
 """
@@ -18,47 +22,104 @@ from core import decisions, engine
 from core.params import Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
+from core.demand import vehicle_serial
 from core.jit import inline_kernel, kernel
+from core.network import STAGE_SETS
+from core.turns import plan_turn
 
-MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision"])
+MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision", "run", "broken", "exists"])
+# run = [approach, turn mask] scratch: vehicles from the front of the approach whose turns are all in the mask;
+# broken = [approach, mask] scratch; exists = [τ] the turn has a share > 0
 
 
 @inline_kernel
-def approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_count):
-    """Upstream minus downstream vehicles of approach ``a``."""
-    link_in = appr_link_in[a]
-    upstream = link_count[link_in]
-    entry = link_entry[link_in]
-    if entry >= 0:
-        upstream += q_count[entry]
-    return upstream - link_count[appr_link_out[a]]
+def _count_vehicle(run, broken, a, turn):
+    """One more vehicle (front to back) of approach ``a``: it extends the front run of every
+    turn mask that holds its turn and has not been broken yet, and breaks the others."""
+    for mask in range(8):
+        if not broken[a, mask]:
+            if (mask >> turn) & 1:
+                run[a, mask] += 1
+            else:
+                broken[a, mask] = True
+
+
+@inline_kernel
+def upstream_runs(w, run, broken):
+    """Per approach and set of turns (mask), the vehicles a green for those turns can serve:
+    from the front of the incoming link (then the entry queue of a network entry link) up to
+    the first vehicle that turns otherwise and so blocks its lane. Without turns every
+    vehicle goes straight (link counts, no walk)."""
+    net, tr = w.net, w.tr
+    run[:, :] = 0
+    broken[:, :] = False
+    n_entries = tr.q_count.shape[0]
+    if not w.env.turns[0]:
+        for a in range(run.shape[0]):
+            link = net.appr_link_in[a]
+            n = tr.link_count[link]
+            if net.link_entry[link] >= 0:
+                n += tr.q_count[net.link_entry[link]]
+            for mask in range(1, 8, 2):
+                run[a, mask] = n
+        return
+    cap = tr.lv_pos.shape[1]
+    for lane in range(tr.lane_count.shape[0]):
+        r = tr.lane_head[lane]
+        for _ in range(tr.lane_count[lane]):
+            a = net.lane_appr[lane, tr.lv_pos[lane, r]]
+            if a >= 0:
+                _count_vehicle(run, broken, a, tr.lv_mv[lane, r] % 3)
+            r = r + 1 if r + 1 < cap else 0
+    qcap = tr.q_gen.shape[1]
+    for e in range(n_entries):   # queued vehicles, head first: their route is drawn already
+        a = net.lane_appr[e, 0]
+        for k in range(tr.q_count[e]):
+            t_gen = tr.q_gen[e, (tr.q_head[e] + k) % qcap]
+            mv, _ = plan_turn(True, w.env.keys[3], w.env.turn_p53, vehicle_serial(t_gen, e, n_entries), 0, e, 0,
+                              net.lane_dir, net.lane_appr, net.mv_merge)
+            _count_vehicle(run, broken, a, mv % 3)
+
+
+@inline_kernel
+def stage_pressure(i, act, net, link_count, run, exists):
+    """The stage's pressure: per approach, the vehicles its green movements can serve
+    (:func:`upstream_runs`) minus, per green movement with traffic (``exists``), the vehicles
+    on the link it leaves the box into."""
+    p = 0
+    for d in range(4):
+        a = net.int_appr[i, d]
+        mask = 0
+        for turn in range(3):
+            if exists[turn] and net.stage_mv[i, act, 3 * net.appr_dir[a] + turn]:
+                mask |= 1 << turn
+                p -= link_count[net.cell_link[net.mv_exit[a, turn]]]
+        p += run[a, mask]
+    return p
 
 
 @inline_kernel
 def decide(w, s):
     t = w.tr.clock[0]
-    act_appr, int_n_actions = w.net.act_appr, w.net.int_n_actions
-    appr_link_in, appr_link_out, link_entry = w.net.appr_link_in, w.net.appr_link_out, w.net.link_entry
-    link_count, q_count = w.tr.link_count, w.tr.q_count
+    int_n_actions = w.net.int_n_actions
     action, deciding, request = w.sig.action, w.sig.deciding, w.sig.request
     dec = w.dec
     cost_lo, cost_hi, window = dec.cost_lo, dec.cost_hi, dec.window
     chosen_rec, certain_rec, decided, n_decisions, n_uncertain = (dec.chosen, dec.certain, dec.decided,
                                                                   dec.n_decisions, dec.n_uncertain)
     next_decision, slot = s.next_decision, s.slot[0]
+    counted = False
     for i in range(next_decision.shape[0]):
         if not deciding[i] or t < next_decision[i]:
             continue
+        if not counted:
+            upstream_runs(w, s.run, s.broken)
+            counted = True
         next_decision[i] = t + slot
         current = action[i]
         best, best_p = current, -1 << 62
         for act in range(int_n_actions[i]):
-            p = 0
-            for k in range(act_appr.shape[2]):
-                a = act_appr[i, act, k]
-                if a < 0:
-                    break
-                p += approach_pressure(a, appr_link_in, appr_link_out, link_entry, link_count, q_count)
+            p = stage_pressure(i, act, w.net, w.tr.link_count, s.run, s.exists)
             decisions.set_cost(cost_lo, cost_hi, window, i, act, -p, -p, np.nan)
             if p > best_p or (p == best_p and act == current):
                 best, best_p = act, p
@@ -77,6 +138,7 @@ def run_chunk(w, s, t_end):
 @register
 class MaxPressure(Controller):
     name = "maxpressure"
+    stage_sets = tuple(STAGE_SETS)
     description = ("Max-pressure (Varaiya 2013): every slot, serve the action with the largest "
                    "upstream-minus-downstream vehicle count; queues read directly.")
     params = (
@@ -86,5 +148,10 @@ class MaxPressure(Controller):
     run_chunk = staticmethod(run_chunk)
 
     def make_state(self):
+        sc = self.scenario
         return MaxPressureState(slot=np.array([self.values["slot_s"]], np.int64),
-                                next_decision=np.zeros(self.network.n_intersections, np.int64))
+                                next_decision=np.zeros(self.network.n_intersections, np.int64),
+                                run=np.zeros((len(self.network.arrays.appr_int), 8), np.int64),
+                                broken=np.zeros((len(self.network.arrays.appr_int), 8), np.bool_),
+                                exists=np.array([sc.turn_left + sc.turn_right < 1, sc.turn_left > 0,
+                                                 sc.turn_right > 0], np.bool_))

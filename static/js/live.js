@@ -146,7 +146,7 @@ export class LiveView {
     const r = Math.max(2.2, Math.min(6, 0.5 * px));
     for (let a = 0; a < hello.appr_cell.length; a++) {
       const i = a >> 2, c = hello.appr_cell[a], [ox, oy] = HEAD_OFFSET[a & 3];
-      const state = run.sig_setup[i] > 0 ? 'setup' : (run.sig_action[i] === hello.appr_axis[a] ? 'green' : 'red');
+      const state = run.sig_setup[i] > 0 ? 'setup' : (hello.appr_serving[a][run.sig_action[i]] ? 'green' : 'red');
       g.fillStyle = COLORS[state];
       g.strokeStyle = COLORS.head;
       g.lineWidth = 1;

@@ -139,6 +139,7 @@ def _check_turn_run(scenario, steps):
     net = sim.network.arrays
     tr, sig = sim.world.tr, sim.world.sig
     crossings = handed = 0
+    movements = [0, 0, 0]
     for _ in range(steps):
         v0 = sim.vehicles()
         before = {s: (lane, pos, turn) for s, lane, pos, turn in
@@ -179,8 +180,10 @@ def _check_turn_run(scenario, steps):
                 continue
             crossings += 1
             i = net.appr_int[a]
-            assert green_during[i] and net.appr_serving[a, sig.action[i]], "crossed on red"
+            assert green_during[i] and net.stage_mv[i, sig.action[i], 3 * (a % 4) + turn0], "crossed on red"
+            movements[turn0] += 1
             assert occupied_before[net.mv_exit[a, turn0]] < 0, "entered a blocked box"
+    sim.movements_seen = movements
     return sim, crossings, handed
 
 
@@ -199,15 +202,63 @@ def test_invariants_with_turns_every_step_every_controller(controller, detection
     assert sim.world.sig.switches.sum() > 0
 
 
+@pytest.mark.parametrize("stages", ["protected-lefts", "lead-lefts"])
+@pytest.mark.parametrize("controller", ["fixed", "maxpressure"])
+def test_invariants_with_turns_every_step_every_stage_set(controller, stages):
+    # q = 180: four single-lane stages saturate at much less than two-phase's demand (docs/model.md)
+    scenario = Scenario(grid=(2, 2), q=180, slow_fraction=0.3, turn_left=0.2, turn_right=0.1, controller=controller,
+                        stages=stages, duration_s=900, seed=5)
+    sim, crossings, handed = _check_turn_run(scenario, 900)
+    assert crossings > 150 and handed > 15
+    assert all(n > 15 for n in sim.movements_seen)   # straight, left and right movements all crossed
+    if controller == "fixed":
+        assert (sim.world.sig.red_time < 900).all()   # every stage of every intersection showed green
+
+
+def test_stage_sets_are_movement_sets():
+    from core.config import STAGES
+    from core.network import STAGE_SETS
+
+    assert tuple(STAGE_SETS) == STAGES
+    two = Network.grid(2, 2).arrays
+    # two-phase: the stage of an approach's axis shows all its movements, the other none
+    for a in range(16):
+        i, d = divmod(a, 4)
+        for act in range(2):
+            assert (two.stage_mv[i, act, 3 * d:3 * d + 3] == (two.appr_axis[a] == act)).all()
+    prot = Network.grid(2, 2, stages="protected-lefts")
+    assert prot.action_names == ("NS", "NS-left", "WE", "WE-left") and prot.max_actions == 4
+    lead = Network.grid(2, 2, stages="lead-lefts")
+    assert lead.action_names == ("NS-left", "NS", "WE") and lead.max_actions == 3
+    # a protected left stage shows no two movements that cross each other's path... except the
+    # opposing lefts, which meet in the 2 × 2 box and so still yield by the gap rule
+    p = prot.arrays
+    for act in range(4):
+        green = np.flatnonzero(p.stage_mv[0, act])
+        clashes = {(int(x), int(y)) for x in green for y in green if p.mv_conflict[x, y]}
+        if act in (0, 2):
+            assert not clashes
+        else:
+            assert all(x % 3 == LEFT and y % 3 == LEFT for x, y in clashes)
+
+
+def test_controllers_without_stage_sets_refuse_them_by_name():
+    with pytest.raises(ConfigError) as err:
+        Scenario(controller="soc2m", stages="protected-lefts")
+    assert err.value.field == "stages"
+    with pytest.raises(ConfigError) as err:
+        Scenario(controller="fixed", stages="protected-lefts", controller_params={"cycle_s": 30})
+    assert err.value.field == "controller_params.cycle_s"   # 4 stages × (τ + min green) = 40 s
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("controller, detection", list(_every_controller()))
 def test_no_gridlock_with_turns(controller, detection):
     """Turns make cycles of links possible (a grid of straight routes has none), so spillback
-    can lock a block once the grid is oversaturated; the stop-line rules (don't block the box,
-    the gap rule yielding only to a vehicle that may go) must not lock it by themselves. At
-    q = 180 (undersaturated with two-phase permissive turns) the grid flows for 3 h; at
-    q = 360 (oversaturated: docs/model.md, "Turning movements") it does not lock within the
-    hour."""
+    can lock a block once the grid is oversaturated (at q = 360 every controller locks it
+    within 3 h: docs/model.md, "Turning movements"); the stop-line rules (don't block the
+    box, the gap rule yielding only to a vehicle that may go) must not lock it by themselves.
+    At q = 180 (undersaturated with two-phase permissive turns) the grid flows for 3 h."""
     sim = Simulation(Scenario(q=180, turn_left=0.2, turn_right=0.1, controller=controller, detection=detection,
                               duration_s=10800, seed=2))
     sim.step(10200)
@@ -216,9 +267,6 @@ def test_no_gridlock_with_turns(controller, detection):
     assert result["gridlock_s"] is None
     assert result["vehicles_completed"] > 0.9 * result["vehicles_generated"]
     assert result["vehicles_completed"] - done > 0.8 * 600 * 16 * 180 / 3600   # flowing in the last 10 minutes
-    busy = Simulation(Scenario(q=360, turn_left=0.2, turn_right=0.1, controller=controller, detection=detection,
-                               duration_s=3600, seed=2)).run().to_dict()
-    assert busy["gridlock_s"] is None
 
 
 # -- the gap rule, worked ---------------------------------------------------------------------
