@@ -2,21 +2,23 @@
 
 Vehicles are stored per lane, in driving order: each lane is a FIFO ring buffer whose head
 is its front-most vehicle (nobody overtakes, so a vehicle keeps its place in its lane's queue
-while it stays on the lane). Vehicle ``(lane, m)`` is the m-th from the front. A turning vehicle
-(``Scenario.turn_left`` / ``turn_right``, :mod:`core.network`) goes no further than its merge
-cell in the box, the one cell its lane shares with the lane of its new direction, and is handed
-over to that lane at the end of the step (:func:`hand_over`), in its place by position. The global occupancy array ``occ[cell]`` holds the lane of the vehicle in each cell
-(-1 if empty); box cells are shared by two lanes, so one array serves every lane.
+while it stays on the lane). Vehicle ``(lane, m)`` is the m-th from the front. A turning
+vehicle (``Scenario.turn_left`` / ``turn_right``, :mod:`core.network`) goes no further than
+its merge cell in the box, the one cell its lane shares with the lane of its new direction,
+and is handed over to that lane at the end of the step (:func:`core.turns.hand_over`), in its
+place by position. The global occupancy array ``occ[cell]`` holds the lane of the vehicle in
+each cell (-1 if empty); box cells are shared by two lanes, so one array serves every lane.
 
 Rules, in the order of one step:
 
 * stop lines (:func:`stopline_open`), for the movement of the approach's front vehicle:
-  closed while the movement is red (its stage is not served) or in setup time, while the first cell after the box on
-  the movement's way is occupied ("don't block the box"), while the box holds a vehicle of a
-  conflicting movement (``mv_conflict``: the box paths share a cell), and, by the gap rule,
-  while a conflicting movement of higher priority (``mv_rank``) may go and its front vehicle
-  is within ``turn_gap_cells`` of its stop line (:func:`apply_gap_rule`); a vehicle already inside the box always
-  continues (with turns, it also waits for box cells occupied at the start of the step);
+  closed while the movement is red (the stage served does not show it) or in setup time,
+  while the first cell after the box on the movement's way is occupied ("don't block the
+  box"), while the box holds a vehicle of a conflicting movement (``mv_conflict``: the box
+  paths share a cell), and, by the gap rule, while a conflicting movement of higher priority
+  (``mv_rank``) may go and its front vehicle is within ``turn_gap_cells`` of its stop line
+  (:func:`core.turns.apply_gap_rule`); a vehicle already inside the box always continues
+  (with turns, it also waits for box cells occupied at the start of the step);
 * velocity (:func:`nasch_velocity`): accelerate, brake to the gap (:func:`gap_ahead`),
   randomize with the class's braking probability; then move. A vehicle that moves past
   the last cell of its lane leaves the network.
@@ -31,7 +33,7 @@ if no conflicting vehicle is in the box and none can enter with it, so two lanes
 compete for a box cell within a step and the order of lanes does not matter either.
 
 Routes: a vehicle's turn at each intersection it reaches is a counter-based draw keyed by its
-identity and the number of intersections it has passed (:func:`plan_turn`), so its whole route
+identity and the number of intersections it has passed (:func:`core.turns.plan_turn`), so its whole route
 is fixed when it is generated, the same under every controller (common random numbers), and
 no draw is made with both shares 0 (every result of the straight grid is unchanged).
 """
@@ -361,7 +363,7 @@ def advance_vehicles(t, tr, met, env, net):
     Each lane moves by :func:`lane_step`; with ``env.threads`` > 1 the lanes move side by side
     first (:func:`move_lanes_parallel`: lanes share no vehicle and no cell a vehicle may enter
     this step, see the module docstring). Exits are recorded, and turning vehicles handed over
-    (:func:`hand_over`), in lane order either way, so the result is the serial loop's, bit for
+    (:func:`core.turns.hand_over`), in lane order either way, so the result is the serial loop's, bit for
     bit."""
     parallel = env.threads[0] > 1
     if parallel:

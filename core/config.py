@@ -81,9 +81,9 @@ class Scenario:
     record_decisions: bool = False           # keep every decision record of every step
     entry: str = "queue"                     # blocked entry: "queue" (SPEC §1) or "drop" (BBSS's open boundary)
     demand: str = "per_entry"                # q at every entry, or "network": q for the network, split equally
-    turn_left: float = 0.0                   # share of vehicles turning left at each intersection (routes drawn per vehicle)
+    turn_left: float = 0.0                   # share turning left at each intersection (routes drawn per vehicle)
     turn_right: float = 0.0                  # share turning right; 0 and 0: straight routes (the paper's grid)
-    turn_gap_cells: int = 8                  # gap rule: a turn yields to a priority stream's vehicle this close to its line
+    turn_gap_cells: int = 8                  # gap rule: a turn yields to a priority vehicle this close to its line
     stages: str = "two-phase"                # the intersections' control actions: a stage set (core.network.STAGE_SETS)
 
     def __post_init__(self) -> None:

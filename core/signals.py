@@ -1,8 +1,9 @@
 """Traffic signals and their safety rules (SPEC §2, paper Algorithm 1 lines 4 and 14–15).
 
 Each intersection has m control actions (stages, network data: ``Scenario.stages``; the
-paper's grid has two, 0 = NS (north and south approaches green) and 1 = WE). Controllers never change a signal themselves: they write a *request* (the action
-they want) and this module alone decides what happens, so no controller can break:
+paper's grid has two, 0 = NS (north and south approaches green) and 1 = WE). Controllers
+never change a signal themselves: they write a *request* (the action they want) and this
+module alone decides what happens, so no controller can break:
 
 * the decision cadence — decisions are taken every step (1 s) and skipped during setup time
   (``deciding`` is false then, and controllers must not decide);

@@ -119,7 +119,8 @@ def hand_over(lane, tr, net):
         join = net.mv_join[a, turn]
         # take it out of this lane (the vehicles behind it close up by one slot)
         pos, vel, cls, gen = x, tr.lv_vel[lane, r], tr.lv_cls[lane, r], tr.lv_gen[lane, r]
-        stopped, serial, mv, origin = tr.lv_stopped[lane, r], tr.lv_serial[lane, r], tr.lv_mv[lane, r], tr.lv_origin[lane, r]
+        stopped, serial, mv = tr.lv_stopped[lane, r], tr.lv_serial[lane, r], tr.lv_mv[lane, r]
+        origin = tr.lv_origin[lane, r]
         hops = tr.lv_hops[lane, r]
         for j in range(k, tr.lane_count[lane] - 1):
             _copy_slot(tr, lane, (tr.lane_head[lane] + j + 1) % cap, lane, (tr.lane_head[lane] + j) % cap)

@@ -58,7 +58,8 @@ class FixedTime(Controller):
                    "(set offset_we_s or offset_ns_s for a green wave).")
     stage_sets = tuple(STAGE_SETS)
     params = (
-        Param("cycle_s", 60, 4, 600, "cycle length; each of the m actions gets an m-th of it (half on the two-phase grid), setup time included",
+        Param("cycle_s", 60, 4, 600,
+              "cycle length; each of the m actions gets an m-th of it (half on the two-phase grid), setup time included",
               integer=True, unit="s"),
         Param("offset_we_s", 0, 0, 600, "offset added per intersection eastwards", integer=True, unit="s"),
         Param("offset_ns_s", 0, 0, 600, "offset added per intersection southwards", integer=True, unit="s"),
