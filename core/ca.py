@@ -57,7 +57,7 @@ Traffic = namedtuple(
     "Traffic",
     [
         "occ",          # [cell] lane of the vehicle in the cell, or -1
-        "occ_mv",       # [cell] box cells: movement of the vehicle last moved into the cell (read where occ >= 0)
+        "occ_mv",       # [cell] box cells, with turns: movement of the vehicle last moved in (read where occ >= 0)
         "box_occ",      # [cell] box cells: occ at the start of this step's movement (stopline_open); -1 elsewhere
         "lane_head",    # [lane] ring index of the front-most vehicle
         "lane_count",   # [lane] vehicles on the lane
@@ -174,11 +174,12 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
 
 
 @kernel
-def stopline_open(int_box, int_appr, appr_dir, stage_mv, mv_exit, mv_conflict, mv_rank, occ, occ_mv, box_occ,
-                  appr_front, appr_front_gap, turns, gap_cells, action, setup_left, appr_open):
+def stopline_open(int_box, int_appr, appr_dir, stage_mv, mv_exit, mv_conflict, mv_rank, lane_dir, occ, occ_mv,
+                  box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left, appr_open):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
-    docstring): per approach, for the movement of its front vehicle (straight without turns).
-    Also takes the box cells' occupancy at the start of the step (``box_occ``)."""
+    docstring): per approach, for the movement of its front vehicle (straight without turns;
+    a box vehicle's movement is then its lane's straight one, so ``occ_mv`` is kept with turns
+    only). Also takes the box cells' occupancy at the start of the step (``box_occ``)."""
     for i in range(int_box.shape[0]):
         for j in range(4):
             box_occ[int_box[i, j]] = occ[int_box[i, j]]
@@ -189,7 +190,8 @@ def stopline_open(int_box, int_appr, appr_dir, stage_mv, mv_exit, mv_conflict, m
             is_open = movement_green(action, setup_left, stage_mv, i, mu) and occ[mv_exit[a, turn]] < 0
             for j in range(4):
                 cell = int_box[i, j]
-                if is_open and occ[cell] >= 0 and mv_conflict[mu, occ_mv[cell]]:
+                lane = occ[cell]
+                if is_open and lane >= 0 and mv_conflict[mu, occ_mv[cell] if turns else 3 * lane_dir[lane]]:
                     is_open = False
             appr_open[a] = is_open
         if turns:
@@ -336,7 +338,7 @@ def advance_lane(t, lane, length, wrap, head, n, tr, env, net):
             new_cell = lane_cell[lane, nonneg(new)]
             occ[nonneg(new_cell)] = lane
             new_link = cell_link[nonneg(new_cell)]
-            if new_link < 0:
+            if turns and new_link < 0:
                 occ_mv[nonneg(new_cell)] = mvs[lane, slot]
             if new_link != old_link:
                 if old_link >= 0:
@@ -344,13 +346,14 @@ def advance_lane(t, lane, length, wrap, head, n, tr, env, net):
                 if new_link >= 0:
                     link_count[nonneg(new_link)] += 1
                     link_in[nonneg(new_link)] += 1
-                    if old_link < 0:  # out of a box: its route's next movement
+                    if old_link < 0:  # out of a box: its route's next movement (straight without turns)
                         h = hops[lane, slot] + 1
                         hops[lane, slot] = h
-                        mv, merge = plan_turn(turns, turn_key, turn_p53, serial[lane, slot], h, lane, new, lane_dir,
-                                              lane_appr, mv_merge)
-                        mvs[lane, slot] = mv
-                        merges[lane, slot] = merge
+                        if turns:
+                            mv, merge = plan_turn(turns, turn_key, turn_p53, serial[lane, slot], h, lane, new,
+                                                  lane_dir, lane_appr, mv_merge)
+                            mvs[lane, slot] = mv
+                            merges[lane, slot] = merge
             if turns and new == merges[lane, slot]:
                 merging += 1
         r = r - 1 if r > 0 else cap - 1

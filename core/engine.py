@@ -46,7 +46,7 @@ def end_step(w):
         turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, tr.link_count, tr.occ,
                        tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, tr.appr_front, tr.appr_front_gap)
     ca.stopline_open(net.int_box, net.int_appr, net.appr_dir, net.stage_mv, net.mv_exit, net.mv_conflict,
-                     net.mv_rank, tr.occ, tr.occ_mv, tr.box_occ, tr.appr_front, tr.appr_front_gap, env.turns[0],
+                     net.mv_rank, net.lane_dir, tr.occ, tr.occ_mv, tr.box_occ, tr.appr_front, tr.appr_front_gap, env.turns[0],
                      env.gap_cells[0], sig.action, sig.setup_left, tr.appr_open)
     if env.entry_drop[0]:
         ca.drop_blocked_arrivals(tr, met, net.lane_cell)

@@ -270,8 +270,12 @@ class Simulation:
             if net.lane_appr[lane, pos] < 0:
                 raise ValueError(f"turn: cell {pos} of lane {lane} is on no incoming link")
         m = push_vehicle(tr, self.world.env, net, lane, pos, cls, vmax if vel is None else vel, self.t, serial)
-        if turn is not None:
-            self.world.env.turns[0] = True  # the turning machinery on (with shares 0 every draw is straight)
+        if turn is not None and not self.world.env.turns[0]:
+            # the turning machinery on (with shares 0 every draw is straight); it keeps the box
+            # vehicles' movements in occ_mv, which without turns is each lane's straight one
+            occupied = tr.occ >= 0
+            tr.occ_mv[occupied] = 3 * net.lane_dir[tr.occ[occupied]]
+            self.world.env.turns[0] = True
             k = TURN_NAMES.index(turn)
             tr.lv_mv[lane, m] = 3 * int(net.lane_dir[lane]) + k
             tr.lv_merge[lane, m] = net.mv_merge[net.lane_appr[lane, pos], k]
