@@ -185,14 +185,26 @@ def _append(xlo, xhi, vlo, vhi, xp, vp, a, n, cell, speed, vmax_lo, vmax_hi):
     return n + 1
 
 
+@inline_kernel
+def lane_in_box(occ, lane_cell, lane, stop):
+    """How many of ``lane``'s own vehicles are in the box whose first cell is lane index
+    ``stop`` (its two box cells; a crossing or handed-over vehicle there is another lane's)."""
+    n = 0
+    for b in range(2):
+        if occ[lane_cell[lane, stop + b]] == lane:
+            n += 1
+    return n
+
+
 @kernel
 def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head,
                 lane_count, lv_pos, lv_vel, link_in, obs):
     """What the road-side detectors see, per approach: the vehicles on its incoming link and
     the newest of them (and how many have entered the link so far, ``link_in``: turning
-    vehicles join a link whatever their age), without walking every vehicle. A lane's queue holds, from its back,
-    the vehicles of its first link, of its first box, of its second link, …; the link counts
-    and the box cells' occupancy give where each link's newest vehicle sits."""
+    vehicles join a link whatever their age), without walking every vehicle. A lane's queue
+    holds, from its back, the vehicles of its first link, of its first box, of its second
+    link, …; the link counts and the box cells' occupancy (:func:`lane_in_box`) give where
+    each link's newest vehicle sits."""
     cap = lv_pos.shape[1]
     seen_n, seen_in, seen_cell, seen_speed = obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed
     for lane in range(lane_count.shape[0]):
@@ -211,10 +223,7 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                 seen_in[a] = link_in[appr_link_in[a]]
                 seen_cell[a] = lv_pos[lane, r] - appr_first[a]
                 seen_speed[a] = lv_vel[lane, r]
-            behind += c
-            for b in range(2):
-                if occ[lane_cell[lane, appr_stop[a] + b]] == lane:
-                    behind += 1
+            behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
 
 
 @inline_kernel

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.detection import lane_in_box
 from core.jit import inline_kernel, kernel, nonneg
 from core.network import LEFT, NO_MERGE, RIGHT, STRAIGHT
 from core.rng import draw53
@@ -47,8 +48,8 @@ def apply_gap_rule(i, int_appr, appr_dir, mv_conflict, mv_rank, appr_front, appr
 def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count, lv_pos,
                 lv_mv, appr_front, appr_front_gap):
     """The front vehicle of every incoming link: its turn and its distance to the stop line
-    (with turns; read by :func:`stopline_open`). A lane's queue holds, from its back, the
-    vehicles of its first link, of its first box, of its second link, … (as in
+    (with turns; read by :func:`core.ca.stopline_open`). A lane's queue holds, from its back,
+    the vehicles of its first link, of its first box, of its second link, … (as in
     :func:`core.detection.count_links`), so the link counts say where each one sits."""
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
@@ -65,10 +66,7 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, link_count, occ,
                 appr_front_gap[a] = appr_stop[a] - lv_pos[lane, r]
             else:
                 appr_front[a] = -1
-            behind += c
-            for b in range(2):
-                if occ[lane_cell[lane, appr_stop[a] + b]] == lane:
-                    behind += 1
+            behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
 
 
 @inline_kernel
