@@ -276,6 +276,7 @@ class Simulation:
             occupied = tr.occ >= 0
             tr.occ_mv[occupied] = 3 * net.lane_dir[tr.occ[occupied]]
             self.world.env.turns[0] = True
+        if turn is not None:
             k = TURN_NAMES.index(turn)
             tr.lv_mv[lane, m] = 3 * int(net.lane_dir[lane]) + k
             tr.lv_merge[lane, m] = net.mv_merge[net.lane_appr[lane, pos], k]

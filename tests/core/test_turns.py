@@ -293,6 +293,16 @@ def _yield_example(gap_cells, oncoming_at):
     return entered.get(turner_id), entered.get(oncoming_id)
 
 
+def test_placed_vehicles_keep_the_turn_asked_for():
+    sim = Simulation(Scenario(grid=(1, 1), q=0, turn_left=0.5, turn_right=0.5, duration_s=60))
+    stop = int(sim.network.arrays.appr_stop[0])
+    for k, turn in enumerate(("right", "left", "straight")):
+        sim.place_vehicle(0, stop - 1 - 3 * k, turn=turn)
+    assert sim.vehicles()["turn"].tolist() == [RIGHT, LEFT, STRAIGHT]
+    with pytest.raises(ValueError, match="turn"):
+        sim.place_vehicle(1, 0, turn="u-turn")
+
+
 def test_a_left_turn_yields_to_an_oncoming_vehicle_within_the_gap():
     turner, oncoming = _yield_example(gap_cells=8, oncoming_at=6)
     assert oncoming is not None and turner is not None
