@@ -45,8 +45,8 @@ HELLO_FIELDS = (
     Field("link_cells", "integer", "cells per link"),
     Field("n_cells", "integer", "cells in the network"),
     Field("n_intersections", "integer", "intersections in the network"),
-    Field("actions", "array", 'the name of each action number (`["NS", "WE"]`), as `sig_action` and `dec_chosen` '
-                              "number them"),
+    Field("actions", "array", 'the name of each action (stage) number, m of them (`["NS", "WE"]` two-phase, '
+                              '`["NS-left", "NS", "WE"]` lead-lefts), as `sig_action` and `dec_chosen` number them'),
     Field("classes", "array", 'the name of each vehicle class (`["fast", "slow"]`), as `veh_cls` numbers them'),
     Field("cell_xy", "i2", "[cell × 2]: the drawing position of every cell, x east, y south, in cells"),
     Field("int_xy", "array", "[intersection][2]: the centre of each intersection's box, in cells"),
@@ -56,6 +56,9 @@ HELLO_FIELDS = (
           "serves it)"),
     Field("appr_serving", "array", "[approach][action]: 1 if the action (stage) shows any movement of the approach "
           "green"),
+    Field("stage_mv", "u1", "[intersection × action × 12]: 1 if the action (stage) shows movement μ = 3 d + τ green "
+                            "(d the travel direction as in `appr_cell`, τ 0 straight, 1 left, 2 right): a signal "
+                            "head per movement"),
     Field("scenarios", "array", "the scenario of each simulation, as it is at connect"),
     Field("speed", "number or null", "× real time; null: as fast as possible"),
     Field("paused", "boolean", "paused at connect"),

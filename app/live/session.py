@@ -314,6 +314,7 @@ class LiveSession:
             "int_xy": [[round(float(x), 2), round(float(y), 2)] for x, y in centre],
             "appr_cell": appr_cell, "appr_axis": [int(a) for a in np.asarray(arrays.appr_axis)],
             "appr_serving": np.asarray(arrays.appr_serving).astype(int).tolist(),
+            "stage_mv": np.asarray(arrays.stage_mv, np.uint8).ravel(),
             "scenarios": [run.sim.scenario.to_dict() for run in runs],
             "speed": self.speed, "paused": self.paused, "fps": self.fps,
             "history_columns": list(history_columns(net.action_names)), "layout": layout(),

@@ -1,5 +1,6 @@
 """The viser view's pure parts: the shared live defaults, the decision glyph families and their
-bar values (as static/js/glyphs.js draws them), a "nice" scale and the camera's projection."""
+bar values (as static/js/glyphs.js draws them), the signal heads per movement and their states
+(as static/js/heads.js), a "nice" scale and the camera's projection."""
 
 from __future__ import annotations
 
@@ -24,6 +25,12 @@ FAMILY_TEXT = {
     "counter": ("counter κ of the red signal (vehicle-seconds approaching)", "veh·s"),
     "none": ("nothing: a fixed cycle decides nothing", ""),
 }
+
+
+# per travel direction (S-, N-, E-, W-bound; x east, y south): the side a signal head stands on, the
+# right of travel; and each turn's place from the road outwards (τ 0 straight, 1 left, 2 right)
+OUTWARD = np.array([[-1, 0], [1, 0], [0, 1], [0, -1]], np.float64)
+HEAD_RANK = (1, 0, 2)
 
 
 # the file's scenario, for an installation without static/ (a wheel, the Docker image); a test keeps them equal
@@ -67,6 +74,34 @@ def bar_values(fam: str, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np
     if fam == "number":
         return np.zeros_like(lo), (lo + hi) / 2
     return np.maximum(lo, 0), np.maximum(hi, 0)
+
+
+def movement_heads(net) -> dict:
+    """The signal heads of a network (static/js/heads.js), one per movement μ = 3 d + τ that some
+    stage of its intersection shows green: ``intersection``, ``movement`` and ``xy``, the head's
+    centre in cells (x east, y south), beside its approach's stop line on the right of travel,
+    from the road outwards left turn, straight, right turn."""
+    arrays = net.arrays
+    stage_mv = np.asarray(arrays.stage_mv, bool)
+    appr_cell = arrays.lane_cell[arrays.appr_lane, arrays.appr_stop - 1]
+    rows = []
+    for a, cell in enumerate(appr_cell):
+        i, d = divmod(a, 4)
+        for turn in (1, 0, 2):
+            if stage_mv[i, :, 3 * d + turn].any():
+                x, y = net.cell_xy[cell] + 0.5 + OUTWARD[d] * (1 + HEAD_RANK[turn])
+                rows.append((i, 3 * d + turn, x, y))
+    table = np.array(rows, np.float64).reshape(-1, 4)
+    return {"intersection": table[:, 0].astype(np.int64), "movement": table[:, 1].astype(np.int64),
+            "xy": table[:, 2:]}
+
+
+def head_states(stage_mv: np.ndarray, heads: dict, action: np.ndarray, setup: np.ndarray) -> np.ndarray:
+    """Each head's state now: 0 green (its intersection's current stage shows its movement
+    green), 1 setup time (all red), 2 red."""
+    i = heads["intersection"]
+    green = np.asarray(stage_mv, bool)[i, np.asarray(action, np.int64)[i], heads["movement"]]
+    return np.where(np.asarray(setup)[i] > 0, 1, np.where(green, 0, 2))
 
 
 def project(points: np.ndarray, position, look_at, fov: float, aspect: float) -> tuple[np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ own "Access" folder) starts a live session through the dashboard's :class:`LiveM
 session ends when the last visitor leaves. Without the token a visitor starts and steers nothing
 (their GUI changes are undone, and they are told why). Every camera frames the grid from above.
 Each frame assigns to the handles inside ``server.atomic()``: vehicles (a point cloud by class),
-signal heads (boxes by state) and one bar per action on one shared scale, in the glyph of the
+a signal head per movement (boxes by state) and one bar per action (stage) on one shared scale, in the glyph of the
 controller's family as on the dashboard (static/js/glyphs.js); GUI: scenario, run, legend, delay.
 """
 
@@ -25,7 +25,7 @@ import numpy as np
 from app.deps import token_matches
 from app.live import CommandError, Frame, LiveManager, LiveSession, SessionLimit
 from app.live.viser_scene import (ASPECT, ELEVATION, FAMILY_TEXT, FOV, FREE_X, bar_values, box_mesh, default_scenario,
-                                  family, nice_ceil, project)
+                                  family, head_states, movement_heads, nice_ceil, project)
 from app.settings import Settings
 from core.config import LIMITS, Scenario
 from core.controllers import registry
@@ -39,7 +39,6 @@ CLASS_RGB = np.array([[37, 99, 235], [147, 51, 234]], np.uint8)                 
 STATE_RGB = np.array([[22, 163, 74], [245, 158, 11], [220, 38, 38]], np.uint8)  # green, setup amber, red
 BAR_RGB = np.array([[71, 85, 105], [21, 128, 61], [194, 65, 12]], np.uint8)    # other, chosen, chosen uncertain
 SPEEDS = ("1", "5", "10", "30", "100", "max")
-HEAD_OFFSET = np.array([[-1, 0], [1, 0], [0, 1], [0, -1]], np.float32)   # right of travel: S-, N-, E-, W-bound
 
 
 class ViserView:
@@ -114,12 +113,13 @@ class ViserView:
 
     def _legend_text(self, fam: str, scale: float) -> str:
         what, unit = FAMILY_TEXT[fam]
-        bars = (f"**Bars** beside each intersection (NS west, WE east of the pair): each action's {what}; "
+        stages = " · ".join(self.net.action_names)
+        bars = (f"**Bars** beside each intersection, one per stage from west to east ({stages}): each stage's {what}; "
                 f"height {BAR_HEIGHT:g} = **{scale:g} {unit}** (one scale for all); green: chosen"
                 + (", orange: chosen but uncertain" if fam == "interval" else "") + ".") if fam != "none" else \
             "**Bars**: none — a fixed cycle decides nothing."
-        return ("**Vehicles**: blue fast, violet slow.  \n**Signal heads**: green, amber = setup time (all red), red.  \n"
-                + bars)
+        return ("**Vehicles**: blue fast, violet slow.  \n**Signal heads**, one per movement beside each stop line "
+                "(from the road outwards: left, straight, right): green, amber = setup time (all red), red.  \n" + bars)
 
     def allowed(self, event) -> bool:
         """A GUI event from a visitor who may steer (every visitor when no token is set). An event
@@ -285,19 +285,18 @@ class ViserView:
         self._handles["vehicles"] = scene.add_point_cloud("/vehicles", np.array([[0, 0, -10]], np.float32),
                                                          colors=np.zeros((1, 3), np.uint8),
                                                          point_size=0.95 * SCALE, point_shape="square")
-        appr_cell = arrays.lane_cell[arrays.appr_lane, arrays.appr_stop - 1]
-        self._appr_serving = np.asarray(arrays.appr_serving)
-        offset = HEAD_OFFSET[np.arange(len(appr_cell)) % 4] * [SCALE, -SCALE]
-        pos = self._xyz[appr_cell].copy()
-        pos[:, :2] += offset
-        pos[:, 2] = 0.0
+        # a signal head per movement (viser_scene.movement_heads), coloured by the current stage's stage_mv
+        self._heads = movement_heads(net)
+        self._stage_mv = np.asarray(arrays.stage_mv, bool)
+        hxy = self._heads["xy"]
+        pos = np.column_stack([hxy[:, 0] * SCALE, -hxy[:, 1] * SCALE, np.zeros(len(hxy))])
         verts, faces = box_mesh()
-        n_appr = len(appr_cell)
+        n_heads = len(pos)
         self._handles["signals"] = scene.add_batched_meshes_simple(
-            "/signals", verts, faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (n_appr, 1)).astype(np.float32),
-            batched_positions=pos.astype(np.float32), batched_scales=np.tile([0.9 * SCALE, 0.9 * SCALE, 2.5 * SCALE],
-                                                                             (n_appr, 1)).astype(np.float32),
-            batched_colors=np.tile(STATE_RGB[2], (n_appr, 1)), lod="off", material="toon3", flat_shading=True,
+            "/signals", verts, faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (n_heads, 1)).astype(np.float32),
+            batched_positions=pos.astype(np.float32), batched_scales=np.tile([0.8 * SCALE, 0.8 * SCALE, 2.5 * SCALE],
+                                                                             (n_heads, 1)).astype(np.float32),
+            batched_colors=np.tile(STATE_RGB[2], (n_heads, 1)), lod="off", material="toon3", flat_shading=True,
             cast_shadow=False, receive_shadow=False)
         box = net.cell_xy[arrays.int_box.ravel()].reshape(net.n_intersections, 4, 2).mean(axis=1) + 1.0
         self._int_xyz = np.column_stack([box[:, 0] * SCALE, -box[:, 1] * SCALE, np.zeros(len(box))]).astype(np.float32)
@@ -313,7 +312,7 @@ class ViserView:
             batched_positions=self._hidden_positions(), batched_scales=np.full((self._n_bars, 3), 1e-4, np.float32),
             batched_colors=np.tile(BAR_RGB[0], (self._n_bars, 1)), lod="off", material="toon3", flat_shading=True,
             cast_shadow=False, receive_shadow=False)
-        # the order of the bars once, at the north-west intersection, and the scale beside it
+        # the stages of the bars, in their order, once at the north-west intersection, and the scale beside it
         names = " · ".join(net.action_names)
         scene.add_label("/labels/actions", f"bars: {names}", position=(*self._bar_xy[0].mean(axis=0), 0.0),
                         anchor="top-center", font_screen_scale=0.75)
@@ -358,6 +357,10 @@ class ViserView:
         idx[np.arange(n_int), chosen] = mark
         return pos.reshape(-1, 3), scales.reshape(-1, 3), BAR_RGB[idx].reshape(-1, 3), fam, cur
 
+    def head_states(self, run: dict) -> np.ndarray:
+        """Each signal head's row of STATE_RGB for a run now (0 green, 1 setup, 2 red)."""
+        return head_states(self._stage_mv, self._heads, run["sig_action"], run["sig_setup"])
+
     def _draw(self, data: dict) -> None:
         if "vehicles" not in self._handles:
             return
@@ -367,11 +370,7 @@ class ViserView:
             points, colors = self._xyz[cells], CLASS_RGB[run["veh_cls"].astype(np.int64)]
         else:   # an empty cloud is drawn as one point hidden below the ground
             points, colors = np.array([[0, 0, -10]], np.float32), np.zeros((1, 3), np.uint8)
-        n_appr = len(self._appr_serving)
-        i_of = np.arange(n_appr) // 4
-        setup = run["sig_setup"][i_of] > 0
-        green = self._appr_serving[np.arange(n_appr), np.asarray(run["sig_action"])[i_of]]
-        state = np.where(setup, 1, np.where(green, 0, 2))
+        state = self.head_states(run)
         pos, scales, bar_rgb, fam, scale = self.bars(run, int(data["t"]))
         self._delay_t.append(float(data["t"]))
         self._delay.append(run["measures"]["avg_delay_s"] or 0.0)
