@@ -85,17 +85,19 @@ export const fmtNum = (x) => {
 };
 
 // The frame of intersection i's glyph, in canvas CSS pixels: in the block north-east of the box,
-// clear of the roads and the signal heads.
+// clear of the roads and the signal heads; as wide as two actions' bars need per two actions.
 export function glyphFrame(hello, i, px) {
   const [cx, cy] = hello.int_xy[i];
+  const half = hello.actions.length / 2;
   const room = (hello.link_cells - 4) * px;           // the free block between two streets
-  const w = Math.min(room, Math.max(28, Math.min(84, 0.5 * hello.link_cells * px)));
+  const w = Math.min(room, Math.max(28, Math.min(84 * half, 0.5 * half * hello.link_cells * px)));
   const h = Math.min(room, Math.max(28, Math.min(66, 0.45 * hello.link_cells * px)));
   if (w < 18 || h < 18) return null;                  // too small to read: no glyph
   return [cx * px + 2.5 * px + 2, cy * px - 2.5 * px - 2 - h, w, h];
 }
 
-// Draw one intersection's glyph; returns {frame, marks} (rectangles [x, y, w, h]) or null.
+// Draw one intersection's glyph, one bar per action (stage); returns {frame, marks (rectangles
+// [x, y, w, h]), labels, ...} or null.
 export function drawGlyph(g, ctx) {
   const { hello, run, i, px, fam, scale, theta, since } = ctx;
   if (fam === 'none') return null;
@@ -118,19 +120,27 @@ export function drawGlyph(g, ctx) {
   const areaH = Math.max(4, bottom - top);
   const bw = (fw - 2 * pad - (nA - 1) * gap) / nA;
   const chosen = run.dec_chosen[i];
-  // labels of the actions under their bars; the chosen one bold and green
+  // labels of the actions (stages) under their bars, each within its bar's width (a smaller font
+  // where a name is long: "NS-left"); the chosen one green
+  const labels = [];              // [action, name, x, y, width] as drawn
   if (labelH) {
-    g.font = `${fh >= 40 ? 10 : 8}px system-ui, sans-serif`;
     g.textAlign = 'center';
     g.textBaseline = 'bottom';
     hello.actions.forEach((name, a) => {
+      let size = fh >= 40 ? 10 : 8;
+      g.font = `${size}px system-ui, sans-serif`;
+      const wide = g.measureText(name).width;
+      if (wide > bw + gap - 1) size = Math.max(6, Math.floor(size * (bw + gap - 1) / wide));
+      g.font = `${size}px system-ui, sans-serif`;
+      const x = fx + pad + a * (bw + gap) + bw / 2;
       g.fillStyle = fresh && a === chosen ? COLORS.chosen : '#475569';
-      g.fillText(name, fx + pad + a * (bw + gap) + bw / 2, fy + fh - 1);
+      g.fillText(name, x, fy + fh - 1);
+      labels.push([a, name, x, fy + fh - 1, g.measureText(name).width]);
     });
     g.textAlign = 'start';
     g.textBaseline = 'alphabetic';
   }
-  if (!fresh) return { i, frame, marks, fam, scale };
+  if (!fresh) return { i, frame, marks, labels, fam, scale };
   const signed = fam === 'pressure';
   const base = signed ? top + areaH / 2 : bottom;                 // the zero line
   const half = signed ? areaH / 2 : areaH;
@@ -174,7 +184,7 @@ export function drawGlyph(g, ctx) {
     g.fillText('?', fx + fw - pad - 5, fy + 1);
     g.textBaseline = 'alphabetic';
   }
-  return { i, frame, marks, shown, fam, scale, base };
+  return { i, frame, marks, labels, shown, fam, scale, base };
 }
 
 // one line of the legend for a family on a scale
@@ -185,6 +195,6 @@ export function legendText(fam, scale, theta) {
     : `frame height: ${fmtNum(scale)} ${info.unit}`;
   const extra = fam === 'counter' && Number.isFinite(theta) ? `, dashed: θ = ${fmtNum(theta)}` : '';
   const unc = fam === 'interval' ? '; <b class="unc">?</b> uncertain choice' : '';
-  return `glyph: ${info.help} (${sc}${extra}); one bar per action, labelled under it; ` +
+  return `glyph: ${info.help} (${sc}${extra}); one bar per stage (action), labelled under it; ` +
     `<b class="chosen">green</b>: chosen${unc}; dashed frame: no decision yet by this controller.`;
 }

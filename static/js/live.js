@@ -1,10 +1,12 @@
 // The live view: a WebSocket client of /api/live/{id}, a top-down canvas per simulation
-// (vehicles by class, signal heads by state, each intersection's last decision as a glyph of its
-// controller's family, the clicked intersection ringed, values on hover) and the charts of
-// average delay and queues over time with every what-if change marked.
+// (vehicles by class on their cells, turning ones on their box paths; a signal head per movement
+// by state; each intersection's last decision as a glyph of its controller's family, one bar per
+// stage; the clicked intersection ringed, values on hover) and the charts of average delay and
+// queues over time with every what-if change marked.
 import uPlot from '../vendor/uPlot.esm.js';
 import { apiToken, decode, wsUrl } from './api.js';
 import { COLORS, drawGlyph, family, FAMILY_INFO, fmtNum, glyphFrame, values } from './glyphs.js';
+import { drawHeads, movementHeads } from './heads.js';
 
 export { COLORS };
 
@@ -56,10 +58,6 @@ export class LiveClient extends EventTarget {
   close() { this.ws.close(); }
 }
 
-// the drawing offset of each approach's signal head from the cell before its stop line: one cell
-// to the right of the travel direction (S-, N-, E-, W-bound), off the road, beside the box
-const HEAD_OFFSET = [[-1, 0], [1, 0], [0, 1], [0, -1]];
-
 export class LiveView {
   // one canvas for run `runIndex` of a session; `side` names it ("left", "right" or "")
   constructor(container, runIndex, side, { onPick, getState }) {
@@ -68,6 +66,7 @@ export class LiveView {
     this.onPick = onPick;
     this.getState = getState;     // () => ({ since, scale, theta, selected })
     this.glyphs = [];
+    this.heads = [];      // the signal heads drawn last: {i, a, turn, mv, x, y, r, state, probe} (heads.js)
     this.el = document.createElement('div');
     this.el.className = 'view';
     this.title = document.createElement('h3');
@@ -88,6 +87,7 @@ export class LiveView {
 
   setup(hello) {
     this.hello = hello;
+    this.movements = movementHeads(hello);
     const xy = hello.cell_xy;
     let w = 0, h = 0;
     for (let k = 0; k < xy.length; k += 2) { w = Math.max(w, xy[k] + 1); h = Math.max(h, xy[k + 1] + 1); }
@@ -142,19 +142,8 @@ export class LiveView {
       g.fillStyle = run.veh_cls[k] ? COLORS.slow : COLORS.fast;
       g.fillRect(xy[2 * c] * px, xy[2 * c + 1] * px, Math.max(px, 1), Math.max(px, 1));
     }
-    // signal heads: a dark-ringed disc beside each approach's stop line, off the road
-    const r = Math.max(2.2, Math.min(6, 0.5 * px));
-    for (let a = 0; a < hello.appr_cell.length; a++) {
-      const i = a >> 2, c = hello.appr_cell[a], [ox, oy] = HEAD_OFFSET[a & 3];
-      const state = run.sig_setup[i] > 0 ? 'setup' : (hello.appr_serving[a][run.sig_action[i]] ? 'green' : 'red');
-      g.fillStyle = COLORS[state];
-      g.strokeStyle = COLORS.head;
-      g.lineWidth = 1;
-      g.beginPath();
-      g.arc((xy[2 * c] + ox + 0.5) * px, (xy[2 * c + 1] + oy + 0.5) * px, r, 0, 2 * Math.PI);
-      g.fill();
-      g.stroke();
-    }
+    // signal heads, one per movement, beside each approach's stop line (heads.js)
+    this.heads = drawHeads(g, hello, run, this.movements, px);
     // each intersection's last decision, in its family's glyph, on the shared scale
     const fam = family(run.controller);
     this.family = fam;
@@ -226,8 +215,10 @@ export function tipHtml(hello, run, i, since, side) {
   const who = `${side ? `${side} · ` : ''}${run.controller}`;
   const head = `<b>intersection ${i}</b> · ${who}`;
   const t = run.dec_t[i];
-  if (fam === 'none') return `${head}<br>fixed cycle: serving ${hello.actions[run.sig_action[i]]}`;
-  if (t < 0 || t < since) return `${head}<br>no decision by ${run.controller} yet`;
+  const stage = hello.actions[run.sig_action[i]];
+  const now = run.sig_setup[i] > 0 ? `setting up ${stage} (all red)` : `serving ${stage}`;
+  if (fam === 'none') return `${head}<br>fixed cycle: ${now}`;
+  if (t < 0 || t < since) return `${head}<br>${now}; no decision by ${run.controller} yet`;
   const lines = hello.actions.map((name, a) => {
     const [v0, v1] = values(fam, run, nA, i, a);
     const v = fam === 'interval' ? (v0 === v1 ? fmtNum(v0) : `[${fmtNum(v0)}, ${fmtNum(v1)}]`) : fmtNum(v1);
@@ -236,7 +227,7 @@ export function tipHtml(hello, run, i, since, side) {
     return `${info.column(name)} = ${v} ${info.unit}${w}${a === run.dec_chosen[i] ? ' ← chosen' : ''}`;
   });
   const unc = fam === 'interval' ? (run.dec_certain[i] ? ' (certain)' : ' (uncertain)') : '';
-  return `${head}<br>decided at t = ${t} s${unc}<br>${lines.join('<br>')}`;
+  return `${head}<br>${now}; decided at t = ${t} s${unc}<br>${lines.join('<br>')}`;
 }
 
 const PALETTE = ['#2563eb', '#dc2626'];

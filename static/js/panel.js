@@ -57,7 +57,9 @@ export function colourLegend() {
   const sw = (c, t, cls = '') => `<span><i class="${cls}" style="background:${c}"></i>${t}</span>`;
   return `<div class="swatches">${sw(COLORS.fast, 'fast vehicle')}${sw(COLORS.slow, 'slow vehicle')}` +
     `${sw(COLORS.green, 'signal green', 'disc')}${sw(COLORS.setup, 'setup (all red)', 'disc')}${sw(COLORS.red, 'red', 'disc')}` +
-    `<span><i class="ring"></i>clicked</span></div>`;
+    `<span><i class="ring"></i>clicked</span>` +
+    '<span class="heads-legend" title="a signal head per movement beside each stop line, from the road outwards: left turn, ' +
+    'straight, right turn; green when the current stage shows that movement green">heads: left · straight · right</span></div>';
 }
 
 // the glyph legends of the running controllers (one per family in use)
