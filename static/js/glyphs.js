@@ -30,7 +30,7 @@ export const FAMILY_INFO = {
   number: { what: 'cost C(α) (eq. 12)', unit: 'veh·s', column: (a) => `C(${a})`,
     help: 'each action\'s cost from the queue model (eq. 12), vehicle-seconds; one number, no interval' },
   pressure: { what: 'pressure', unit: 'veh', column: (a) => `pressure ${a}`,
-    help: 'each action\'s pressure: vehicles upstream − downstream of the approaches it serves; up positive, down negative from the middle line; the largest is served' },
+    help: 'each action\'s (stage\'s) pressure: vehicles upstream − downstream, summed over the movements it shows green; up positive, down negative from the middle line; the largest is served' },
   counter: { what: 'counter κ', unit: 'veh·s', column: (a) => `κ(${a})`,
     help: 'each signal\'s counter κ: vehicle-seconds approaching while it is red; the dashed line is the threshold θ at which it asks for green' },
   none: { what: 'no decision glyph', unit: '', column: null,

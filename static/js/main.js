@@ -198,7 +198,8 @@ function onFrame(f) {
   state.paused = f.paused;
   const names = state.sides.map((_, k) => sideName(k));
   $('measures').innerHTML = measuresHtml(f, names, state.sides.map((s) => s.since));
-  const notes = queueNote(state.watch.growing(), f.runs, names, state.builder.paramDefault('soc', 'saturation_flow_veh_s'));
+  const notes = queueNote(state.watch.growing(), f.runs, names, state.builder.paramDefault('soc', 'saturation_flow_veh_s'),
+    state.client.hello.actions.length);
   if (f.finished && !state.finished) {
     state.finished = true;
     for (const id of ['btn-pause', 'btn-step']) $(id).disabled = true;

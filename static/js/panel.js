@@ -137,7 +137,9 @@ export class QueueWatch {
   }
 }
 
-export function queueNote(growing, runs, names, saturation) {
+// (m: the stages of an intersection; each movement is green in one of them, an approach in one of two on
+// the two-phase grid)
+export function queueNote(growing, runs, names, saturation, m = 2) {
   const parts = growing.map((g, k) => (g ? `<b>${esc(names[k])}</b>: ${int(g.queued)} vehicles wait to enter` +
     (g.growth === null ? '' : ` (+${int(g.growth)} in the last ${Math.round(g.span / 60)} min)`) : null))
     .filter(Boolean);
@@ -148,7 +150,9 @@ export function queueNote(growing, runs, names, saturation) {
   return `<div class="note-box warn" id="queue-note"><b>Entry queues are ${how}.</b> ${parts.join('; ')}. ` +
     `The demand q = ${fmtNum(q)} veh/h per entry is more than the signals let in: an approach discharges at most ` +
     `${s.toFixed(3)} veh/s while green (the saturation flow measured from this model, ${fmtNum(s * 3600)} veh/h) and is green ` +
-    `at most half of the time, so about ${fmtNum(s * 1800)} veh/h at best, less the setup time. Lower q with the ` +
+    (m === 2 ? `at most half of the time, so about ${fmtNum(s * 1800)} veh/h at best`
+      : `while a stage showing its front vehicle's movement runs, one of ${m} (1/${m} of the time with equal greens), ` +
+        `so about ${fmtNum(s * 3600 / m)} veh/h`) + ', less the setup time. Lower q with the ' +
     'what-if slider, or try another controller.</div>';
 }
 

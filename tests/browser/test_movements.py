@@ -52,6 +52,22 @@ def check_canvas(snap, palette):
         assert nearest(v["rgb"], palette, ("fast", "slow", "box", "road")) == ("slow" if v["cls"] else "fast"), v
 
 
+def check_labels(glyphs, names):
+    """One bar per stage, labelled by its name under it, in order, inside the frame, no two overlapping."""
+    assert glyphs, "no glyph drawn"
+    for gl in glyphs:
+        fx, fy, fw, fh = gl["frame"]
+        assert [lab[1] for lab in gl["labels"]] == names, gl["labels"]
+        assert len(gl["marks"]) == len(names), "a bar per stage"
+        xs = [lab[2] for lab in gl["labels"]]
+        for (_, name, x, _, w), (bx, _, bw, _) in zip(gl["labels"], gl["marks"]):
+            assert fx <= x - w / 2 and x + w / 2 <= fx + fw, f"label {name} outside its frame"
+            assert abs(x - (bx + bw / 2)) < 0.5, f"label {name} not under its bar"
+        for a in range(len(xs) - 1):
+            w0, w1 = gl["labels"][a][4], gl["labels"][a + 1][4]
+            assert xs[a] + w0 / 2 <= xs[a + 1] - w1 / 2 + 0.5, "two stage labels overlap"
+
+
 def test_lead_lefts_with_turns_heads_per_movement_and_three_labelled_stages(page, server):
     ready(page, server)
     small(page, controller="fixed", stages="lead-lefts", turn_left="0.2", turn_right="0.1", q="600")
@@ -86,18 +102,7 @@ def test_lead_lefts_with_turns_heads_per_movement_and_three_labelled_stages(page
     page.select_option("#whatif-controller", "maxpressure")
     page.wait_for_function("(() => { const gs = window.socsim.views[0].glyphs; return gs.length === 4 &&"
                            " gs.every((g) => g.shown && g.shown.length === 3); })()", timeout=30000)
-    glyphs = page.evaluate("window.socsim.views[0].glyphs")
-    for gl in glyphs:
-        fx, fy, fw, fh = gl["frame"]
-        assert [lab[1] for lab in gl["labels"]] == hello, gl["labels"]
-        xs = [lab[2] for lab in gl["labels"]]
-        assert xs == sorted(xs), "the labels in the order of the stages"
-        for (_, name, x, _, w), (bx, _, bw, _) in zip(gl["labels"], gl["marks"]):
-            assert fx <= x - w / 2 and x + w / 2 <= fx + fw, f"label {name} outside its frame"
-            assert abs(x - (bx + bw / 2)) < 0.5, f"label {name} not under its bar"
-        for a in range(len(xs) - 1):
-            w0, w1 = gl["labels"][a][4], gl["labels"][a + 1][4]
-            assert xs[a] + w0 / 2 <= xs[a + 1] - w1 / 2 + 0.5, "two stage labels overlap"
+    check_labels(page.evaluate("window.socsim.views[0].glyphs"), hello)
     check_canvas(page.evaluate(CANVAS), palette)
     # the history panel: a pressure column per stage
     click_intersection(page, 0)
@@ -127,3 +132,16 @@ def test_two_phase_default_heads_of_a_served_approach_are_green_together(page, s
     page.wait_for_function("window.socsim.views[0].glyphs.length === 4", timeout=30000)
     for gl in page.evaluate("window.socsim.views[0].glyphs"):
         assert [lab[1] for lab in gl["labels"]] == ["NS", "WE"]
+
+
+def test_protected_lefts_four_labelled_bars_and_heads(page, server):
+    ready(page, server)
+    small(page, controller="maxpressure", stages="protected-lefts", turn_left="0.2", turn_right="0.1")
+    page.select_option("#speed", "30")
+    start(page)
+    names = page.evaluate("window.socsim.client.hello.actions")
+    assert names == ["NS", "NS-left", "WE", "WE-left"]
+    page.wait_for_function("(() => { const gs = window.socsim.views[0].glyphs; return gs.length === 4 &&"
+                           " gs.every((g) => g.shown && g.shown.length === 4); })()", timeout=30000)
+    check_labels(page.evaluate("window.socsim.views[0].glyphs"), names)
+    check_canvas(page.evaluate(CANVAS), colours(page))
