@@ -53,35 +53,42 @@ Observation = namedtuple(
         "vlo", "vhi",     # [approach, k] velocity pair
         "xp",             # [approach, k] point estimate (float) for SOC and SOTL
         "vp",             # [approach, k] its speed: the measured speed (VSN, entry event), else the last advance
+        "turn",           # [approach, k] its turn at the approach's box (0 straight, 1 left, 2 right), kept with
+                          # ``movements``: the truth under VSN, the entry detector's turn indication under RVD
         "last_n",         # [approach] RVD: vehicles counted on the link one step earlier
         "last_in",        # [approach] RVD: vehicles that had entered the link by one step earlier (detector count)
         "seen_n",         # [approach] scratch: vehicles on the link now (detector count)
         "seen_in",        # [approach] scratch: vehicles that have entered the link by now
         "seen_cell",      # [approach] scratch: its cell
         "seen_speed",     # [approach] scratch: its speed
+        "seen_turn",      # [approach] scratch: its turn indication
         "epoch",          # [approach] steps at which the estimate changed other than by a red update
         "stop",           # link cells: the stop cell's index in link coordinates
         "vmax_lo",        # v_max of the interval estimate's lower endpoint, cells/s
         "vmax_hi",        # ... of its upper endpoint
         "free_speed",     # the point estimate's speed, cells/s
+        "movements",      # True if the agents read each vehicle's turn (a stage shows part of an approach's turns)
     ],
 )
 
 
-def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed: float) -> Observation:
+def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed: float,
+                     movements: bool = False) -> Observation:
     """An empty view of ``n_approaches`` incoming links of ``link_cells`` cells. ``vmax`` (the
     interval endpoints' v_max) and ``free_speed`` (the point estimate's speed) come from the
-    controller's parameters (their defaults: :mod:`core.controllers.agent`)."""
+    controller's parameters (their defaults: :mod:`core.controllers.agent`); with
+    ``movements``, each vehicle's turn is kept too."""
     cap = link_cells
     z = lambda dtype=np.int64: np.zeros((n_approaches, cap), dtype)  # noqa: E731
     return Observation(
         n=np.zeros(n_approaches, np.int64), xlo=z(), xhi=z(), vlo=z(), vhi=z(), xp=z(np.float64),
-        vp=z(np.float64),
+        vp=z(np.float64), turn=z(np.int8),
         last_n=np.zeros(n_approaches, np.int64), last_in=np.full(n_approaches, -1, np.int64),
         seen_n=np.zeros(n_approaches, np.int64), seen_in=np.full(n_approaches, -1, np.int64),
         seen_cell=np.zeros(n_approaches, np.int64), seen_speed=np.zeros(n_approaches, np.int64),
-        epoch=np.zeros(n_approaches, np.int64),
+        seen_turn=np.zeros(n_approaches, np.int8), epoch=np.zeros(n_approaches, np.int64),
         stop=int(link_cells), vmax_lo=int(vmax[0]), vmax_hi=int(vmax[1]), free_speed=float(free_speed),
+        movements=bool(movements),
     )
 
 
@@ -93,22 +100,23 @@ def observe(net, tr, obs, vsn, interval, parallel=False):
     approaches are updated side by side (:func:`rvd_parallel`; each reads and writes only
     its own rows), with the same result."""
     if vsn:
-        vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, obs)
+        vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, obs)
     elif parallel:
         count_links(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
-                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.link_in, obs)
-        rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_in,
-                     obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
-                     obs.vmax_hi, obs.free_speed, interval)
+                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs)
+        rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n, obs.last_in,
+                     obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.seen_turn, obs.stop,
+                     obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval)
     else:
         rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
-                   tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.link_in, obs, interval)
+                   tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs, interval)
 
 
 @kernel
-def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, obs):
+def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_mv, obs):
     """VSN: the exact state of every incoming link. Walks every lane front to back and copies
-    the vehicles on incoming links into the observation (front first per approach)."""
+    the vehicles on incoming links into the observation (front first per approach; with
+    ``obs.movements``, their turns)."""
     vmax_lo, vmax_hi = obs.vmax_lo, obs.vmax_hi
     xlo, xhi, vlo, vhi, xp, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.n
     count[:] = 0
@@ -130,6 +138,8 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, ob
                 vhi[a, k] = min(v, vmax_hi)
                 xp[a, k] = cell
                 obs.vp[a, k] = v
+                if obs.movements:
+                    obs.turn[a, k] = lv_mv[lane, r] % 3
                 count[a] = k + 1
             r = r + 1 if r + 1 < cap else 0
 
@@ -151,7 +161,7 @@ def _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, 
 
 
 @inline_kernel
-def _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, count):
+def _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, count):
     """``count`` vehicles crossed the stop line: the front ones leave the estimate."""
     count = min(count, n)
     if count <= 0:
@@ -163,13 +173,15 @@ def _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, count):
         vhi[a, k] = vhi[a, k + count]
         xp[a, k] = xp[a, k + count]
         vp[a, k] = vp[a, k + count]
+        turn[a, k] = turn[a, k + count]
     return n - count
 
 
 @inline_kernel
-def _append(xlo, xhi, vlo, vhi, xp, vp, a, n, cell, speed, vmax_lo, vmax_hi):
-    """An entry event: a vehicle at ``cell`` with ``speed`` joins the back of the estimate;
-    vehicles ahead are moved up if the estimate had them behind it."""
+def _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, cell, speed, turn_seen, vmax_lo, vmax_hi):
+    """An entry event: a vehicle at ``cell`` with ``speed`` (and turn indication ``turn_seen``)
+    joins the back of the estimate; vehicles ahead are moved up if the estimate had them behind
+    it."""
     if n >= xlo.shape[1]:
         return n
     xlo[a, n] = cell
@@ -178,6 +190,7 @@ def _append(xlo, xhi, vlo, vhi, xp, vp, a, n, cell, speed, vmax_lo, vmax_hi):
     vhi[a, n] = min(speed, vmax_hi)
     xp[a, n] = cell
     vp[a, n] = speed
+    turn[a, n] = turn_seen
     for k in range(n - 1, -1, -1):
         xlo[a, k] = max(xlo[a, k], xlo[a, k + 1] + 1)
         xhi[a, k] = max(xhi[a, k], xhi[a, k + 1] + 1)
@@ -198,13 +211,14 @@ def lane_in_box(occ, lane_cell, lane, stop):
 
 @kernel
 def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head,
-                lane_count, lv_pos, lv_vel, link_in, obs):
+                lane_count, lv_pos, lv_vel, lv_mv, link_in, obs):
     """What the road-side detectors see, per approach: the vehicles on its incoming link and
     the newest of them (and how many have entered the link so far, ``link_in``: turning
     vehicles join a link whatever their age), without walking every vehicle. A lane's queue
     holds, from its back, the vehicles of its first link, of its first box, of its second
     link, …; the link counts and the box cells' occupancy (:func:`lane_in_box`) give where
-    each link's newest vehicle sits."""
+    each link's newest vehicle sits (and its turn at the link's box, which a detector with turn
+    indication reports)."""
     cap = lv_pos.shape[1]
     seen_n, seen_in, seen_cell, seen_speed = obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed
     for lane in range(lane_count.shape[0]):
@@ -223,12 +237,13 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                 seen_in[a] = link_in[appr_link_in[a]]
                 seen_cell[a] = lv_pos[lane, r] - appr_first[a]
                 seen_speed[a] = lv_vel[lane, r]
+                obs.seen_turn[a] = lv_mv[lane, r] % 3  # a detector with turn indication
             behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
 
 
 @inline_kernel
-def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                 seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
+def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
+                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval):
     """RVD for approach ``a``: advance its estimate by the second just simulated, then apply
     its detector events (``seen_*``, :func:`count_links`)."""
     n = est_n[a]
@@ -236,9 +251,10 @@ def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, s
         _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
     entered = seen_n[a] > 0 and seen_in[a] > last_in[a]  # the newest vehicle is new: someone entered
     crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
-    n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, a, n, crossed)
+    n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, crossed)
     if entered:
-        n = _append(xlo, xhi, vlo, vhi, xp, vp, a, n, seen_cell[a], seen_speed[a], vmax_lo, vmax_hi)
+        n = _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, seen_cell[a], seen_speed[a], seen_turn[a], vmax_lo,
+                    vmax_hi)
         last_in[a] = seen_in[a]
     if entered or crossed > 0:
         epoch[a] += 1
@@ -248,30 +264,30 @@ def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, s
 
 @kernel
 def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
-               lv_pos, lv_vel, link_in, obs, interval):
+               lv_pos, lv_vel, lv_mv, link_in, obs, interval):
     """RVD: advance the estimate by the second just simulated, then apply its events."""
     count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
-                lv_pos, lv_vel, link_in, obs)
+                lv_pos, lv_vel, lv_mv, link_in, obs)
     for a in range(obs.n.shape[0]):
-        rvd_approach(a, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.n, obs.last_n, obs.last_in,
-                     obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.stop, obs.vmax_lo,
-                     obs.vmax_hi, obs.free_speed, interval)
+        rvd_approach(a, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n,
+                     obs.last_in, obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.seen_turn,
+                     obs.stop, obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval)
 
 
 @kernel
-def rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-            seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
+def rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
+            seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval):
     """:func:`rvd_approach` as a call of its own (the body of :func:`rvd_parallel`'s loop)."""
-    rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                 seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval)
+    rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
+                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval)
     return 0
 
 
 @parallel_kernel
-def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                 seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval):
+def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
+                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval):
     """:func:`rvd_update`'s approach loop on numba's threads (after :func:`count_links`)."""
     for a in prange(est_n.shape[0]):
-        rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                seen_speed, stop, vmax_lo, vmax_hi, free_speed, interval)
+        rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
+                seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval)
     return 0

@@ -30,22 +30,27 @@ _FAR = 1 << 30
 
 
 @inline_kernel
-def endpoint_step(x, v, row, n, vmax, stop_cell, red, lead=_FAR):
+def endpoint_step(x, v, row, n, vmax, stop_cell, red, lead=_FAR, turn=None, trow=0, green=0):
     """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x[row]``, ``v[row]``
     (front first; 2-D arrays and a row index, so that callers need no array views).
 
     v(t) = min(v(t−1) + 1, g(t), v_max); x(t+1) = x(t) + v(t). The gap g counts the free
     cells up to the same endpoint of the vehicle ahead (its position at the start of the
     step: parallel update) and, while ``red``, up to ``stop_cell``. ``lead`` is the position
-    of the vehicle ahead of the first one (none by default). Returns the number of vehicles
-    with v = 0 (eqs. 5–6).
+    of the vehicle ahead of the first one (none by default). With ``turn`` (the vehicles'
+    turns, ``turn[trow, k]``), the line is also closed to a vehicle whose turn is not among
+    the ``green`` bits (a stage that shows part of the approach's movements). Returns the
+    number of vehicles with v = 0 (eqs. 5–6).
     """
     zeros = 0
     leader_old = lead
     for k in range(n):
         xo = x[row, k]
         gap = leader_old - xo - 1
-        if red and xo < stop_cell:
+        closed = red
+        if turn is not None:
+            closed = red or ((green >> turn[trow, k]) & 1) == 0
+        if closed and xo < stop_cell:
             gap = min(gap, stop_cell - xo - 1)
         vk = min(v[row, k] + 1, gap, vmax)
         leader_old = xo
@@ -95,18 +100,33 @@ def _load(x0, v0, row, first, m, vmax, x, v):
 
 
 @inline_kernel
-def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v):
+def endpoint_zeros(x0, v0, row, n, vmax, stop_cell, green_from, horizon, x, v, turn=None, green=0):
     """S for one endpoint: zero-velocity (vehicle, step) pairs over t = 0 … horizon.
 
     Vehicles are ``x0[row, :n]``, ``v0[row, :n]``. The stop line is closed (red) for
-    t < ``green_from`` and open afterwards; ``x``, ``v`` are scratch arrays of shape
-    (1, ≥ n). Initial velocities are clipped to vmax.
+    t < ``green_from`` and open afterwards (with ``turn``, ``turn[row, :n]``: open to the
+    turns among the ``green`` bits only, :func:`endpoint_step`); ``x``, ``v`` are scratch
+    arrays of shape (1, ≥ n). Initial velocities are clipped to vmax.
     """
     _load(x0, v0, row, 0, n, vmax, x, v)
     zeros = 0
     for t in range(horizon + 1):
-        zeros += endpoint_step(x, v, 0, n, vmax, stop_cell, t < green_from)
+        zeros += endpoint_step(x, v, 0, n, vmax, stop_cell, t < green_from, _FAR, turn, row, green)
     return zeros
+
+
+@inline_kernel
+def endpoint_standing(x0, v0, row, n, vmax, stop_cell, green_from, steps, x, v, turn, green):
+    """Vehicles of an endpoint standing after ``steps`` updates: red for t < ``green_from``,
+    then open to the turns among the ``green`` bits (``turn[row, :n]``): SOC_M's waiting
+    count on an approach a stage serves in part (:func:`endpoint_waiting` where it serves none)."""
+    if n == 0 or steps <= 0:
+        return 0
+    _load(x0, v0, row, 0, n, vmax, x, v)
+    standing = 0
+    for t in range(steps):
+        standing = endpoint_step(x, v, 0, n, vmax, stop_cell, t < green_from, _FAR, turn, row, green)
+    return standing
 
 
 @inline_kernel

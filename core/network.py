@@ -52,6 +52,7 @@ TURNED = ((SOUTHBOUND, EASTBOUND, WESTBOUND), (NORTHBOUND, WESTBOUND, EASTBOUND)
 MERGE_AT = (-1, 1, 0)
 JOIN_AT = (-1, 0, 1)
 N_MOVEMENTS = 12           # 3 d + τ
+ALL_TURNS = 7              # appr_green's bits of straight, left and right
 _NS, _WE = (SOUTHBOUND, NORTHBOUND), (EASTBOUND, WESTBOUND)
 # Stage sets (Scenario.stages): each stage (control action) is a set of movements, green together.
 STAGE_SETS = {
@@ -101,6 +102,9 @@ NetArrays = namedtuple(
         "mv_conflict",    # [μ, ν] True if the movements' box paths share a cell (different approaches only)
         "mv_rank",        # [μ] priority of a movement at a conflict, 0 highest (straight, right, left)
         "stage_mv",       # [intersection, action, μ] True if the action (stage) shows the movement green
+        "appr_green",     # [approach, action] bit τ set if the action shows the approach's turn τ green (7: all)
+        "appr_plain",     # [approach] True if each action shows all of its movements or none, and one action at most
+                          # serves it (two-phase): the agents' models need no vehicle's turn there
     ],
 )
 
@@ -277,7 +281,9 @@ def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
     """The action data of a stage set (:data:`STAGE_SETS`): per intersection and action, the
     movements it shows green (``stage_mv``) and, per approach, the actions that show any of its
     movements green (``appr_serving``, ``act_appr``; the others are ``act_wait``). For the
-    two-phase set, action α serves the approaches of axis α (0 NS, 1 WE), every movement."""
+    two-phase set, action α serves the approaches of axis α (0 NS, 1 WE), every movement.
+    ``appr_green`` holds the turns of an approach each action shows green (bit τ), and
+    ``appr_plain`` marks approaches whose every action shows all of their turns or none."""
     if stages not in STAGE_SETS:
         raise ValueError(f"stages: one of {', '.join(STAGE_SETS)} (got {stages!r})")
     table = STAGE_SETS[stages]
@@ -298,8 +304,14 @@ def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
             waiting[i, act, :len(off)] = off
             serving[on, act] = True
     width = max(1, int(max((served >= 0).sum(2).max(initial=0), (waiting >= 0).sum(2).max(initial=0))))
+    green = np.zeros((n_int * n_dir, n_act), np.int8)
+    for a in range(n_int * n_dir):
+        for turn in range(3):
+            green[a] |= stage_mv[a // n_dir, :, 3 * (a % n_dir) + turn].astype(np.int8) << turn
+    plain = np.all((green == 0) | (green == ALL_TURNS), axis=1) & ((green == ALL_TURNS).sum(1) <= 1)
     return {"int_n_actions": np.full(n_int, n_act, np.int32), "act_appr": served[:, :, :width].copy(),
-            "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving, "stage_mv": stage_mv}
+            "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving, "stage_mv": stage_mv,
+            "appr_green": green, "appr_plain": plain}
 
 
 def movement_paths() -> list:

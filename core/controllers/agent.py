@@ -40,6 +40,7 @@ from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
 from core.jit import inline_kernel, kernel, numba_threads, parallel_kernel
+from core.network import STAGE_SETS
 from core.params import Choice, ConfigError, Param
 
 AgentConfig = namedtuple(
@@ -100,10 +101,11 @@ def value(values: dict, param) -> object:
 
 def make_observation_for(controller, interval_estimate: bool):
     """The observation a controller's agents keep (RVD point estimate at FREE_SPEED unless the
-    controller sets its own)."""
+    controller sets its own; each vehicle's turn where a stage shows part of an approach's turns)."""
     v, net = controller.values, controller.network
     return make_observation(len(net.arrays.appr_int), net.link_cells,
-                            vmax=(value(v, VMAX_LO), value(v, VMAX_HI)), free_speed=value(v, FREE_SPEED))
+                            vmax=(value(v, VMAX_LO), value(v, VMAX_HI)), free_speed=value(v, FREE_SPEED),
+                            movements=not bool(np.all(net.arrays.appr_plain)))
 
 
 def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) -> AgentState:
@@ -140,30 +142,31 @@ SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
 
 
 @kernel
-def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, appr_serving, act_appr, act_wait, obs_n, xlo, xhi,
-               vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time, cost_lo, cost_hi, window,
-               chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed,
-               headway, queue_window, common_horizon, sx, sv, acc):
+def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, appr_serving, appr_green, appr_plain, obs_n, turn,
+               xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time, cost_lo, cost_hi,
+               window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap,
+               free_speed, headway, queue_window, common_horizon, sx, sv, acc):
     """Algorithm 1 at intersection ``i`` (current action ``current``, ``m`` actions): the agent's
     costs and windows, the critical-window rule, the selection rule, and the decision record.
     It reads the shared observation and writes only intersection ``i``'s rows (and SOC_M's
     records of ``i``'s approaches), so intersections may decide side by side
     (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch."""
     if cost_kind == COST_QUEUE_EQ12:
-        queue_eq12_costs(i, current, m, act_appr, act_wait, obs_n, xp, red_time, cost_lo, cost_hi, window, stop,
-                         tau, free_speed, headway)
+        queue_eq12_costs(i, current, m, int_appr, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi, window,
+                         stop, tau, free_speed, headway)
     elif cost_kind == COST_INTERVAL_EQ12:
-        interval_eq12_costs(i, current, m, act_appr, act_wait, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo,
+        interval_eq12_costs(i, current, m, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time, cost_lo,
                             cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo, use_memo)
     else:
-        interval_costs(i, current, m, int_appr, appr_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi,
-                       tau, min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon)
+        interval_costs(i, current, m, int_appr, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo,
+                       vhi, stop, vmax_lo, vmax_hi, tau, min_green, cost_lo, cost_hi, window, sx, sv, acc,
+                       common_horizon)
         if queue_window:
-            queue_windows(i, current, m, act_appr, obs_n, xlo, xhi, red_time, window, stop, tau, free_speed,
-                          headway)
+            queue_windows(i, current, m, int_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
+                          free_speed, headway)
         else:
-            interval_windows(i, current, m, act_appr, obs_n, xlo, xhi, vlo, vhi, red_time, window, stop,
-                             vmax_lo, vmax_hi, tau, cap, sx, sv)
+            interval_windows(i, current, m, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
+                             window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv)
     lo, hi = cost_lo[i, :m], cost_hi[i, :m]
     forced = critical_action(window, i, current, m, t_crit)
     if forced >= 0:
@@ -194,7 +197,8 @@ def decide_frame(w, s, cost_kind, select_kind):
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
     if s.par_x.shape[0] > 1:
         decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.request, net.int_n_actions,
-                        net.int_appr, net.appr_serving, net.act_appr, net.act_wait, obs.n, obs.xlo, obs.xhi, obs.vlo,
+                        net.int_appr, net.appr_serving, net.appr_green, net.appr_plain, obs.n, obs.turn, obs.xlo,
+                        obs.xhi, obs.vlo,
                         obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo.epoch, s.memo.t0,
                         s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window,
                         dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green,
@@ -206,7 +210,8 @@ def decide_frame(w, s, cost_kind, select_kind):
             continue
         sig.request[i] = decide_one(
             i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_appr, net.appr_serving,
-            net.act_appr, net.act_wait, obs.n, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo,
+            net.appr_green, net.appr_plain, obs.n, obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop,
+            obs.vmax_lo,
             obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen,
             dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap,
             c.free_speed, c.headway, c.queue_window, c.common_horizon, s.scratch_x, s.scratch_v, s.acc)
@@ -214,7 +219,7 @@ def decide_frame(w, s, cost_kind, select_kind):
 
 @parallel_kernel
 def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_actions, int_appr, appr_serving,
-                    act_appr, act_wait, obs_n, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch,
+                    appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch,
                     memo_t0, memo_length, memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec,
                     certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway,
                     queue_window, common_horizon, par_x, par_v, par_acc):
@@ -226,8 +231,8 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_
             tid = get_thread_id()
             memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
             request[i] = decide_one(
-                i, cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, appr_serving, act_appr,
-                act_wait, obs_n, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time,
+                i, cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, appr_serving, appr_green,
+                appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time,
                 cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
                 min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, par_x[tid], par_v[tid],
                 par_acc[tid])
@@ -248,6 +253,7 @@ class PredictiveAgent(Controller):
     """Base of SOC, SOC_2, SOC_M and SOC_2M: Algorithm 1 with a traffic model and a rule."""
 
     uses_detection = True
+    stage_sets = tuple(STAGE_SETS)
     params = (T_CRIT, VMAX_LO, VMAX_HI)
     interval_estimate = True  # RVD estimate kept by the interval model (else the point estimate)
     cost_kind: int            # COST_* above

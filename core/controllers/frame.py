@@ -1,8 +1,10 @@
 """Algorithm 1's rules shared by every traffic model of the predictive agents.
 
-The approaches an action serves and those it keeps red are network data
-(``act_appr[i, α]`` / ``act_wait[i, α]``, -1 padded, :mod:`core.network`), so these kernels
-hold no assumption about how many actions an intersection has.
+The turns each action shows green on each approach are network data (``appr_green[a, α]``,
+:mod:`core.network`), so these kernels hold no assumption about how many actions an
+intersection has or which movements they group; where a stage shows part of an approach's
+turns, the vehicles it serves there are the front run whose turns it shows
+(:func:`green_run`: one lane per approach, a held vehicle blocks those behind it).
 
 Definitions the paper leaves open (docs/model.md, "Agents"): for action α with served streams
 S(α) and waiting streams W(α), τ_α = 0 for the current action and τ otherwise; Δw_α =
@@ -14,25 +16,40 @@ T(α) = r_α + τ_α + G_α (eq. 13) for another action with vehicles to serve, 
 from __future__ import annotations
 
 from core.jit import inline_kernel, kernel
+from core.network import ALL_TURNS
 
 
 @inline_kernel
-def served_count(i, action, act_appr, obs_n):
-    """Vehicles the agent knows on the approaches ``action`` serves at intersection ``i``."""
+def green_run(turn, a, n, green):
+    """Vehicles of approach ``a`` a stage can serve: the front ones whose turn it shows green
+    (bits ``green``), up to the first it holds, who blocks the lane behind it (one lane per
+    approach); all ``n`` or none where it shows every turn or none (no turn is read)."""
+    if green == ALL_TURNS:
+        return n
+    if green == 0:
+        return 0
+    k = 0
+    while k < n and (green >> turn[a, k]) & 1:
+        k += 1
+    return k
+
+
+@inline_kernel
+def served_count(i, action, int_appr, appr_green, obs_n, turn):
+    """Vehicles the agent knows that ``action`` serves at intersection ``i`` (:func:`green_run`
+    of each approach)."""
     count = 0
-    for k in range(act_appr.shape[2]):
-        a = act_appr[i, action, k]
-        if a < 0:
-            break
-        count += obs_n[a]
+    for d in range(int_appr.shape[1]):
+        a = int_appr[i, d]
+        count += green_run(turn, a, obs_n[a], appr_green[a, action])
     return count
 
 
 @inline_kernel
-def has_window(i, action, current, act_appr, obs_n):
+def has_window(i, action, current, int_appr, appr_green, obs_n, turn):
     """Whether T(α) is defined: another action than the current one, with vehicles to serve
     (T(α^C) = 0, and an action with nothing to serve has no deadline)."""
-    return action != current and served_count(i, action, act_appr, obs_n) > 0
+    return action != current and served_count(i, action, int_appr, appr_green, obs_n, turn) > 0
 
 
 @inline_kernel
@@ -42,10 +59,10 @@ def eq13_window(red_time, i, action, tau_a, g):
 
 
 @inline_kernel
-def switch_back_delay(i, action, current, act_appr, obs_n, tau):
-    """Δw_α of eq. 12: the vehicles known on the current action's streams each lose one more
-    setup time when the agent switches back; 0 for the current action."""
-    return 0.0 if action == current else served_count(i, current, act_appr, obs_n) * tau
+def switch_back_delay(i, action, current, int_appr, appr_green, obs_n, turn, tau):
+    """Δw_α of eq. 12: the vehicles the current action serves each lose one more setup time
+    when the agent switches; 0 for the current action."""
+    return 0.0 if action == current else served_count(i, current, int_appr, appr_green, obs_n, turn) * tau
 
 
 @inline_kernel

@@ -18,15 +18,17 @@ from collections import namedtuple
 import numpy as np
 
 from core import decisions
-from core.controllers.frame import eq13_window, has_window, switch_back_delay
+from core.controllers.frame import eq13_window, green_run, has_window, switch_back_delay
 from core.interval import (
     endpoint_clear_time,
+    endpoint_standing,
     endpoint_waiting,
     endpoint_zeros,
     endpoint_zeros_red_or_switch,
     red_updates,
 )
 from core.jit import inline_kernel
+from core.network import ALL_TURNS
 
 WaitMemo = namedtuple(
     "WaitMemo",
@@ -49,15 +51,18 @@ def make_wait_memo(n_approaches: int, updates: int) -> WaitMemo:
 
 
 @inline_kernel
-def interval_costs(i, current, n_actions, int_appr, appr_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi,
-                   tau, min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon):
+def interval_costs(i, current, n_actions, int_appr, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo,
+                   vhi, stop, vmax_lo, vmax_hi, tau, min_green, cost_lo, cost_hi, window, sx, sv, acc,
+                   common_horizon):
     """C(α) for every action by simulation in the interval model (paper §4.2, SPEC §4).
 
     A stream green now is simulated for the minimum green, a stream red now for setup time +
     minimum green (with ``common_horizon``, the ablation's reading: every stream for setup
     time + minimum green); under α its streams get green (after the setup time if α
     switches), the others stay red. S± sums the zero-velocity pairs of every vehicle on the
-    intersection's approaches; C(α) = [min(S⁻, S⁺), max(S⁻, S⁺)] (eqs. 3–6).
+    intersection's approaches; C(α) = [min(S⁻, S⁺), max(S⁻, S⁺)] (eqs. 3–6). Where a stage
+    shows part of an approach's turns (not ``appr_plain``), each vehicle meets the line open or
+    closed by its own turn (:func:`core.interval.endpoint_step`), under each action's plan.
     """
     m = cost_lo.shape[1]
     acc[:] = 0.0  # S⁻ of each action, then S⁺ of each action
@@ -66,7 +71,16 @@ def interval_costs(i, current, n_actions, int_appr, appr_serving, obs_n, xlo, xh
         n = obs_n[a]
         if n == 0:
             continue
-        if appr_serving[a, current]:
+        if not appr_plain[a]:
+            # by turns: red until α's green starts (setup time if α switches), then α's turns
+            horizon = tau + min_green if common_horizon or appr_green[a, current] == 0 else min_green
+            for action in range(n_actions):
+                green_from = 0 if action == current else tau
+                green = appr_green[a, action]
+                acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv, turn, green)
+                acc[m + action] += endpoint_zeros(xhi, vhi, a, n, vmax_hi, stop, green_from, horizon, sx, sv, turn,
+                                                  green)
+        elif appr_serving[a, current]:
             # green now, horizon = minimum green: stays green if kept, red if the agent switches
             horizon = tau + min_green if common_horizon else min_green
             for action in range(n_actions):
@@ -90,44 +104,49 @@ def interval_costs(i, current, n_actions, int_appr, appr_serving, obs_n, xlo, xh
 
 
 @inline_kernel
-def interval_green_needed(i, action, act_appr, obs_n, xs, vs, vmax, stop, tau_a, cap, sx, sv):
+def interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, cap, sx, sv):
     """G^e of one endpoint (v_max = ``vmax``): green steps until every vehicle the agent knows
-    on the approaches ``action`` serves has crossed, red for ``tau_a`` first, at least one
-    decision step (1 s), at most ``cap`` (:func:`core.interval.endpoint_clear_time`)."""
+    that ``action`` serves (each approach's :func:`~core.controllers.frame.green_run`) has
+    crossed, red for ``tau_a`` first, at least one decision step (1 s), at most ``cap``
+    (:func:`core.interval.endpoint_clear_time`)."""
     g = 0
-    for k in range(act_appr.shape[2]):
-        a = act_appr[i, action, k]
-        if a < 0:
-            break
-        if obs_n[a] > 0:
-            g = max(g, endpoint_clear_time(xs, vs, a, obs_n[a], vmax, stop, tau_a, cap, sx, sv))
+    for d in range(int_appr.shape[1]):
+        a = int_appr[i, d]
+        run = green_run(turn, a, obs_n[a], appr_green[a, action])
+        if run > 0:
+            g = max(g, endpoint_clear_time(xs, vs, a, run, vmax, stop, tau_a, cap, sx, sv))
     return max(g, 1)
 
 
 @inline_kernel
-def interval_windows(i, current, n_actions, act_appr, obs_n, xlo, xhi, vlo, vhi, red_time, window, stop, vmax_lo,
-                     vmax_hi, tau, cap, sx, sv):
+def interval_windows(i, current, n_actions, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time, window,
+                     stop, vmax_lo, vmax_hi, tau, cap, sx, sv):
     """T(α) (eq. 13) of SOC_2 and SOC_2M from their own traffic model, the interval model
     (Algorithm 1 line 7, Tab. 1): r_α + τ + G_α with G_α the larger endpoint's clear time
     (:func:`interval_green_needed`, as SOC_M's window), for another action with vehicles to
     serve, else 0."""
     for action in range(n_actions):
         t_win = 0.0
-        if has_window(i, action, current, act_appr, obs_n):
-            g_lo = interval_green_needed(i, action, act_appr, obs_n, xlo, vlo, vmax_lo, stop, tau, cap, sx, sv)
-            g_hi = interval_green_needed(i, action, act_appr, obs_n, xhi, vhi, vmax_hi, stop, tau, cap, sx, sv)
+        if has_window(i, action, current, int_appr, appr_green, obs_n, turn):
+            g_lo = interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xlo, vlo, vmax_lo, stop, tau,
+                                         cap, sx, sv)
+            g_hi = interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xhi, vhi, vmax_hi, stop, tau,
+                                         cap, sx, sv)
             t_win = eq13_window(red_time, i, action, tau, max(g_lo, g_hi))
         window[i, action] = t_win
 
 
 @inline_kernel
-def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, obs_n, xlo, xhi, vlo, vhi, red_time, cost_lo,
-                        cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo, use_memo):
+def interval_eq12_costs(i, current, n_actions, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
+                        cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo,
+                        use_memo):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
 
     Per endpoint e (v_max⁻, v_max⁺): G^e = green until every vehicle of the served streams
     has crossed (red during τ_α first), N^e = vehicles of the waiting streams standing after
-    τ_α + G^e seconds of red. G = [min G^e, max G^e], N likewise, and with all terms ≥ 0,
+    τ_α + G^e seconds of red (on an approach α serves in part, those standing after τ_α + G^e
+    seconds of α's plan: red for τ_α, then α's turns, :func:`core.interval.endpoint_standing`).
+    G = [min G^e, max G^e], N likewise, and with all terms ≥ 0,
     C = [N_min (τ_α + G_min) + Δw, N_max (τ_α + G_max) + Δw]. T(α) uses G_max.
     With ``use_memo`` (the RVD estimate), the stepped waiting counts come from
     :func:`memo_waiting`.
@@ -138,13 +157,17 @@ def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, obs_n, xlo, x
             xs = xlo if e == 0 else xhi
             vs = vlo if e == 0 else vhi
             vmax = vmax_lo if e == 0 else vmax_hi
-            g = interval_green_needed(i, action, act_appr, obs_n, xs, vs, vmax, stop, tau_a, cap, sx, sv)
+            g = interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, cap,
+                                      sx, sv)
             waiting = 0
-            for k in range(act_wait.shape[2]):
-                a = act_wait[i, action, k]
-                if a < 0:
-                    break
-                if obs_n[a] > 0:
+            for d in range(int_appr.shape[1]):
+                a = int_appr[i, d]
+                green = appr_green[a, action]
+                if obs_n[a] > 0 and green != 0:
+                    if green != ALL_TURNS:
+                        waiting += endpoint_standing(xs, vs, a, obs_n[a], vmax, stop, tau_a, tau_a + g, sx, sv, turn,
+                                                     green)
+                elif obs_n[a] > 0:
                     if use_memo and vmax > 1:
                         waiting += memo_waiting(xs, vs, a, e, obs_n[a], vmax, stop, tau_a + g, t, epoch, memo, sx,
                                                 sv)
@@ -152,11 +175,11 @@ def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, obs_n, xlo, x
                         waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
             acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
             acc[2 + e] = waiting
-        dw = switch_back_delay(i, action, current, act_appr, obs_n, tau)
+        dw = switch_back_delay(i, action, current, int_appr, appr_green, obs_n, turn, tau)
         lo = min(acc[2], acc[3]) * (tau_a + min(acc[0], acc[1])) + dw
         hi = max(acc[2], acc[3]) * (tau_a + max(acc[0], acc[1])) + dw
         t_win = 0.0
-        if has_window(i, action, current, act_appr, obs_n):
+        if has_window(i, action, current, int_appr, appr_green, obs_n, turn):
             t_win = eq13_window(red_time, i, action, tau_a, max(acc[0], acc[1]))
         decisions.set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_win)
 

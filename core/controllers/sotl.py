@@ -4,7 +4,10 @@ Each signal has a counter κ, set to zero when it turns red and increased every 
 number of vehicles approaching it (within ``count_cells``: 80 m = 11 cells) while it is red.
 When the red signal's κ reaches θ the action switches, unless the green has lasted less than
 φ_min, or 1 … μ vehicles are approaching the green signal within ``platoon_cells`` (25 m = 3
-cells): the platoon is let through. *Approaching* vehicles are moving ones (v > 0, SPEC §5;
+cells): the platoon is let through. With m stages (Gershenson & Rosenblueth 2012), every red
+stage keeps its counter and the switch goes to the first stage after the green one in cycle
+order whose κ reached θ (:func:`next_due`); a stage's vehicles are those whose movement it
+shows green. *Approaching* vehicles are moving ones (v > 0, SPEC §5;
 ``platoon_count = "all"`` counts standing ones too, the ablation's reading): a queue standing
 behind a blocked exit is no platoon, and counting it stops SOTL switching for good.
 Vehicles are read from the detection (:mod:`core.detection`): exact cells and speeds under
@@ -25,6 +28,7 @@ from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.detection import observe
 from core.jit import inline_kernel, kernel
+from core.network import ALL_TURNS, STAGE_SETS
 from core.params import Choice, Param
 
 PLATOON_COUNT = Choice("platoon_count", "moving", ("moving", "all"),
@@ -56,17 +60,18 @@ SotlState = namedtuple(
 
 
 @kernel
-def approaching(i, action, cells, act_appr, obs_n, xp, vp, stop, moving_only):
-    """Vehicles within ``cells`` of the stop line on the approaches ``action`` serves (with
-    ``moving_only``, those with speed > 0)."""
+def approaching(i, action, cells, int_appr, appr_green, obs_n, turn, xp, vp, stop, moving_only):
+    """Vehicles within ``cells`` of the stop line whose movement ``action`` shows green (all
+    vehicles of an approach it serves whole; with ``moving_only``, those with speed > 0)."""
     count = 0
-    for j in range(act_appr.shape[2]):
-        a = act_appr[i, action, j]
-        if a < 0:
-            break
+    for d in range(int_appr.shape[1]):
+        a = int_appr[i, d]
+        green = appr_green[a, action]
+        if green == 0:
+            continue
         for k in range(obs_n[a]):
             if xp[a, k] >= stop - cells:
-                if not moving_only or vp[a, k] > 0:
+                if (not moving_only or vp[a, k] > 0) and (green == ALL_TURNS or (green >> turn[a, k]) & 1):
                     count += 1
             else:
                 break  # front first: the rest are farther away
@@ -74,11 +79,22 @@ def approaching(i, action, cells, act_appr, obs_n, xp, vp, stop, moving_only):
 
 
 @inline_kernel
+def next_due(counters, i, green, m, theta):
+    """The first red stage after ``green`` in cycle order whose counter reached θ, else -1
+    (with two stages: the red one if its κ ≥ θ)."""
+    for k in range(1, m):
+        a = (green + k) % m
+        if counters[i, a] >= theta:
+            return a
+    return -1
+
+
+@inline_kernel
 def decide(w, s):
     c, obs = s.config, s.obs
     observe(w.net, w.tr, obs, c.vsn, False)
-    act_appr, int_n_actions = w.net.act_appr, w.net.int_n_actions
-    obs_n, xp, vp, stop = obs.n, obs.xp, obs.vp, obs.stop
+    int_appr, appr_green, int_n_actions = w.net.int_appr, w.net.appr_green, w.net.int_n_actions
+    obs_n, turn, xp, vp, stop = obs.n, obs.turn, obs.xp, obs.vp, obs.stop
     counters, prev_action = s.counters, s.prev_action
     action, deciding, request, green_time = w.sig.action, w.sig.deciding, w.sig.request, w.sig.green_time
     dec = w.dec
@@ -91,13 +107,17 @@ def decide(w, s):
         if green != prev_action[i]:
             counters[i, prev_action[i]] = 0.0  # that signal just turned red
             prev_action[i] = green
-        red = green + 1 if green + 1 < m else 0  # the next action in cycle order
-        counters[i, red] += approaching(i, red, c.count_cells, act_appr, obs_n, xp, vp, stop, False)
+        for a in range(m):  # every red stage's counter
+            if a != green:
+                counters[i, a] += approaching(i, a, c.count_cells, int_appr, appr_green, obs_n, turn, xp, vp, stop,
+                                              False)
         if not deciding[i]:
             continue
-        platoon = approaching(i, green, c.platoon_cells, act_appr, obs_n, xp, vp, stop, c.moving_only)
-        switch = green_time[i] >= c.phi_min and not (1 <= platoon <= c.mu) and counters[i, red] >= c.theta
-        chosen = red if switch else green
+        nxt = next_due(counters, i, green, m, c.theta)
+        platoon = approaching(i, green, c.platoon_cells, int_appr, appr_green, obs_n, turn, xp, vp, stop,
+                              c.moving_only)
+        switch = green_time[i] >= c.phi_min and not (1 <= platoon <= c.mu) and nxt >= 0
+        chosen = nxt if switch else green
         for a in range(m):
             decisions.set_cost(cost_lo, cost_hi, window, i, a, -counters[i, a], -counters[i, a], 0.0)
         request[i] = chosen
@@ -118,6 +138,7 @@ class Sotl(Controller):
     description = ("SOTL-platoon (§5.1.1, Gershenson 2005): switch when the red signal's vehicle counter "
                    "reaches θ, keeping platoons of 1…μ vehicles together.")
     uses_detection = True
+    stage_sets = tuple(STAGE_SETS)
     params = (
         Param("theta", 50, 1, 10000, "threshold θ of the counter κ (vehicle-seconds)"),
         Param("mu", 3, 0, 50, "platoon size μ kept together at the green signal", integer=True),

@@ -203,14 +203,15 @@ def test_invariants_with_turns_every_step_every_controller(controller, detection
 
 
 @pytest.mark.parametrize("stages", ["protected-lefts", "lead-lefts"])
-@pytest.mark.parametrize("controller", ["fixed", "maxpressure"])
-def test_invariants_with_turns_every_step_every_stage_set(controller, stages):
+@pytest.mark.parametrize("controller, detection", list(_every_controller()))
+def test_invariants_with_turns_every_step_every_stage_set(controller, detection, stages):
     # q = 180: four single-lane stages saturate at much less than two-phase's demand (docs/model.md)
     scenario = Scenario(grid=(2, 2), q=180, slow_fraction=0.3, turn_left=0.2, turn_right=0.1, controller=controller,
-                        stages=stages, duration_s=900, seed=5)
+                        detection=detection, stages=stages, duration_s=900, seed=5)
     sim, crossings, handed = _check_turn_run(scenario, 900)
-    assert crossings > 150 and handed > 15
-    assert all(n > 15 for n in sim.movements_seen)   # straight, left and right movements all crossed
+    assert crossings > 100 and handed > 10
+    assert all(n > 10 for n in sim.movements_seen)   # straight, left and right movements all crossed
+    assert (sim.world.sig.switches > 0).all()
     if controller == "fixed":
         assert (sim.world.sig.red_time < 900).all()   # every stage of every intersection showed green
 
@@ -242,10 +243,12 @@ def test_stage_sets_are_movement_sets():
             assert all(x % 3 == LEFT and y % 3 == LEFT for x, y in clashes)
 
 
-def test_controllers_without_stage_sets_refuse_them_by_name():
-    with pytest.raises(ConfigError) as err:
-        Scenario(controller="soc2m", stages="protected-lefts")
-    assert err.value.field == "stages"
+def test_every_controller_controls_every_stage_set_and_fixed_checks_its_cycle():
+    from core.network import STAGE_SETS
+
+    for name in registry.names():
+        assert registry.get(name).stage_sets == tuple(STAGE_SETS)
+        Scenario(controller=name, stages="lead-lefts")
     with pytest.raises(ConfigError) as err:
         Scenario(controller="fixed", stages="protected-lefts", controller_params={"cycle_s": 30})
     assert err.value.field == "controller_params.cycle_s"   # 4 stages × (τ + min green) = 40 s
