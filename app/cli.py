@@ -2,7 +2,7 @@
 
     socsim run --controller fixed --q 540 --slow-fraction 0.2 --hours 3 --seed 1 --grid 4x4 [--json]
     socsim sweep --vary q=36,72 --vary controller=soc,soc2 --runs 10 --out results.jsonl
-    socsim reproduce --figure 5|6|7|8|all [--runs N] [--hours H] [--out DIR]
+    socsim reproduce --figure 5|6|7|8|all|turns [--runs N] [--hours H] [--out DIR]
     socsim controllers
     socsim serve        # the web service (app/main.py), settings from SOCSIM_* variables
 """
@@ -72,7 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Runs the experiments of SPEC §7 (resumable: runs are stored in "
                                      "DIR/fig<N>-runs.jsonl) and writes DIR/fig<N>.csv, DIR/fig<N>.png and "
                                      "DIR/summary.md. The paper's design: 234 points × 100 runs × 3 h.")
-    rep.add_argument("--figure", choices=["5", "6", "7", "8", "all"], help="figure(s) to reproduce")
+    rep.add_argument("--figure", choices=["5", "6", "7", "8", "all", "turns"],
+                     help="figure(s) to reproduce; turns: beyond the paper, delay vs q with 20 %% left / 10 %% "
+                          "right turns under protected-lefts and lead-lefts, every controller, RVD and VSN "
+                          "(DIR/turns.csv, turns.png, turns-summary.md; 30 runs per point by default)")
     rep.add_argument("--ablation", action="store_true",
                      help="instead: Figs. 5 and 6 under each open reading, one at a time (DIR/ablations.md, "
                           "ablation.csv, ablation.png; runs in DIR/ablation-runs.jsonl)")
@@ -80,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --ablation: only this reading (repeatable; default every one: window, entry, "
                           "t_crit, horizon, sotl_count, demand)")
     rep.add_argument("--runs", type=int, default=None,
-                     help="runs per point (default 100 as in the paper; 20 with --ablation)")
+                     help="runs per point (default 100 as in the paper; 20 with --ablation; 30 for turns)")
     rep.add_argument("--hours", type=float, default=3.0, help="simulated hours per run (default 3)")
     rep.add_argument("--out", default="docs/results", metavar="DIR", help="output folder (default docs/results)")
     rep.add_argument("--grid", default="4x4", help="ROWSxCOLS intersections (default 4x4, the paper's)")
@@ -343,12 +346,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if not (args.hours > 0):
         raise ConfigError("hours", f"must be > 0 (got {args.hours!r})")
     if args.ablation == (args.figure is not None):
-        raise ConfigError("figure", "give either --figure 5|6|7|8|all or --ablation")
+        raise ConfigError("figure", "give either --figure 5|6|7|8|all|turns or --ablation")
     grid = Scenario(grid=args.grid).grid  # validated by Scenario's own rule
     if args.ablation:
         return _ablation(args, grid)
     if args.reading:
         raise ConfigError("reading", "only with --ablation")
+    if args.figure == "turns":
+        return _turns(args, grid)
     figures = [5, 6, 7, 8] if args.figure == "all" else [int(args.figure)]
     runs = 100 if args.runs is None else args.runs
     executor = _executor(args.workers)
@@ -364,6 +369,22 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     print(f"summary: {result['summary']}")
     for claim in result["claims"]:
         print(f"  claim {claim.number}: {claim.verdict} — {claim.text}")
+    return 0
+
+
+def _turns(args: argparse.Namespace, grid) -> int:
+    from app.lab.turns import TURNS_RUNS, reproduce_turns
+
+    executor = _executor(args.workers)
+    try:
+        paths = reproduce_turns(TURNS_RUNS if args.runs is None else args.runs, args.hours, args.out, grid=grid,
+                                seed=args.seed, progress=not args.no_progress, command=args.command_line,
+                                executor=executor, workers=args.workers,
+                                log=lambda text: print(text, file=sys.stderr))
+    finally:
+        if executor is not None:
+            executor.close()
+    print(f"turns: {paths['csv']}, {paths['png']}, {paths['summary']}")
     return 0
 
 

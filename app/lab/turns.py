@@ -1,0 +1,192 @@
+"""``socsim reproduce --figure turns``: an experiment beyond the paper (issue 16).
+
+Average delay against q with turning traffic (20 % left, 10 % right at every intersection,
+f = 20 % slow vehicles), one lane per approach shared by every movement, under the stage sets
+``protected-lefts`` (4 stages) and ``lead-lefts`` (3 stages, the paper's Fig. 2 case), for
+every controller, RVD and VSN (fixed time and max-pressure read no detection: they run once).
+The runs go to ``<out>/turns-runs.jsonl`` (resumable), the points to ``turns.csv`` (mean, sd,
+95 % Student-t interval, and how many runs locked the grid), the plot to ``turns.png`` (one
+panel per stage set and detection) and the tables to ``turns-summary.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+from pathlib import Path
+from typing import Callable, Mapping, Optional, Sequence
+
+from app.lab.executors import Executor, ProcessExecutor, SerialExecutor
+from app.lab.figures import STYLE
+from app.lab.reproduce import Provenance, seed_text
+from app.lab.store import JsonlStore
+from app.lab.sweep import plan_runs, progress_bar, run_sweep
+from core.config import ConfigError, Scenario
+from core.controllers import registry
+from core.run import RunSpec
+from core.stats import summarize_points
+
+TURNS_Q = (60.0, 120.0, 180.0, 240.0, 300.0, 360.0)
+TURNS_STAGES = ("protected-lefts", "lead-lefts")
+TURN_SHARES = {"turn_left": 0.2, "turn_right": 0.1}
+TURNS_RUNS = 30
+TITLE = "Average delay vs. flow volume with turning traffic (20 % left, 10 % right, f = 20 %)"
+CSV_COLUMNS = ["stages", "detection", "controller", "q_veh_h", "n", "mean_delay_s", "sd_delay_s", "ci95_lo_s",
+               "ci95_hi_s", "runs_locked", "mean_completed_share", "seeds"]
+TURN_STYLE = {**STYLE, "fixed": ("fixed", "x", "-", "#17becf"), "maxpressure": ("max-pressure", "P", "--", "#9467bd")}
+
+
+def detections(controller: str) -> tuple:
+    """The detections a controller is run under: both if it reads detection, else RVD only."""
+    return ("rvd", "vsn") if registry.get(controller).uses_detection else ("rvd",)
+
+
+def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1) -> list[RunSpec]:
+    """Every run of the design: stage set × detection × q × controller, ``runs`` seeds each
+    (the same seeds for every point: common random numbers)."""
+    specs: list[RunSpec] = []
+    for stages in TURNS_STAGES:
+        for detection in ("rvd", "vsn"):
+            controllers = [c for c in registry.names() if detection in detections(c)]
+            base = Scenario(grid=grid, duration_s=duration_s, seed=seed, slow_fraction=0.2, stages=stages,
+                            detection=detection, **TURN_SHARES)
+            vary = {"stages": [stages], "detection": [detection], "q": list(TURNS_Q), "controller": controllers}
+            offset = len({s.point for s in specs})
+            specs += [dataclasses.replace(s, point=s.point + offset) for s in plan_runs(base, vary, runs)]
+    return specs
+
+
+def reproduce_turns(runs: int, hours: float, out: str | Path, *, grid=(4, 4), seed: int = 1,
+                    workers: Optional[int] = None, progress: bool = True, command: str = "",
+                    executor: Optional[Executor] = None, log: Callable[[str], None] = lambda text: None) -> dict:
+    """Run the design (resuming what ``<out>/turns-runs.jsonl`` holds), write the CSV, PNG and
+    summary; return their paths."""
+    if not (isinstance(hours, (int, float)) and hours > 0):
+        raise ConfigError("hours", f"must be > 0 (got {hours!r})")
+    duration_s = max(1, round(hours * 3600))
+    prov = Provenance(command=command, runs=runs, hours=hours, grid=tuple(grid), seed=seed)
+    specs = plan_turns(runs, grid=grid, duration_s=duration_s, seed=seed)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    store = JsonlStore(out / "turns-runs.jsonl", header=prov.header())
+    left = len(specs) - len(store.done_keys() & {s.key for s in specs})
+    log(f"turns: {len({s.point for s in specs})} points × {runs} runs = {len(specs)} runs, {left} to go")
+    own = executor is None
+    if own:
+        executor = SerialExecutor() if workers == 1 or left <= 1 else ProcessExecutor(workers)
+    try:
+        rows = run_sweep(specs, store, executor, progress=progress_bar("turns") if progress else False)
+    finally:
+        if own:
+            executor.close()
+    points = point_table(rows)
+    paths = {"runs": out / "turns-runs.jsonl", "csv": out / "turns.csv", "png": out / "turns.png",
+             "summary": out / "turns-summary.md"}
+    paths["csv"].write_text(turns_csv(points, prov))
+    plot_turns(points, paths["png"], caption="  ·  ".join(prov.lines()))
+    paths["summary"].write_text(turns_markdown(points, prov))
+    return {k: str(v) for k, v in paths.items()}
+
+
+def point_table(rows: Sequence[Mapping]) -> list[dict]:
+    """:func:`core.stats.summarize_points` of the delay, with each point's locked runs
+    (``gridlock_s`` set) and mean share of generated vehicles completed."""
+    extra: dict[tuple, list] = {}
+    for row in rows:
+        v, m = row["values"], row["measures"]
+        key = (v["stages"], v["detection"], v["controller"], float(v["q"]))
+        share = m["vehicles_completed"] / m["vehicles_generated"] if m["vehicles_generated"] else 1.0
+        extra.setdefault(key, []).append((m["gridlock_s"] is not None, share))
+    points = summarize_points(rows)
+    for p in points:
+        v = p["values"]
+        runs = extra[(v["stages"], v["detection"], v["controller"], float(v["q"]))]
+        p["locked"] = sum(1 for locked, _ in runs if locked)
+        p["completed_share"] = sum(share for _, share in runs) / len(runs)
+    return points
+
+
+def turns_csv(points: Sequence[Mapping], prov: Provenance) -> str:
+    buf = io.StringIO()
+    buf.write(f"# socsim reproduce: turns. {TITLE}\n")
+    for line in prov.lines():
+        buf.write(f"# {line}\n")
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for p in points:
+        v = p["values"]
+        writer.writerow([v["stages"], v["detection"], v["controller"], f"{v['q']:g}", p["n"],
+                         *("" if p[k] is None else f"{p[k]:.6g}" for k in ("mean", "sd", "ci_lo", "ci_hi")),
+                         p["locked"], f"{p['completed_share']:.4f}", seed_text(p["seeds"])])
+    return buf.getvalue()
+
+
+def _panels():
+    return [(stages, detection) for stages in TURNS_STAGES for detection in ("rvd", "vsn")]
+
+
+def plot_turns(points: Sequence[Mapping], path: str | Path, caption: str) -> Path:
+    """One panel per stage set × detection, one line per controller (95 % band shaded)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10.4, 8.4), dpi=120)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 2, squeeze=False)
+    for ax, (stages, detection) in zip(axes.flat, _panels()):
+        for controller in registry.names():
+            label, marker, line, colour = TURN_STYLE.get(controller, (controller, "x", "-", None))
+            sel = [p for p in points if p["values"]["stages"] == stages and p["values"]["controller"] == controller
+                   and p["values"]["detection"] == (detection if detection in detections(controller) else "rvd")
+                   and p["mean"] is not None]
+            if not sel:
+                continue
+            xs = [p["values"]["q"] for p in sel]
+            ax.plot(xs, [p["mean"] for p in sel], marker=marker, linestyle=line, color=colour, label=label,
+                    markersize=4.5, linewidth=1.3)
+            ax.fill_between(xs, [p["ci_lo"] if p["ci_lo"] is not None else p["mean"] for p in sel],
+                            [p["ci_hi"] if p["ci_hi"] is not None else p["mean"] for p in sel], color=colour,
+                            alpha=0.15, linewidth=0)
+        ax.set_title(f"{stages}, {detection.upper()}", fontsize=10)
+        ax.set_xlabel("traffic flow volume q [veh/h]")
+        ax.set_ylabel("average delay [s]")
+        ax.set_yscale("log")
+        ax.grid(True, linewidth=0.4, alpha=0.6)
+        ax.legend(fontsize=7, frameon=False)
+    fig.suptitle(TITLE, fontsize=10.5)
+    fig.text(0.01, 0.005, caption, fontsize=7, color="#555555", ha="left", va="bottom", wrap=True)
+    fig.tight_layout(rect=(0, 0.04, 1, 0.96))
+    path = Path(path)
+    fig.savefig(path, format="png", metadata={"Title": TITLE, "Description": caption})
+    return path
+
+
+def turns_markdown(points: Sequence[Mapping], prov: Provenance) -> str:
+    """Per stage set and detection, a table: mean delay [95 % interval] per controller and q,
+    with the runs that locked the grid."""
+    out = [f"# {TITLE}", ""]
+    out += [f"- {line}" for line in prov.lines()]
+    out += ["- cell: mean delay in s [95 % interval]; ⊘k: k runs locked the grid (no vehicle moved for 300 s); "
+            "fixed time and max-pressure read no detection (the same runs in both tables)", ""]
+    for stages, detection in _panels():
+        out += [f"## {stages}, {detection.upper()}", ""]
+        out.append("| controller | " + " | ".join(f"q = {q:g}" for q in TURNS_Q) + " |")
+        out.append("|---|" + "---|" * len(TURNS_Q))
+        for controller in registry.names():
+            det = detection if detection in detections(controller) else "rvd"
+            cells = []
+            for q in TURNS_Q:
+                p = next((p for p in points if p["values"] == {"stages": stages, "detection": det, "q": q,
+                                                               "controller": controller}), None)
+                if p is None or p["mean"] is None:
+                    cells.append("–")
+                    continue
+                band = f" [{p['ci_lo']:.0f}, {p['ci_hi']:.0f}]" if p["ci_lo"] is not None else ""
+                cells.append(f"{p['mean']:.0f}{band}" + (f" ⊘{p['locked']}" if p["locked"] else ""))
+            out.append(f"| {controller} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+__all__ = ["TURNS_Q", "TURNS_STAGES", "TURN_SHARES", "TURNS_RUNS", "plan_turns", "reproduce_turns", "point_table"]
