@@ -41,6 +41,7 @@ bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_startup.py
 	$(PY) bench/bench_sim.py
 	$(PY) bench/bench_grid.py
+	$(PY) bench/bench_stages.py
 	$(PY) bench/bench_sweep.py
 	$(PY) bench/bench_api.py
 	$(PY) bench/bench_live.py

@@ -132,8 +132,9 @@ def _sumo_version(sumo_bin: Path) -> str:
 
 
 def _netgenerate(netgenerate: Path, workdir: Path, rows: int, cols: int, link_m: float,
-                 tls_nodes: list[str]) -> Path:
-    """Generate the grid net, signalising ``tls_nodes`` only; returns the net path."""
+                 tls_nodes: list[str], turn_lanes: bool = False) -> Path:
+    """Generate the grid net, signalising ``tls_nodes`` only (with ``turn_lanes``, a left-turn
+    lane before every junction, netgenerate's ``--turn-lanes 1``); returns the net path."""
     args = [
         "--grid",
         "--grid.x-number", str(cols),
@@ -148,6 +149,8 @@ def _netgenerate(netgenerate: Path, workdir: Path, rows: int, cols: int, link_m:
     ]
     if tls_nodes:
         args += ["--tls.set", ",".join(tls_nodes)]
+    if turn_lanes:
+        args += ["--turn-lanes", "1"]
     _run_tool(netgenerate, args, workdir)
     return workdir / NET_FILE
 
@@ -161,10 +164,11 @@ def _inner_junctions(net_root: ET.Element) -> list[str]:
     )
 
 
-def _check_traffic_lights(net_root: ET.Element, rows: int, cols: int) -> int:
-    """Assert the net has one traffic light per intersection and none at the fringe."""
+def _check_traffic_lights(net_root: ET.Element, rows: int, cols: int, inner: set | None = None) -> int:
+    """Assert the net has one traffic light per intersection (``inner``: their ids, by default
+    every junction that is not a dead end) and none at the fringe."""
     tls_ids = {t.get("id") for t in net_root.iter("tlLogic")}
-    inner = set(_inner_junctions(net_root))
+    inner = set(_inner_junctions(net_root)) if inner is None else inner
     fringe_tls = [
         j.get("id")
         for j in net_root.iter("junction")
@@ -234,6 +238,13 @@ def _straight_routes(net_root: ET.Element, rows: int, cols: int) -> dict[str, li
     return routes
 
 
+def _entry_edges(net_root: ET.Element) -> dict[str, str]:
+    """The one edge leaving each fringe (dead-end) node."""
+    dead_ends = {j.get("id") for j in net_root.iter("junction") if j.get("type") == "dead_end"}
+    return {e.get("from"): e.get("id") for e in net_root.iter("edge")
+            if e.get("function") != "internal" and e.get("from") in dead_ends}
+
+
 # ----------------------------------------------------------------------- demand
 
 
@@ -267,6 +278,31 @@ def _write_routes(path: Path, routes: dict[str, list[str]], q_veh_h: float,
     ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
 
 
+FLOW_FILE = "flows.xml"
+
+
+def _turning_routes(workdir: Path, routes: dict[str, list[str]], q_veh_h: float, slow_fraction: float,
+                    duration_s: int, turn_left: float, turn_right: float, seed: int) -> None:
+    """Routes with turns: the same flows from each entry edge, routed per vehicle by SUMO's
+    ``jtrrouter`` with the turning shares at every junction (right, straight, left) until the
+    vehicle leaves the grid: socsim's per-vehicle route draws, SUMO's way."""
+    _write_routes(workdir / FLOW_FILE, routes, q_veh_h, slow_fraction, duration_s)
+    tree = ET.parse(workdir / FLOW_FILE)
+    root = tree.getroot()
+    for route in list(root.iter("route")):
+        root.remove(route)
+    for flow in root.iter("flow"):
+        entry = flow.attrib.pop("route")[2:]
+        flow.set("from", routes[entry][0])
+    tree.write(workdir / FLOW_FILE, encoding="utf-8", xml_declaration=True)
+    shares = [100 * turn_right, 100 * (1 - turn_left - turn_right), 100 * turn_left]
+    _run_tool(_require_binary("jtrrouter"), [
+        "--net-file", NET_FILE, "--route-files", FLOW_FILE, "--output-file", ROUTE_FILE,
+        "--turn-defaults", ",".join(f"{x:g}" for x in shares), "--accept-all-destinations", "true",
+        "--seed", str(seed), "--no-warnings", "true", "--ignore-errors", "true",
+    ], workdir)
+
+
 def _write_config(path: Path, duration_s: int, seed: int) -> None:
     root = ET.Element("configuration")
     ET.SubElement(root, "input")
@@ -286,22 +322,32 @@ def _write_config(path: Path, duration_s: int, seed: int) -> None:
 
 def build_scenario(workdir: Path, rows: int = 4, cols: int = 4, link_m: float = 300.0,
                    q_veh_h: float = 540.0, slow_fraction: float = 0.2,
-                   duration_s: int = 10800, seed: int = 1) -> dict:
+                   duration_s: int = 10800, seed: int = 1, turn_left: float = 0.0,
+                   turn_right: float = 0.0) -> dict:
     """Write ``net.net.xml``, ``routes.rou.xml`` and ``run.sumocfg`` into ``workdir``.
 
-    Returns the three paths plus the traffic-light and entry counts.
+    With turning shares, the net has left-turn lanes and the routes turn
+    (:func:`_turning_routes`). Returns the three paths plus the traffic-light and entry counts.
     """
+    turning = turn_left > 0 or turn_right > 0
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     netgenerate = _require_binary("netgenerate")
     # First pass without lights just to learn the ids netgenerate gives the
     # intersections; the second pass signalises exactly those.
     plain = ET.parse(_netgenerate(netgenerate, workdir, rows, cols, link_m, [])).getroot()
-    net_path = _netgenerate(netgenerate, workdir, rows, cols, link_m, _inner_junctions(plain))
+    inner = _inner_junctions(plain)
+    net_path = _netgenerate(netgenerate, workdir, rows, cols, link_m, inner, turn_lanes=turning)
     net_root = ET.parse(net_path).getroot()
-    traffic_lights = _check_traffic_lights(net_root, rows, cols)
-    routes = _straight_routes(net_root, rows, cols)
-    _write_routes(workdir / ROUTE_FILE, routes, q_veh_h, slow_fraction, duration_s)
+    traffic_lights = _check_traffic_lights(net_root, rows, cols, set(inner))
+    if turning:  # the turn lanes split every link before its junction: only the entry edges matter
+        routes = {entry: [edge] for entry, edge in _entry_edges(net_root).items()}
+        if len(routes) != 2 * (rows + cols):
+            raise RuntimeError(f"expected {2 * (rows + cols)} entries, found {len(routes)}")
+        _turning_routes(workdir, routes, q_veh_h, slow_fraction, duration_s, turn_left, turn_right, seed)
+    else:
+        routes = _straight_routes(net_root, rows, cols)
+        _write_routes(workdir / ROUTE_FILE, routes, q_veh_h, slow_fraction, duration_s)
     _write_config(workdir / CONFIG_FILE, duration_s, seed)
     return {
         "net": workdir / NET_FILE,
@@ -356,7 +402,7 @@ def run_sumo(workdir: Path, duration_s: int = 10800, seed: int = 1) -> dict:
 
 def bench_sumo(rows: int = 4, cols: int = 4, q_veh_h: float = 540.0,
                slow_fraction: float = 0.2, duration_s: int = 10800, seed: int = 1,
-               repeats: int = 1) -> dict:
+               repeats: int = 1, turn_left: float = 0.0, turn_right: float = 0.0) -> dict:
     """Build the scenario in a temporary folder and run it ``repeats`` times.
 
     Returns the statistics of the fastest run (all runs share the seed, so they
@@ -365,7 +411,7 @@ def bench_sumo(rows: int = 4, cols: int = 4, q_veh_h: float = 540.0,
     with tempfile.TemporaryDirectory(prefix="sumo_grid_") as tmp:
         workdir = Path(tmp)
         build_scenario(workdir, rows, cols, q_veh_h=q_veh_h, slow_fraction=slow_fraction,
-                       duration_s=duration_s, seed=seed)
+                       duration_s=duration_s, seed=seed, turn_left=turn_left, turn_right=turn_right)
         runs = [run_sumo(workdir, duration_s, seed) for _ in range(max(1, repeats))]
     best = min(runs, key=lambda r: r["wall_s"])
     return {
@@ -377,6 +423,8 @@ def bench_sumo(rows: int = 4, cols: int = 4, q_veh_h: float = 540.0,
         "slow_fraction": slow_fraction,
         "duration_s": duration_s,
         "seed": seed,
+        "turn_left": turn_left,
+        "turn_right": turn_right,
         "repeats": len(runs),
     }
 

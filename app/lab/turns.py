@@ -33,7 +33,7 @@ TURN_SHARES = {"turn_left": 0.2, "turn_right": 0.1}
 TURNS_RUNS = 30
 TITLE = "Average delay vs. flow volume with turning traffic (20 % left, 10 % right, f = 20 %)"
 CSV_COLUMNS = ["stages", "detection", "controller", "q_veh_h", "n", "mean_delay_s", "sd_delay_s", "ci95_lo_s",
-               "ci95_hi_s", "runs_locked", "mean_completed_share", "seeds"]
+               "ci95_hi_s", "runs_locked", "mean_completed_share", "switches_per_intersection_h", "seeds"]
 TURN_STYLE = {**STYLE, "fixed": ("fixed", "x", "-", "#17becf"), "maxpressure": ("max-pressure", "P", "--", "#9467bd")}
 
 
@@ -91,19 +91,21 @@ def reproduce_turns(runs: int, hours: float, out: str | Path, *, grid=(4, 4), se
 
 def point_table(rows: Sequence[Mapping]) -> list[dict]:
     """:func:`core.stats.summarize_points` of the delay, with each point's locked runs
-    (``gridlock_s`` set) and mean share of generated vehicles completed."""
+    (``gridlock_s`` set), mean share of generated vehicles completed and mean switches per
+    intersection-hour."""
     extra: dict[tuple, list] = {}
     for row in rows:
         v, m = row["values"], row["measures"]
         key = (v["stages"], v["detection"], v["controller"], float(v["q"]))
         share = m["vehicles_completed"] / m["vehicles_generated"] if m["vehicles_generated"] else 1.0
-        extra.setdefault(key, []).append((m["gridlock_s"] is not None, share))
+        extra.setdefault(key, []).append((m["gridlock_s"] is not None, share, m["switches_per_intersection_h"]))
     points = summarize_points(rows)
     for p in points:
         v = p["values"]
         runs = extra[(v["stages"], v["detection"], v["controller"], float(v["q"]))]
-        p["locked"] = sum(1 for locked, _ in runs if locked)
-        p["completed_share"] = sum(share for _, share in runs) / len(runs)
+        p["locked"] = sum(1 for locked, _, _ in runs if locked)
+        p["completed_share"] = sum(share for _, share, _ in runs) / len(runs)
+        p["switches_h"] = sum(switches for _, _, switches in runs) / len(runs)
     return points
 
 
@@ -118,7 +120,8 @@ def turns_csv(points: Sequence[Mapping], prov: Provenance) -> str:
         v = p["values"]
         writer.writerow([v["stages"], v["detection"], v["controller"], f"{v['q']:g}", p["n"],
                          *("" if p[k] is None else f"{p[k]:.6g}" for k in ("mean", "sd", "ci_lo", "ci_hi")),
-                         p["locked"], f"{p['completed_share']:.4f}", seed_text(p["seeds"])])
+                         p["locked"], f"{p['completed_share']:.4f}", f"{p['switches_h']:.4g}",
+                         seed_text(p["seeds"])])
     return buf.getvalue()
 
 
@@ -163,29 +166,43 @@ def plot_turns(points: Sequence[Mapping], path: str | Path, caption: str) -> Pat
 
 
 def turns_markdown(points: Sequence[Mapping], prov: Provenance) -> str:
-    """Per stage set and detection, a table: mean delay [95 % interval] per controller and q,
-    with the runs that locked the grid."""
+    """Per stage set and detection, two tables: mean delay [95 % interval] per controller and q,
+    with the runs that locked the grid, and the controllers' switches per intersection-hour;
+    then the lowest mean delay at each q."""
     out = [f"# {TITLE}", ""]
     out += [f"- {line}" for line in prov.lines()]
     out += ["- cell: mean delay in s [95 % interval]; ⊘k: k runs locked the grid (no vehicle moved for 300 s); "
             "fixed time and max-pressure read no detection (the same runs in both tables)", ""]
+    def point(stages, detection, controller, q):
+        det = detection if detection in detections(controller) else "rvd"
+        return next((p for p in points if p["values"] == {"stages": stages, "detection": det, "q": q,
+                                                          "controller": controller}), None)
+
+    header = ["| controller | " + " | ".join(f"q = {q:g}" for q in TURNS_Q) + " |", "|---|" + "---|" * len(TURNS_Q)]
     for stages, detection in _panels():
-        out += [f"## {stages}, {detection.upper()}", ""]
-        out.append("| controller | " + " | ".join(f"q = {q:g}" for q in TURNS_Q) + " |")
-        out.append("|---|" + "---|" * len(TURNS_Q))
+        out += [f"## {stages}, {detection.upper()}", "", "Mean delay [s]:", ""] + header
         for controller in registry.names():
-            det = detection if detection in detections(controller) else "rvd"
             cells = []
             for q in TURNS_Q:
-                p = next((p for p in points if p["values"] == {"stages": stages, "detection": det, "q": q,
-                                                               "controller": controller}), None)
+                p = point(stages, detection, controller, q)
                 if p is None or p["mean"] is None:
                     cells.append("–")
                     continue
                 band = f" [{p['ci_lo']:.0f}, {p['ci_hi']:.0f}]" if p["ci_lo"] is not None else ""
                 cells.append(f"{p['mean']:.0f}{band}" + (f" ⊘{p['locked']}" if p["locked"] else ""))
             out.append(f"| {controller} | " + " | ".join(cells) + " |")
-        out.append("")
+        out += ["", "Switches per intersection-hour:", ""] + header
+        for controller in registry.names():
+            cells = [f"{p['switches_h']:.0f}" if (p := point(stages, detection, controller, q)) else "–"
+                     for q in TURNS_Q]
+            out.append(f"| {controller} | " + " | ".join(cells) + " |")
+        best = []
+        for q in TURNS_Q:
+            ranked = sorted((p["mean"], c) for c in registry.names()
+                            if (p := point(stages, detection, c, q)) and p["mean"] is not None)
+            if ranked:
+                best.append(f"q = {q:g}: {ranked[0][1]} ({ranked[0][0]:.0f} s)")
+        out += ["", "Lowest mean delay: " + "; ".join(best) + ".", ""]
     return "\n".join(out)
 
 

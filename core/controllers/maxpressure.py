@@ -4,10 +4,12 @@ Every ``slot_s`` seconds an intersection serves the action (stage) with the larg
 pressure, the sum over the movements it shows green of (vehicles upstream − vehicles
 downstream): upstream = the vehicles of the approach that the green can serve (from the front
 of its incoming link, then its entry queue, up to the first vehicle whose movement is red:
-one lane carries every movement, so that vehicle blocks the rest), downstream = the vehicles
-on the link the movement leaves the box into. Movements whose turn has share 0 carry no
-traffic and are left out, so with straight routes an approach is one movement whose upstream
-is its whole link, as before turns existed. Queues are read
+one lane carries every movement, so that vehicle blocks the rest; ``upstream = front_run``),
+downstream = the vehicles on the link the movement leaves the box into. ``upstream =
+movement`` reads instead every vehicle of the approach making the movement (Varaiya's
+x(l, m), whose model has a queue per movement). Movements whose turn has share 0 carry no traffic and
+are left out, so with straight routes an approach is one movement whose upstream is its whole
+link under either reading, as before turns existed. Queues are read
 directly from the simulation (no detection model). Ties keep the current action. The
 decision record holds −pressure as each action's cost (lower is better, like every cost).
 """
@@ -19,7 +21,7 @@ from collections import namedtuple
 import numpy as np
 
 from core import decisions, engine
-from core.params import Param
+from core.params import Choice, Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.demand import vehicle_serial
@@ -27,28 +29,32 @@ from core.jit import inline_kernel, kernel
 from core.network import STAGE_SETS
 from core.turns import plan_turn
 
-MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision", "run", "broken", "exists"])
-# run = [approach, turn mask] scratch: vehicles from the front of the approach whose turns are all in the mask;
-# broken = [approach, mask] scratch; exists = [τ] the turn has a share > 0
+MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision", "run", "broken", "exists", "front_run"])
+# run = [approach, turn mask] scratch: vehicles of the approach whose turn is in the mask (with front_run: from the
+# front, up to the first whose turn is not); broken = [approach, mask] scratch; exists = [τ] the turn has a share > 0
+
+UPSTREAM = Choice("upstream", "front_run", ("front_run", "movement"),
+                  "a stage's upstream vehicles on an approach: the front run its green can serve now (a held vehicle "
+                  "blocks the shared lane) or every vehicle making its movements (Varaiya's x(l, m))")
 
 
 @inline_kernel
-def _count_vehicle(run, broken, a, turn):
-    """One more vehicle (front to back) of approach ``a``: it extends the front run of every
-    turn mask that holds its turn and has not been broken yet, and breaks the others."""
+def _count_vehicle(run, broken, a, turn, front_run):
+    """One more vehicle (front to back) of approach ``a``: it counts for every turn mask that
+    holds its turn; with ``front_run``, only until a vehicle of another turn broke the mask's run."""
     for mask in range(8):
         if not broken[a, mask]:
             if (mask >> turn) & 1:
                 run[a, mask] += 1
-            else:
+            elif front_run:
                 broken[a, mask] = True
 
 
 @inline_kernel
-def upstream_runs(w, run, broken):
-    """Per approach and set of turns (mask), the vehicles a green for those turns can serve:
-    from the front of the incoming link (then the entry queue of a network entry link) up to
-    the first vehicle that turns otherwise and so blocks its lane. Without turns every
+def upstream_runs(w, run, broken, front_run):
+    """Per approach and set of turns (mask), the vehicles making those turns on the incoming
+    link and the entry queue of a network entry link (with ``front_run``: from the front up
+    to the first vehicle that turns otherwise and so blocks its lane). Without turns every
     vehicle goes straight (link counts, no walk)."""
     net, tr = w.net, w.tr
     run[:, :] = 0
@@ -69,7 +75,7 @@ def upstream_runs(w, run, broken):
         for _ in range(tr.lane_count[lane]):
             a = net.lane_appr[lane, tr.lv_pos[lane, r]]
             if a >= 0:
-                _count_vehicle(run, broken, a, tr.lv_mv[lane, r] % 3)
+                _count_vehicle(run, broken, a, tr.lv_mv[lane, r] % 3, front_run)
             r = r + 1 if r + 1 < cap else 0
     qcap = tr.q_gen.shape[1]
     for e in range(n_entries):   # queued vehicles, head first: their route is drawn already
@@ -78,7 +84,7 @@ def upstream_runs(w, run, broken):
             t_gen = tr.q_gen[e, (tr.q_head[e] + k) % qcap]
             mv, _ = plan_turn(True, w.env.keys[3], w.env.turn_p53, vehicle_serial(t_gen, e, n_entries), 0, e, 0,
                               net.lane_dir, net.lane_appr, net.mv_merge)
-            _count_vehicle(run, broken, a, mv % 3)
+            _count_vehicle(run, broken, a, mv % 3, front_run)
 
 
 @inline_kernel
@@ -113,7 +119,7 @@ def decide(w, s):
         if not deciding[i] or t < next_decision[i]:
             continue
         if not counted:
-            upstream_runs(w, s.run, s.broken)
+            upstream_runs(w, s.run, s.broken, s.front_run[0])
             counted = True
         next_decision[i] = t + slot
         current = action[i]
@@ -144,6 +150,7 @@ class MaxPressure(Controller):
     params = (
         Param("slot_s", 10, 1, 600, "time between two decisions of an intersection (default: setup time "
               "+ minimum green, the shortest slot in which a switch completes and serves)", integer=True, unit="s"),
+        UPSTREAM,
     )
     run_chunk = staticmethod(run_chunk)
 
@@ -154,4 +161,5 @@ class MaxPressure(Controller):
                                 run=np.zeros((len(self.network.arrays.appr_int), 8), np.int64),
                                 broken=np.zeros((len(self.network.arrays.appr_int), 8), np.bool_),
                                 exists=np.array([sc.turn_left + sc.turn_right < 1, sc.turn_left > 0,
-                                                 sc.turn_right > 0], np.bool_))
+                                                 sc.turn_right > 0], np.bool_),
+                                front_run=np.array([self.values["upstream"] == "front_run"]))

@@ -138,3 +138,16 @@ def test_the_agents_know_each_vehicles_turn(detection):
     assert compared > 5000
     plain = Simulation(Scenario(grid=(2, 2), turn_left=0.2, controller="soc2m", detection=detection))
     assert not plain.controller.state.obs.movements   # two-phase shows every turn of an approach or none
+
+
+@pytest.mark.parametrize("upstream, served", [("front_run", 0), ("movement", 3)])
+def test_max_pressure_reads_a_held_lane_by_its_upstream_reading(upstream, served):
+    """protected-lefts, a left turner at the north line with three straight vehicles behind:
+    NS's upstream on that approach is the front run its green can serve (none: the turner
+    holds the lane) or, read as Varaiya's per-movement queue, the three straight vehicles."""
+    rec, _ = _first_decision("maxpressure", [(NORTH, L - 1, 0, "left")] + _standing((NORTH,), 4)[1:],
+                             stages="protected-lefts", turn_left=0.2, turn_right=0.1,
+                             controller_params={"upstream": upstream})
+    pressure = {n: -lo for n, (lo, _) in rec["cost"].items()}
+    assert pressure["NS"] == served and pressure["NS-left"] == 1   # exits empty: pressure = upstream
+    assert pressure["WE"] == pressure["WE-left"] == 0

@@ -92,3 +92,22 @@ def test_every_reading_of_the_committed_ablation_reproduces():
                  and r["scenario"]["q"] == 720.0 and r["scenario"]["slow_fraction"] == 0.2 and is_alternative(r)]
         assert len(picks) == 1, reading.name
         _reproduces(picks[0])
+
+
+def test_the_committed_turns_experiment_is_complete_and_reproduces():
+    """docs/results/turns-runs.jsonl holds the whole turns design (144 points × 30 runs) and a
+    run of each stage set (first seed, q = 360: the costly end), one of each predictive agent
+    under one detection and stage set each, reruns to its stored measures."""
+    from app.lab.turns import TURNS_RUNS, plan_turns
+
+    rows = _store("turns-runs.jsonl")
+    keys = {s.key for s in plan_turns(TURNS_RUNS)}
+    assert keys <= {r["key"] for r in rows}, "turns-runs.jsonl lacks runs of the design"
+    picks = [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and (
+        (r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
+            ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
+            ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
+            ("maxpressure", "protected-lefts", "rvd")})]
+    assert len(picks) == 6
+    for row in picks:
+        _reproduces(row)
