@@ -106,7 +106,7 @@ def observe(net, tr, obs, vsn, interval, parallel=False):
                     tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs)
         rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n, obs.last_in,
                      obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.seen_turn, obs.stop,
-                     obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval)
+                     obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval, obs.movements)
     else:
         rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs, interval)
@@ -161,7 +161,7 @@ def _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, 
 
 
 @inline_kernel
-def _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, count):
+def _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, count, movements):
     """``count`` vehicles crossed the stop line: the front ones leave the estimate."""
     count = min(count, n)
     if count <= 0:
@@ -173,7 +173,8 @@ def _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, count):
         vhi[a, k] = vhi[a, k + count]
         xp[a, k] = xp[a, k + count]
         vp[a, k] = vp[a, k + count]
-        turn[a, k] = turn[a, k + count]
+        if movements:
+            turn[a, k] = turn[a, k + count]
     return n - count
 
 
@@ -237,13 +238,14 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                 seen_in[a] = link_in[appr_link_in[a]]
                 seen_cell[a] = lv_pos[lane, r] - appr_first[a]
                 seen_speed[a] = lv_vel[lane, r]
-                obs.seen_turn[a] = lv_mv[lane, r] % 3  # a detector with turn indication
+                if obs.movements:
+                    obs.seen_turn[a] = lv_mv[lane, r] % 3  # a detector with turn indication
             behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
 
 
 @inline_kernel
 def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval):
+                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements):
     """RVD for approach ``a``: advance its estimate by the second just simulated, then apply
     its detector events (``seen_*``, :func:`count_links`)."""
     n = est_n[a]
@@ -251,7 +253,7 @@ def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, ep
         _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
     entered = seen_n[a] > 0 and seen_in[a] > last_in[a]  # the newest vehicle is new: someone entered
     crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
-    n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, crossed)
+    n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, crossed, movements)
     if entered:
         n = _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, seen_cell[a], seen_speed[a], seen_turn[a], vmax_lo,
                     vmax_hi)
@@ -271,23 +273,23 @@ def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_
     for a in range(obs.n.shape[0]):
         rvd_approach(a, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n,
                      obs.last_in, obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.seen_turn,
-                     obs.stop, obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval)
+                     obs.stop, obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval, obs.movements)
 
 
 @kernel
 def rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-            seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval):
+            seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements):
     """:func:`rvd_approach` as a call of its own (the body of :func:`rvd_parallel`'s loop)."""
     rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval)
+                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements)
     return 0
 
 
 @parallel_kernel
 def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval):
+                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements):
     """:func:`rvd_update`'s approach loop on numba's threads (after :func:`count_links`)."""
     for a in prange(est_n.shape[0]):
         rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval)
+                seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements)
     return 0

@@ -142,30 +142,31 @@ SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
 
 
 @kernel
-def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, appr_serving, appr_green, appr_plain, obs_n, turn,
-               xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time, cost_lo, cost_hi,
-               window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap,
-               free_speed, headway, queue_window, common_horizon, sx, sv, acc):
+def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act_wait, appr_serving, appr_green,
+               appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo,
+               red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
+               min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, sx, sv, acc):
     """Algorithm 1 at intersection ``i`` (current action ``current``, ``m`` actions): the agent's
     costs and windows, the critical-window rule, the selection rule, and the decision record.
     It reads the shared observation and writes only intersection ``i``'s rows (and SOC_M's
     records of ``i``'s approaches), so intersections may decide side by side
     (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch."""
     if cost_kind == COST_QUEUE_EQ12:
-        queue_eq12_costs(i, current, m, int_appr, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi, window,
-                         stop, tau, free_speed, headway)
+        queue_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi,
+                         window, stop, tau, free_speed, headway)
     elif cost_kind == COST_INTERVAL_EQ12:
-        interval_eq12_costs(i, current, m, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time, cost_lo,
-                            cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo, use_memo)
+        interval_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
+                            cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo,
+                            use_memo)
     else:
         interval_costs(i, current, m, int_appr, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo,
                        vhi, stop, vmax_lo, vmax_hi, tau, min_green, cost_lo, cost_hi, window, sx, sv, acc,
                        common_horizon)
         if queue_window:
-            queue_windows(i, current, m, int_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
+            queue_windows(i, current, m, act_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
                           free_speed, headway)
         else:
-            interval_windows(i, current, m, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
+            interval_windows(i, current, m, act_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
                              window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv)
     lo, hi = cost_lo[i, :m], cost_hi[i, :m]
     forced = critical_action(window, i, current, m, t_crit)
@@ -197,7 +198,8 @@ def decide_frame(w, s, cost_kind, select_kind):
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
     if s.par_x.shape[0] > 1:
         decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.request, net.int_n_actions,
-                        net.int_appr, net.appr_serving, net.appr_green, net.appr_plain, obs.n, obs.turn, obs.xlo,
+                        net.int_appr, net.act_appr, net.act_wait, net.appr_serving, net.appr_green, net.appr_plain,
+                        obs.n, obs.turn, obs.xlo,
                         obs.xhi, obs.vlo,
                         obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo.epoch, s.memo.t0,
                         s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window,
@@ -209,8 +211,8 @@ def decide_frame(w, s, cost_kind, select_kind):
         if not sig.deciding[i]:
             continue
         sig.request[i] = decide_one(
-            i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_appr, net.appr_serving,
-            net.appr_green, net.appr_plain, obs.n, obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop,
+            i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_appr, net.act_appr,
+            net.act_wait, net.appr_serving, net.appr_green, net.appr_plain, obs.n, obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop,
             obs.vmax_lo,
             obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen,
             dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap,
@@ -218,11 +220,11 @@ def decide_frame(w, s, cost_kind, select_kind):
 
 
 @parallel_kernel
-def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_actions, int_appr, appr_serving,
-                    appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch,
-                    memo_t0, memo_length, memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec,
-                    certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway,
-                    queue_window, common_horizon, par_x, par_v, par_acc):
+def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_actions, int_appr, act_appr,
+                    act_wait, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop,
+                    vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0, memo_length, memo_counts, use_memo, red_time,
+                    cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
+                    min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, par_x, par_v, par_acc):
     """:func:`decide_frame`'s loop with the intersections shared among numba's threads (the
     decisions of one step are independent: :func:`decide_one`); each thread has its own
     scratch row of ``par_x``, ``par_v``, ``par_acc``. Same decisions as the serial loop."""
@@ -231,8 +233,8 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_
             tid = get_thread_id()
             memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
             request[i] = decide_one(
-                i, cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, appr_serving, appr_green,
-                appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time,
+                i, cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, act_appr, act_wait, appr_serving,
+                appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time,
                 cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
                 min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, par_x[tid], par_v[tid],
                 par_acc[tid])

@@ -1,7 +1,8 @@
 """Algorithm 1's rules shared by every traffic model of the predictive agents.
 
-The turns each action shows green on each approach are network data (``appr_green[a, α]``,
-:mod:`core.network`), so these kernels hold no assumption about how many actions an
+The turns each action shows green on each approach are network data (``appr_green[a, α]``;
+the approaches it shows any green ``act_appr[i, α]``, the others ``act_wait[i, α]``, -1
+padded: :mod:`core.network`), so these kernels hold no assumption about how many actions an
 intersection has or which movements they group; where a stage shows part of an approach's
 turns, the vehicles it serves there are the front run whose turns it shows
 (:func:`green_run`: one lane per approach, a held vehicle blocks those behind it).
@@ -35,21 +36,23 @@ def green_run(turn, a, n, green):
 
 
 @inline_kernel
-def served_count(i, action, int_appr, appr_green, obs_n, turn):
+def served_count(i, action, act_appr, appr_green, obs_n, turn):
     """Vehicles the agent knows that ``action`` serves at intersection ``i`` (:func:`green_run`
-    of each approach)."""
+    of each approach it shows any green, ``act_appr``)."""
     count = 0
-    for d in range(int_appr.shape[1]):
-        a = int_appr[i, d]
+    for k in range(act_appr.shape[2]):
+        a = act_appr[i, action, k]
+        if a < 0:
+            break
         count += green_run(turn, a, obs_n[a], appr_green[a, action])
     return count
 
 
 @inline_kernel
-def has_window(i, action, current, int_appr, appr_green, obs_n, turn):
+def has_window(i, action, current, act_appr, appr_green, obs_n, turn):
     """Whether T(α) is defined: another action than the current one, with vehicles to serve
     (T(α^C) = 0, and an action with nothing to serve has no deadline)."""
-    return action != current and served_count(i, action, int_appr, appr_green, obs_n, turn) > 0
+    return action != current and served_count(i, action, act_appr, appr_green, obs_n, turn) > 0
 
 
 @inline_kernel
@@ -59,10 +62,10 @@ def eq13_window(red_time, i, action, tau_a, g):
 
 
 @inline_kernel
-def switch_back_delay(i, action, current, int_appr, appr_green, obs_n, turn, tau):
+def switch_back_delay(i, action, current, act_appr, appr_green, obs_n, turn, tau):
     """Δw_α of eq. 12: the vehicles the current action serves each lose one more setup time
     when the agent switches; 0 for the current action."""
-    return 0.0 if action == current else served_count(i, current, int_appr, appr_green, obs_n, turn) * tau
+    return 0.0 if action == current else served_count(i, current, act_appr, appr_green, obs_n, turn) * tau
 
 
 @inline_kernel

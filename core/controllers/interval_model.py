@@ -104,14 +104,16 @@ def interval_costs(i, current, n_actions, int_appr, appr_serving, appr_green, ap
 
 
 @inline_kernel
-def interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, cap, sx, sv):
+def interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, cap, sx, sv):
     """G^e of one endpoint (v_max = ``vmax``): green steps until every vehicle the agent knows
     that ``action`` serves (each approach's :func:`~core.controllers.frame.green_run`) has
     crossed, red for ``tau_a`` first, at least one decision step (1 s), at most ``cap``
     (:func:`core.interval.endpoint_clear_time`)."""
     g = 0
-    for d in range(int_appr.shape[1]):
-        a = int_appr[i, d]
+    for k in range(act_appr.shape[2]):
+        a = act_appr[i, action, k]
+        if a < 0:
+            break
         run = green_run(turn, a, obs_n[a], appr_green[a, action])
         if run > 0:
             g = max(g, endpoint_clear_time(xs, vs, a, run, vmax, stop, tau_a, cap, sx, sv))
@@ -119,7 +121,7 @@ def interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xs, vs, 
 
 
 @inline_kernel
-def interval_windows(i, current, n_actions, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time, window,
+def interval_windows(i, current, n_actions, act_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time, window,
                      stop, vmax_lo, vmax_hi, tau, cap, sx, sv):
     """T(α) (eq. 13) of SOC_2 and SOC_2M from their own traffic model, the interval model
     (Algorithm 1 line 7, Tab. 1): r_α + τ + G_α with G_α the larger endpoint's clear time
@@ -127,19 +129,19 @@ def interval_windows(i, current, n_actions, int_appr, appr_green, obs_n, turn, x
     serve, else 0."""
     for action in range(n_actions):
         t_win = 0.0
-        if has_window(i, action, current, int_appr, appr_green, obs_n, turn):
-            g_lo = interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xlo, vlo, vmax_lo, stop, tau,
+        if has_window(i, action, current, act_appr, appr_green, obs_n, turn):
+            g_lo = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xlo, vlo, vmax_lo, stop, tau,
                                          cap, sx, sv)
-            g_hi = interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xhi, vhi, vmax_hi, stop, tau,
+            g_hi = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xhi, vhi, vmax_hi, stop, tau,
                                          cap, sx, sv)
             t_win = eq13_window(red_time, i, action, tau, max(g_lo, g_hi))
         window[i, action] = t_win
 
 
 @inline_kernel
-def interval_eq12_costs(i, current, n_actions, int_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
-                        cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo,
-                        use_memo):
+def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, obs_n, turn, xlo, xhi, vlo, vhi,
+                        red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch,
+                        memo, use_memo):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
 
     Per endpoint e (v_max⁻, v_max⁺): G^e = green until every vehicle of the served streams
@@ -157,17 +159,22 @@ def interval_eq12_costs(i, current, n_actions, int_appr, appr_green, obs_n, turn
             xs = xlo if e == 0 else xhi
             vs = vlo if e == 0 else vhi
             vmax = vmax_lo if e == 0 else vmax_hi
-            g = interval_green_needed(i, action, int_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, cap,
+            g = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, cap,
                                       sx, sv)
             waiting = 0
-            for d in range(int_appr.shape[1]):
-                a = int_appr[i, d]
+            for k in range(act_appr.shape[2]):   # approaches α serves in part: its plan, by the turns
+                a = act_appr[i, action, k]
+                if a < 0:
+                    break
                 green = appr_green[a, action]
-                if obs_n[a] > 0 and green != 0:
-                    if green != ALL_TURNS:
-                        waiting += endpoint_standing(xs, vs, a, obs_n[a], vmax, stop, tau_a, tau_a + g, sx, sv, turn,
-                                                     green)
-                elif obs_n[a] > 0:
+                if green != ALL_TURNS and obs_n[a] > 0:
+                    waiting += endpoint_standing(xs, vs, a, obs_n[a], vmax, stop, tau_a, tau_a + g, sx, sv, turn,
+                                                 green)
+            for k in range(act_wait.shape[2]):   # approaches α keeps red
+                a = act_wait[i, action, k]
+                if a < 0:
+                    break
+                if obs_n[a] > 0:
                     if use_memo and vmax > 1:
                         waiting += memo_waiting(xs, vs, a, e, obs_n[a], vmax, stop, tau_a + g, t, epoch, memo, sx,
                                                 sv)
@@ -175,11 +182,11 @@ def interval_eq12_costs(i, current, n_actions, int_appr, appr_green, obs_n, turn
                         waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
             acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
             acc[2 + e] = waiting
-        dw = switch_back_delay(i, action, current, int_appr, appr_green, obs_n, turn, tau)
+        dw = switch_back_delay(i, action, current, act_appr, appr_green, obs_n, turn, tau)
         lo = min(acc[2], acc[3]) * (tau_a + min(acc[0], acc[1])) + dw
         hi = max(acc[2], acc[3]) * (tau_a + max(acc[0], acc[1])) + dw
         t_win = 0.0
-        if has_window(i, action, current, int_appr, appr_green, obs_n, turn):
+        if has_window(i, action, current, act_appr, appr_green, obs_n, turn):
             t_win = eq13_window(red_time, i, action, tau_a, max(acc[0], acc[1]))
         decisions.set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_win)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 from core import decisions
 from core.controllers.frame import eq13_window, green_run, has_window, switch_back_delay
 from core.jit import inline_kernel, kernel
+from core.network import ALL_TURNS
 
 
 @kernel
@@ -41,50 +42,60 @@ def queue_arrivals(xs, row, first, n, stop, free_speed, horizon):
 
 
 @inline_kernel
-def queue_green_needed(i, action, int_appr, appr_green, obs_n, turn, xlo, xhi, stop, free_speed, headway,
+def queue_green_needed(i, action, act_appr, appr_green, obs_n, turn, xlo, xhi, stop, free_speed, headway,
                        green_from):
     """G_α of the queue model: the longest discharge of the vehicles ``action`` serves (each
     approach's :func:`~core.controllers.frame.green_run`), at least one decision step (1 s)."""
     g = 0.0
-    for d in range(int_appr.shape[1]):
-        a = int_appr[i, d]
+    for k in range(act_appr.shape[2]):
+        a = act_appr[i, action, k]
+        if a < 0:
+            break
         run = green_run(turn, a, obs_n[a], appr_green[a, action])
         g = max(g, queue_green_time(xlo, xhi, a, run, stop, free_speed, headway, green_from))
     return max(g, 1.0)
 
 
 @inline_kernel
-def queue_windows(i, current, n_actions, int_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
+def queue_windows(i, current, n_actions, act_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
                   free_speed, headway):
     """T(α) (eq. 13) for every action, with G_α from the queue model on the centres of the
     position estimates: r_α + τ + G_α for another action with vehicles to serve, else 0."""
     for action in range(n_actions):
         t_win = 0.0
-        if has_window(i, action, current, int_appr, appr_green, obs_n, turn):
-            g = queue_green_needed(i, action, int_appr, appr_green, obs_n, turn, xlo, xhi, stop, free_speed,
+        if has_window(i, action, current, act_appr, appr_green, obs_n, turn):
+            g = queue_green_needed(i, action, act_appr, appr_green, obs_n, turn, xlo, xhi, stop, free_speed,
                                    headway, tau)
             t_win = eq13_window(red_time, i, action, tau, g)
         window[i, action] = t_win
 
 
 @inline_kernel
-def queue_eq12_costs(i, current, n_actions, int_appr, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi,
-                     window, stop, tau, free_speed, headway):
+def queue_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo,
+                     cost_hi, window, stop, tau, free_speed, headway):
     """SOC (§5.1.2): eq. 12 with N_α, G_α from the queue model (numbers), and T(α) (eq. 13).
     N_α counts the vehicles α does not serve (behind each approach's served run) that reach
     their stop line within τ_α + G_α."""
     for action in range(n_actions):
         tau_a = 0 if action == current else tau
-        g = queue_green_needed(i, action, int_appr, appr_green, obs_n, turn, xp, xp, stop, free_speed, headway,
+        g = queue_green_needed(i, action, act_appr, appr_green, obs_n, turn, xp, xp, stop, free_speed, headway,
                                tau_a)
         waiting = 0
-        for d in range(int_appr.shape[1]):
-            a = int_appr[i, d]
-            run = green_run(turn, a, obs_n[a], appr_green[a, action])
-            waiting += queue_arrivals(xp, a, run, obs_n[a], stop, free_speed, tau_a + g)
-        dw = switch_back_delay(i, action, current, int_appr, appr_green, obs_n, turn, tau)
+        for k in range(act_wait.shape[2]):   # the approaches α keeps red: all their vehicles
+            a = act_wait[i, action, k]
+            if a < 0:
+                break
+            waiting += queue_arrivals(xp, a, 0, obs_n[a], stop, free_speed, tau_a + g)
+        for k in range(act_appr.shape[2]):   # those it serves in part: the vehicles behind the run
+            a = act_appr[i, action, k]
+            if a < 0:
+                break
+            if appr_green[a, action] != ALL_TURNS:
+                run = green_run(turn, a, obs_n[a], appr_green[a, action])
+                waiting += queue_arrivals(xp, a, run, obs_n[a], stop, free_speed, tau_a + g)
+        dw = switch_back_delay(i, action, current, act_appr, appr_green, obs_n, turn, tau)
         cost = waiting * (tau_a + g) + dw
         t_win = 0.0
-        if has_window(i, action, current, int_appr, appr_green, obs_n, turn):
+        if has_window(i, action, current, act_appr, appr_green, obs_n, turn):
             t_win = eq13_window(red_time, i, action, tau_a, g)
         decisions.set_cost(cost_lo, cost_hi, window, i, action, cost, cost, t_win)

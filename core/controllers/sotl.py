@@ -60,15 +60,15 @@ SotlState = namedtuple(
 
 
 @kernel
-def approaching(i, action, cells, int_appr, appr_green, obs_n, turn, xp, vp, stop, moving_only):
+def approaching(i, action, cells, act_appr, appr_green, obs_n, turn, xp, vp, stop, moving_only):
     """Vehicles within ``cells`` of the stop line whose movement ``action`` shows green (all
     vehicles of an approach it serves whole; with ``moving_only``, those with speed > 0)."""
     count = 0
-    for d in range(int_appr.shape[1]):
-        a = int_appr[i, d]
+    for j in range(act_appr.shape[2]):
+        a = act_appr[i, action, j]
+        if a < 0:
+            break
         green = appr_green[a, action]
-        if green == 0:
-            continue
         for k in range(obs_n[a]):
             if xp[a, k] >= stop - cells:
                 if (not moving_only or vp[a, k] > 0) and (green == ALL_TURNS or (green >> turn[a, k]) & 1):
@@ -93,7 +93,7 @@ def next_due(counters, i, green, m, theta):
 def decide(w, s):
     c, obs = s.config, s.obs
     observe(w.net, w.tr, obs, c.vsn, False)
-    int_appr, appr_green, int_n_actions = w.net.int_appr, w.net.appr_green, w.net.int_n_actions
+    act_appr, appr_green, int_n_actions = w.net.act_appr, w.net.appr_green, w.net.int_n_actions
     obs_n, turn, xp, vp, stop = obs.n, obs.turn, obs.xp, obs.vp, obs.stop
     counters, prev_action = s.counters, s.prev_action
     action, deciding, request, green_time = w.sig.action, w.sig.deciding, w.sig.request, w.sig.green_time
@@ -109,12 +109,12 @@ def decide(w, s):
             prev_action[i] = green
         for a in range(m):  # every red stage's counter
             if a != green:
-                counters[i, a] += approaching(i, a, c.count_cells, int_appr, appr_green, obs_n, turn, xp, vp, stop,
+                counters[i, a] += approaching(i, a, c.count_cells, act_appr, appr_green, obs_n, turn, xp, vp, stop,
                                               False)
         if not deciding[i]:
             continue
         nxt = next_due(counters, i, green, m, c.theta)
-        platoon = approaching(i, green, c.platoon_cells, int_appr, appr_green, obs_n, turn, xp, vp, stop,
+        platoon = approaching(i, green, c.platoon_cells, act_appr, appr_green, obs_n, turn, xp, vp, stop,
                               c.moving_only)
         switch = green_time[i] >= c.phi_min and not (1 <= platoon <= c.mu) and nxt >= 0
         chosen = nxt if switch else green

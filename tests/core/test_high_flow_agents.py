@@ -124,7 +124,7 @@ def test_sotl_platoon_rule_counts_only_approaching_vehicles_within_25_m():
     3 platoon cells; one 5 cells back is not. Moving only: 1; every vehicle: 2."""
     from core.controllers.sotl import approaching
 
-    int_appr = np.array([[0, 1, 2, 3]])
+    act_appr = np.array([[[0, 1], [2, 3]]])        # action NS shows approaches 0, 1 green; WE 2, 3
     appr_green = np.array([[7, 0], [7, 0], [0, 7], [0, 7]], np.int8)   # NS shows every turn of 0, 1; WE of 2, 3
     obs_n = np.array([3, 0, 0, 0])
     turn = np.zeros((4, 40), np.int8)
@@ -132,7 +132,7 @@ def test_sotl_platoon_rule_counts_only_approaching_vehicles_within_25_m():
     vp = np.zeros((4, 40))
     xp[0, :3] = [39.0, 37.0, 35.0]                 # stop cell 40: cells 37 … 39 are within 3 cells
     vp[0, :3] = [0.0, 1.5, 1.5]
-    args = (int_appr, appr_green, obs_n, turn, xp, vp, 40)
+    args = (act_appr, appr_green, obs_n, turn, xp, vp, 40)
     assert approaching(0, 0, 3, *args, True) == 1
     assert approaching(0, 0, 3, *args, False) == 2
     assert approaching(0, 1, 3, *args, False) == 0
