@@ -49,6 +49,8 @@ def time_socsim(scenario: Scenario, repeats: int) -> dict:
         "vehicles_generated": measures["vehicles_generated"],
         "vehicles_completed": measures["vehicles_completed"],
         "avg_delay_s": measures["avg_delay_s"],
+        "decisions": measures["decisions"],
+        "gridlock_s": measures["gridlock_s"],
     }
 
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import platform
 import sys
-import time
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -32,28 +31,15 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from bench_sim import time_socsim  # noqa: E402
 from report import write_report  # noqa: E402
 
 import core  # noqa: E402
 from core.config import Scenario  # noqa: E402
 from core.controllers import registry  # noqa: E402
 from core.network import STAGE_SETS  # noqa: E402
-from core.simulation import Simulation  # noqa: E402
 
 STAGE_ORDER = ("two-phase", "lead-lefts", "protected-lefts")
-
-
-def time_run(scenario: Scenario, repeats: int) -> dict:
-    Simulation(scenario.replace(duration_s=60)).run()  # warm-up: compile or load cached kernels
-    walls, result = [], None
-    for _ in range(repeats):
-        sim = Simulation(scenario)
-        start = time.perf_counter()
-        result = sim.run().measures
-        walls.append(time.perf_counter() - start)
-    return {"wall_s": min(walls), "walls_s": walls, "decisions": result["decisions"],
-            "avg_delay_s": result["avg_delay_s"], "vehicle_updates": result["vehicle_updates"],
-            "gridlock_s": result["gridlock_s"]}
 
 
 def main(argv=None) -> int:
@@ -73,7 +59,7 @@ def main(argv=None) -> int:
               "scenario": base.to_dict(), "stages": {}}
     for stages in STAGE_ORDER:
         m = len(STAGE_SETS[stages])
-        rows = {name: time_run(base.replace(controller=name, stages=stages), args.repeats) for name in names}
+        rows = {name: time_socsim(base.replace(controller=name, stages=stages), args.repeats) for name in names}
         fixed = rows["fixed"]["wall_s"]
         for name, row in rows.items():
             row["ratio_to_fixed"] = row["wall_s"] / fixed

@@ -148,14 +148,21 @@ def _commands(store: JsonlStore) -> list[str]:
     return seen
 
 
-def points_csv(design: FigureDesign, points: Sequence[Mapping], prov: Provenance) -> str:
-    """The CSV of one figure: ``#`` provenance lines, then one row per point."""
+def csv_start(title: str, prov: Provenance, columns: Sequence[str]) -> tuple:
+    """A results CSV's buffer and writer: ``#`` lines with ``title`` and the provenance, then the
+    column row."""
     buf = io.StringIO()
-    buf.write(f"# socsim reproduce: Fig. {design.number}. {design.title}\n")
+    buf.write(f"# socsim reproduce: {title}\n")
     for line in prov.lines():
         buf.write(f"# {line}\n")
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(CSV_COLUMNS)
+    writer.writerow(columns)
+    return buf, writer
+
+
+def points_csv(design: FigureDesign, points: Sequence[Mapping], prov: Provenance) -> str:
+    """The CSV of one figure: ``#`` provenance lines, then one row per point."""
+    buf, writer = csv_start(f"Fig. {design.number}. {design.title}", prov, CSV_COLUMNS)
     fixed = design.fixed
     for p in points:
         v = p["values"]

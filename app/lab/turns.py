@@ -11,15 +11,13 @@ panel per stage set and detection) and the tables to ``turns-summary.md``.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 from pathlib import Path
 from typing import Callable, Mapping, Optional, Sequence
 
 from app.lab.executors import Executor, ProcessExecutor, SerialExecutor
 from app.lab.figures import STYLE
-from app.lab.reproduce import Provenance, seed_text
+from app.lab.reproduce import Provenance, csv_start, seed_text
 from app.lab.store import JsonlStore
 from app.lab.sweep import plan_runs, progress_bar, run_sweep
 from core.config import ConfigError, Scenario
@@ -110,12 +108,7 @@ def point_table(rows: Sequence[Mapping]) -> list[dict]:
 
 
 def turns_csv(points: Sequence[Mapping], prov: Provenance) -> str:
-    buf = io.StringIO()
-    buf.write(f"# socsim reproduce: turns. {TITLE}\n")
-    for line in prov.lines():
-        buf.write(f"# {line}\n")
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(CSV_COLUMNS)
+    buf, writer = csv_start(f"turns. {TITLE}", prov, CSV_COLUMNS)
     for p in points:
         v = p["values"]
         writer.writerow([v["stages"], v["detection"], v["controller"], f"{v['q']:g}", p["n"],
