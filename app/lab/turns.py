@@ -165,7 +165,9 @@ def turns_markdown(points: Sequence[Mapping], prov: Provenance) -> str:
     out = [f"# {TITLE}", ""]
     out += [f"- {line}" for line in prov.lines()]
     out += ["- cell: mean delay in s [95 % interval]; ⊘k: k runs locked the grid (no vehicle moved for 300 s); "
-            "fixed time and max-pressure read no detection (the same runs in both tables)", ""]
+            "fixed time and max-pressure read no detection (the same runs in both tables)",
+            "- what these numbers show and why (SOC / SOC_M holding empty stages, max-pressure locking, "
+            "saturation from q ≈ 180): docs/model.md, \"Turning movements\"", ""]
     def point(stages, detection, controller, q):
         det = detection if detection in detections(controller) else "rvd"
         return next((p for p in points if p["values"] == {"stages": stages, "detection": det, "q": q,
