@@ -19,6 +19,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from app.cli_lab import cmd_reproduce, executor_for
 from core.config import DEMANDS, DETECTIONS, ENTRIES, STAGES, ConfigError, Scenario
 from core.controllers import registry
 from core.decisions import decision_columns
@@ -276,16 +277,6 @@ def cmd_controllers(_args: argparse.Namespace) -> int:
     return 0
 
 
-def _executor(workers: Optional[int]):
-    from app.lab.executors import ProcessExecutor, SerialExecutor
-
-    if workers is None:
-        return None  # run_sweep's default: every core when more than one run is pending
-    if workers < 1:
-        raise ConfigError("workers", f"must be >= 1 (got {workers})")
-    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
-
-
 def _fmt_values(values: dict) -> str:
     return " ".join(f"{k}={'x'.join(map(str, v)) if k == 'grid' else (f'{v:g}' if isinstance(v, float) else v)}"
                     for k, v in values.items()) or "(base scenario)"
@@ -304,15 +295,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     store = JsonlStore(args.out, header={"command": args.command_line, "runs_per_point": args.runs,
                                          "hours_per_run": args.hours, "vary": vary,
                                          "base": base.to_dict()})
-    executor = _executor(args.workers)
     done_before = len(store.done_keys() & {s.key for s in specs})
     print(f"{len(specs) // args.runs} points × {args.runs} runs = {len(specs)} runs "
           f"({done_before} already in {args.out})", file=sys.stderr)
-    try:
+    with executor_for(args.workers) as executor:
         rows = run_sweep(specs, store, executor, progress=not args.no_progress)
-    finally:
-        if executor is not None:
-            executor.close()
     points = summarize_points(rows, measure=args.measure)
     diffs = paired_differences(rows, by="controller", measure=args.measure) if "controller" in vary else []
     if args.json:
@@ -331,81 +318,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         ci = "" if d["ci_lo"] is None else f"  [{d['ci_lo']:+.2f}, {d['ci_hi']:+.2f}]"
         print(f"{_fmt_values(d['group']) if d['group'] else '':30s} {d['a']} − {d['b']}: {d['mean']:+.2f}{ci} "
               f"(paired, n={d['n']})")
-    return 0
-
-
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    from app.lab.reproduce import reproduce
-
-    try:
-        import matplotlib  # noqa: F401  (checked before hours of runs, not after)
-    except ImportError:
-        print("socsim: error: reproduce draws its figures with matplotlib; install the plots extra: "
-              "pip install -e '.[plots]'", file=sys.stderr)
-        return 2
-    if not (args.hours > 0):
-        raise ConfigError("hours", f"must be > 0 (got {args.hours!r})")
-    if args.ablation == (args.figure is not None):
-        raise ConfigError("figure", "give either --figure 5|6|7|8|all|turns or --ablation")
-    grid = Scenario(grid=args.grid).grid  # validated by Scenario's own rule
-    if args.ablation:
-        return _ablation(args, grid)
-    if args.reading:
-        raise ConfigError("reading", "only with --ablation")
-    if args.figure == "turns":
-        return _turns(args, grid)
-    figures = [5, 6, 7, 8] if args.figure == "all" else [int(args.figure)]
-    runs = 100 if args.runs is None else args.runs
-    executor = _executor(args.workers)
-    try:
-        result = reproduce(figures, runs, args.hours, args.out, grid=grid, seed=args.seed,
-                           progress=not args.no_progress, command=args.command_line, executor=executor,
-                           workers=args.workers, log=lambda text: print(text, file=sys.stderr))
-    finally:
-        if executor is not None:
-            executor.close()
-    for number, paths in result["figures"].items():
-        print(f"Fig. {number}: {paths['csv']}, {paths['png']}")
-    print(f"summary: {result['summary']}")
-    for claim in result["claims"]:
-        print(f"  claim {claim.number}: {claim.verdict} — {claim.text}")
-    return 0
-
-
-def _turns(args: argparse.Namespace, grid) -> int:
-    from app.lab.turns import TURNS_RUNS, reproduce_turns
-
-    executor = _executor(args.workers)
-    try:
-        paths = reproduce_turns(TURNS_RUNS if args.runs is None else args.runs, args.hours, args.out, grid=grid,
-                                seed=args.seed, progress=not args.no_progress, command=args.command_line,
-                                executor=executor, workers=args.workers,
-                                log=lambda text: print(text, file=sys.stderr))
-    finally:
-        if executor is not None:
-            executor.close()
-    print(f"turns: {paths['csv']}, {paths['png']}, {paths['summary']}")
-    return 0
-
-
-def _ablation(args: argparse.Namespace, grid) -> int:
-    from app.lab.ablation import READING_NAMES, run_ablation
-
-    readings = args.reading or list(READING_NAMES)
-    runs = 20 if args.runs is None else args.runs
-    executor = _executor(args.workers)
-    try:
-        result = run_ablation(runs, args.hours, args.out, grid=grid, seed=args.seed, readings=readings,
-                              workers=args.workers, progress=not args.no_progress, command=args.command_line,
-                              executor=executor, log=lambda text: print(text, file=sys.stderr))
-    finally:
-        if executor is not None:
-            executor.close()
-    print(f"ablation: {result['paths']['md']}, {result['paths']['csv']}, {result['paths']['png']}")
-    print(f"  {result['runs']} runs, {result['compute_s'] / 60:.1f} CPU-minutes "
-          f"({result['ran']} run now in {result['wall_s'] / 60:.1f} min)")
-    for name, claims in result["claims"].items():
-        print(f"  {name:10s} " + ", ".join(f"claim {c.number}: {c.verdict}" for c in claims))
     return 0
 
 
