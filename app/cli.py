@@ -118,6 +118,9 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
                    help="the intersections' stage set (default two-phase, the paper's NS / WE)")
     p.add_argument("--turn-gap-cells", type=int, default=8,
                    help="gap rule: a turn yields to a priority vehicle this close to its stop line (default 8)")
+    p.add_argument("--pocket-cells", type=int, default=0,
+                   help="a left-turn pocket of this many cells before every stop line (default 0: one shared lane; "
+                        "fixed controller only so far)")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="controller parameter, repeatable (see `socsim controllers`)")
 
@@ -171,6 +174,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         turn_right=args.turn_right,
         turn_gap_cells=args.turn_gap_cells,
         stages=args.stages,
+        pocket_cells=args.pocket_cells,
         record_decisions=bool(getattr(args, "decisions", None)),
     )
 

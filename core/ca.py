@@ -51,7 +51,7 @@ from core.metrics import record_exit
 from core.network import NO_MERGE
 from core.rng import draw53
 from core.signals import movement_green
-from core.turns import apply_gap_rule, hand_over, plan_turn, turn_gap
+from core.turns import apply_gap_rule, hand_over, plan_turn, pocket_yields, turn_gap
 
 Traffic = namedtuple(
     "Traffic",
@@ -78,9 +78,9 @@ Traffic = namedtuple(
         "q_count",      # [entry]
         "link_count",   # [link] vehicles on each link (box cells belong to no link)
         "link_in",      # [link] vehicles that have entered each link so far (what a detector at its entrance counts)
-        "appr_open",    # [approach] stop line open this step (stopline_open)
-        "appr_front",   # [approach] turn of the front vehicle of its incoming link, -1 if none (with turns)
-        "appr_front_gap",  # [approach] cells from that vehicle to the stop line (1: adjacent)
+        "appr_open",    # [line] stop line open this step (stopline_open; lines: the approaches', then the pockets')
+        "appr_front",   # [line] turn of the front vehicle before the line, -1 if none (with turns)
+        "appr_front_gap",  # [line] cells from that vehicle to the stop line (1: adjacent)
         "clock",        # [1] seconds simulated so far = index of the next step
         "lane_exit",    # [lane, 8] scratch of advance_vehicles, this step's per lane: 1 if a vehicle
                         #   left, its class, travel time, stopped time; velocity sum; halted count;
@@ -106,7 +106,7 @@ Env = namedtuple(
 )
 
 
-def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: int, n_approaches: int,
+def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: int, n_lines: int,
                  queue_cap: int = 64) -> Traffic:
     n_lanes, cap = len(lane_len), int(lane_len.max(initial=1))
     return Traffic(
@@ -132,9 +132,9 @@ def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: in
         q_count=np.zeros(n_entries, np.int64),
         link_count=np.zeros(n_links, np.int64),
         link_in=np.zeros(n_links, np.int64),
-        appr_open=np.zeros(n_approaches, np.bool_),
-        appr_front=np.full(n_approaches, -1, np.int64),
-        appr_front_gap=np.zeros(n_approaches, np.int64),
+        appr_open=np.zeros(n_lines, np.bool_),
+        appr_front=np.full(n_lines, -1, np.int64),
+        appr_front_gap=np.zeros(n_lines, np.int64),
         clock=np.zeros(1, np.int64),
         lane_exit=np.zeros((n_lanes, 8), np.int64),
     )
@@ -174,28 +174,34 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
 
 
 @kernel
-def stopline_open(int_box, int_appr, appr_dir, stage_mv, mv_exit, mv_conflict, mv_rank, lane_dir, occ, occ_mv,
-                  box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left, appr_open):
+def stopline_open(int_box, int_lines, line_dir, line_appr, appr_pocket, stage_mv, mv_exit, mv_conflict, mv_rank,
+                  lane_dir, occ, occ_mv, box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left,
+                  appr_open):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
-    docstring): per approach, for the movement of its front vehicle (straight without turns;
-    a box vehicle's movement is then its lane's straight one, so ``occ_mv`` is kept with turns
-    only). Also takes the box cells' occupancy at the start of the step (``box_occ``)."""
+    docstring): per line (an approach's, or its left-turn pocket's, :mod:`core.pockets`), for
+    the movement of its front vehicle (straight without turns; a box vehicle's movement is then
+    its lane's straight one, so ``occ_mv`` is kept with turns only; a pocket's: left). Also
+    takes the box cells' occupancy at the start of the step (``box_occ``)."""
+    n_appr = appr_pocket.shape[0]
     for i in range(int_box.shape[0]):
         for j in range(4):
             box_occ[int_box[i, j]] = occ[int_box[i, j]]
-        for d in range(4):
-            a = int_appr[i, d]
-            turn = max(appr_front[a], 0) if turns else 0
-            mu = 3 * appr_dir[a] + turn
+        for k in range(int_lines.shape[1]):
+            line = int_lines[i, k]
+            a = line_appr[line]
+            turn = max(appr_front[line], 0) if turns else 0
+            mu = 3 * line_dir[line] + turn
             is_open = movement_green(action, setup_left, stage_mv, i, mu) and occ[mv_exit[a, turn]] < 0
             for j in range(4):
                 cell = int_box[i, j]
                 lane = occ[cell]
                 if is_open and lane >= 0 and mv_conflict[mu, occ_mv[cell] if turns else 3 * lane_dir[lane]]:
                     is_open = False
-            appr_open[a] = is_open
+            appr_open[line] = is_open
         if turns:
-            apply_gap_rule(i, int_appr, appr_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells,
+            if int_lines.shape[1] > 4:
+                pocket_yields(n_appr, int_lines, i, appr_front, appr_front_gap, gap_cells, appr_open)
+            apply_gap_rule(i, int_lines, line_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells,
                            appr_open)
 
 

@@ -41,11 +41,13 @@ LIMITS: dict[str, tuple[float, float, str]] = {
     "turn_left": (0.0, 1.0, ""),
     "turn_right": (0.0, 1.0, ""),
     "turn_gap_cells": (1, 40, "cells"),
+    "pocket_cells": (0, 40, "cells"),
 }
 
 # Fields added after results were stored under keys without them: at these values a run is the
 # run it was before the field existed, so the run key (core.run.scenario_key) leaves them out.
-KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8, "stages": "two-phase"}
+KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8, "stages": "two-phase",
+                               "pocket_cells": 0}
 
 # Fields with named values: one table, used by validation and by the docs/API.
 CHOICES: dict[str, tuple[str, ...]] = {
@@ -85,11 +87,13 @@ class Scenario:
     turn_right: float = 0.0                  # share turning right; 0 and 0: straight routes (the paper's grid)
     turn_gap_cells: int = 8                  # gap rule: a turn yields to a priority vehicle this close to its line
     stages: str = "two-phase"                # the intersections' control actions: a stage set (core.network.STAGE_SETS)
+    pocket_cells: int = 0                    # left-turn pocket before every stop line, cells (0: one shared lane)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "grid", _check_grid(self.grid))
-        for name in ("link_cells", "v_max", "duration_s", "seed", "setup_time_s", "min_green_s", "turn_gap_cells"):
+        for name in ("link_cells", "v_max", "duration_s", "seed", "setup_time_s", "min_green_s", "turn_gap_cells",
+                     "pocket_cells"):
             set_(self, name, _check_number(name, getattr(self, name), integer=True))
         for name in ("q", "slow_fraction", "p_fast", "p_slow", "turn_left", "turn_right"):
             set_(self, name, _check_number(name, getattr(self, name), integer=False))
@@ -105,6 +109,9 @@ class Scenario:
         if self.turn_gap_cells < self.v_max:
             raise ConfigError("turn_gap_cells", f"must be at least v_max = {self.v_max}, or a priority vehicle could "
                                                 f"enter the box with a yielding one (got {self.turn_gap_cells!r})")
+        if self.pocket_cells > 0 and self.pocket_cells > self.link_cells - 2:
+            raise ConfigError("pocket_cells", f"must leave 2 cells of the link before the pocket: at most "
+                                              f"link_cells − 2 = {self.link_cells - 2} (got {self.pocket_cells!r})")
         if not isinstance(self.record_decisions, bool):
             raise ConfigError("record_decisions", f"must be true or false (got {self.record_decisions!r})")
         if self.record_decisions and self.duration_s * self.n_intersections > MAX_DECISION_HISTORY:
@@ -117,6 +124,10 @@ class Scenario:
             raise ConfigError("stages", f"controller '{self.controller}' controls {' and '.join(spec.stage_sets)} "
                                         f"signals so far (got {self.stages!r}; fixed and maxpressure control every "
                                         f"stage set)")
+        if self.pocket_cells > 0 and not spec.pockets:
+            raise ConfigError("pocket_cells", f"controller '{self.controller}' cannot see turn pockets yet (its "
+                                              f"observation of a pocket is not built); the fixed controller runs "
+                                              f"them (got {self.pocket_cells!r})")
         set_(self, "controller_params", _FrozenParams(spec.validate_params(self.controller_params, self)))
 
     # ----------------------------------------------------------------------------------

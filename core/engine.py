@@ -43,16 +43,20 @@ def end_step(w):
     signals.apply_requests(sig.action, sig.setup_left, sig.green_time, sig.request, sig.switches,
                            sig.deciding, sig.timing)
     if env.turns[0]:
-        turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, tr.link_count, tr.occ,
-                       tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, tr.appr_front, tr.appr_front_gap)
-    ca.stopline_open(net.int_box, net.int_appr, net.appr_dir, net.stage_mv, net.mv_exit, net.mv_conflict,
-                     net.mv_rank, net.lane_dir, tr.occ, tr.occ_mv, tr.box_occ, tr.appr_front, tr.appr_front_gap, env.turns[0],
-                     env.gap_cells[0], sig.action, sig.setup_left, tr.appr_open)
+        turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, net.appr_pocket,
+                          net.lane_len, tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv,
+                          tr.appr_front, tr.appr_front_gap)
+    ca.stopline_open(net.int_box, net.int_lines, net.line_dir, net.line_appr, net.appr_pocket, net.stage_mv,
+                     net.mv_exit, net.mv_conflict, net.mv_rank, net.lane_dir, tr.occ, tr.occ_mv, tr.box_occ,
+                     tr.appr_front, tr.appr_front_gap, env.turns[0], env.gap_cells[0], sig.action, sig.setup_left,
+                     tr.appr_open)
     if env.entry_drop[0]:
         ca.drop_blocked_arrivals(tr, met, net.lane_cell)
     ca.insert_from_queues(t, tr, env, net)
     n_updated = tr.n_veh[0]
     speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net)
+    if env.turns[0] and net.appr_pocket.shape[0] > 0 and net.appr_pocket[0] >= 0:
+        turns.retry_tapers(tr, net)
     signals.advance_timers(sig.action, sig.setup_left, sig.green_time, sig.red_time, sig.setup_steps)
     metrics.record_step(t, n_updated, tr.n_veh[0], speed_sum, halted, met.minute_acc, met.series, met.veh_steps,
                         met.generated, met.completed, tr.q_count, sig.switches)

@@ -38,12 +38,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SOUTHBOUND, NORTHBOUND, EASTBOUND, WESTBOUND = 0, 1, 2, 3
+from core.geometry import (  # noqa: F401 (names of this module since the first round)
+    EASTBOUND,
+    LEFT,
+    NO_STOP,
+    NORTHBOUND,
+    RIGHT,
+    SOUTHBOUND,
+    STRAIGHT,
+    WESTBOUND,
+    stop_distances,
+)
+from core.pockets import add_pockets
+
 AXIS_OF_DIRECTION = (0, 0, 1, 1)        # 0 = north–south (action NS), 1 = west–east (action WE)
 ACTION_NAMES = ("NS", "WE")
 # Box cells (index 2*row + col inside the box) crossed by each direction, in driving order.
 BOX_PATH = ((0, 2), (3, 1), (2, 3), (1, 0))
-STRAIGHT, LEFT, RIGHT = 0, 1, 2
 TURN_NAMES = ("straight", "left", "right")
 # Direction after a turn (right-hand traffic): TURNED[d][τ].
 TURNED = ((SOUTHBOUND, EASTBOUND, WESTBOUND), (NORTHBOUND, WESTBOUND, EASTBOUND),
@@ -105,6 +116,11 @@ NetArrays = namedtuple(
         "appr_green",     # [approach, action] bit τ set if the action shows the approach's turn τ green (7: all)
         "appr_plain",     # [approach] True if each action shows all of its movements or none, and one action at most
                           # serves it (two-phase): the agents' models need no vehicle's turn there
+        # Stop lines (core.pockets): one per approach (line a), one per left-turn pocket (line n_approaches + a).
+        "appr_pocket",    # [approach] its pocket's lane, -1 without pockets
+        "int_lines",      # [intersection, k] its stop lines: the approaches', then the pockets'
+        "line_dir",       # [line] travel direction at the line
+        "line_appr",      # [line] the approach it belongs to
     ],
 )
 
@@ -144,19 +160,29 @@ class Network:
 
     @property
     def n_entries(self) -> int:
-        return self.n_lanes
+        """Network entries: every lane but the pockets'."""
+        return self.n_lanes - int((self.arrays.appr_pocket >= 0).sum())
+
+    @property
+    def pocket_cells(self) -> int:
+        """Cells of each left-turn pocket (0: none)."""
+        pockets = self.arrays.appr_pocket
+        return int(self.arrays.lane_len[pockets[0]] - 2) if len(pockets) and pockets[0] >= 0 else 0
 
     # ----------------------------------------------------------------------------------
     @classmethod
     def for_scenario(cls, scenario) -> "Network":
         """The network a :class:`core.config.Scenario` describes."""
-        return cls.grid(*scenario.grid, scenario.link_cells, stages=scenario.stages)
+        return cls.grid(*scenario.grid, scenario.link_cells, stages=scenario.stages,
+                        pocket_cells=scenario.pocket_cells)
 
     @classmethod
-    def grid(cls, rows: int, cols: int, link_cells: int = 40, stages: str = "two-phase") -> "Network":
+    def grid(cls, rows: int, cols: int, link_cells: int = 40, stages: str = "two-phase",
+             pocket_cells: int = 0) -> "Network":
         """The paper's network: ``rows`` × ``cols`` intersections, two-way streets; its
         intersections' actions are the stages of ``stages`` (:data:`STAGE_SETS`; the paper's
-        two-phase NS / WE by default)."""
+        two-phase NS / WE by default); with ``pocket_cells`` > 0, a left-turn pocket of that
+        many cells on every approach (:mod:`core.pockets`)."""
         pitch = link_cells + 2
         width = (cols + 1) * link_cells + 2 * cols
         height = (rows + 1) * link_cells + 2 * rows
@@ -245,7 +271,10 @@ class Network:
             int_appr=int_appr,
             **stage_tables(int_appr, stages),
             **movement_tables(rows, cols, [d for d, _, _ in lanes], appr[:, 2], appr[:, 3], lane_cell),
+            **identity_lines(int_appr),
         )
+        if pocket_cells > 0:
+            arrays, cell_xy = add_pockets(arrays, cell_xy, pocket_cells)
         names = tuple(name for name, _, _ in STAGE_SETS[stages])
         return cls(rows, cols, link_cells, arrays, cell_xy, action_names=names, stages=stages)
 
@@ -272,9 +301,17 @@ class Network:
             int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
             **stage_tables(np.zeros((0, 4), np.int32), "two-phase"),
             **movement_tables(0, 0, [SOUTHBOUND] * lanes, empty, empty, lane_cell),
+            **identity_lines(np.zeros((0, 4), np.int32)),
         )
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
+
+
+def identity_lines(int_appr: np.ndarray) -> dict:
+    """The stop-line tables of a network without pockets: one line per approach."""
+    n_appr = int(int_appr.size)
+    return {"appr_pocket": np.full(n_appr, -1, np.int32), "int_lines": int_appr.astype(np.int32),
+            "line_dir": (np.arange(n_appr) % 4).astype(np.int8), "line_appr": np.arange(n_appr, dtype=np.int32)}
 
 
 def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
@@ -363,23 +400,6 @@ def movement_tables(rows: int, cols: int, lane_dirs: list, appr_lane: np.ndarray
     return {"lane_dir": np.array(lane_dirs, np.int8), "appr_dir": (np.arange(n_appr) % 4).astype(np.int8),
             "mv_lane": mv_lane, "mv_merge": mv_merge, "mv_join": mv_join, "mv_exit": mv_exit,
             "mv_conflict": conflict, "mv_rank": rank}
-
-
-NO_STOP = 1 << 20  # "no stop line ahead": farther than any vehicle looks
-
-
-def stop_distances(lane_stop: np.ndarray) -> np.ndarray:
-    """For every lane cell k, the distance d ≥ 1 to the next cell k + d before which a stop
-    line lies (``lane_stop[lane, k + d] >= 0``), or NO_STOP: lets the vehicle update look
-    up the one stop line within reach instead of testing every cell ahead."""
-    out = np.full(lane_stop.shape, NO_STOP, np.int32)
-    for lane in range(lane_stop.shape[0]):
-        nxt = NO_STOP
-        for k in range(lane_stop.shape[1] - 1, -1, -1):
-            out[lane, k] = nxt - k if nxt < NO_STOP else NO_STOP
-            if lane_stop[lane, k] >= 0:
-                nxt = k
-    return out
 
 
 def _lane_xy(d: int, street: int, k: int, pitch: int, link_cells: int, width: int, height: int):

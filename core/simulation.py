@@ -94,7 +94,7 @@ class Simulation:
         self.world = World(
             net=net.arrays,
             tr=make_traffic(net.n_cells, net.arrays.lane_len, net.n_entries, net.n_links,
-                            len(net.arrays.appr_int)),
+                            len(net.arrays.line_appr)),
             env=env,
             sig=make_signals(self.controller.initial_actions(), scenario.setup_time_s, scenario.min_green_s,
                              net.max_actions),

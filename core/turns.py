@@ -1,8 +1,9 @@
 """Turning movements in the cellular automaton (docs/model.md, "Turning movements"): a
 vehicle's route draws, the gap rule at the stop lines, and the hand-over of a turning vehicle
-from its lane to the lane of its new direction at their shared box cell (its merge cell).
-:mod:`core.ca` calls these only with turns on (``Env.turns``), except :func:`plan_turn`,
-which is straight without them and makes no draw."""
+from its lane to the lane of its new direction at their shared box cell (its merge cell), and
+the two rules of left-turn pockets (:mod:`core.pockets`). :mod:`core.ca` calls these only with
+turns on (``Env.turns``), except :func:`plan_turn`, which is straight without them and makes
+no draw."""
 
 from __future__ import annotations
 
@@ -15,42 +16,47 @@ from core.rng import draw53
 
 
 @inline_kernel
-def apply_gap_rule(i, int_appr, appr_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells, appr_open):
+def apply_gap_rule(i, int_lines, line_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells, appr_open):
     """The gap rule at intersection ``i``, highest-priority front movement first: an open stop
     line closes while another approach's front vehicle with a conflicting movement of higher
     priority is within ``gap_cells`` of its stop line and that stop line stays open (a priority
     vehicle that cannot go, its exit blocked or its own way not clear, holds nobody up).
-    ``gap_cells`` ≥ v_max: a priority vehicle farther away cannot reach the box this step."""
-    done = 0  # bit d: approach d's line is final
-    for _ in range(4):
+    ``gap_cells`` ≥ v_max: a priority vehicle farther away cannot reach the box this step.
+    Lines are the approaches' and their pockets' (:mod:`core.pockets`; a pocket's movements
+    conflict with no movement of its own approach, which :func:`pocket_yields` orders)."""
+    n = int_lines.shape[1]
+    done = 0  # bit k: line k's state is final
+    for _ in range(n):
         best, best_rank = -1, 1 << 30
-        for d in range(4):
-            a = int_appr[i, d]
-            rank = mv_rank[3 * appr_dir[a] + max(appr_front[a], 0)]
-            if not (done >> d) & 1 and rank < best_rank:
-                best, best_rank = d, rank
+        for k in range(n):
+            a = int_lines[i, k]
+            rank = mv_rank[3 * line_dir[a] + max(appr_front[a], 0)]
+            if not (done >> k) & 1 and rank < best_rank:
+                best, best_rank = k, rank
         done |= 1 << best
-        a = int_appr[i, best]
+        a = int_lines[i, best]
         if not appr_open[a] or appr_front[a] < 0:
             continue
-        mu = 3 * appr_dir[a] + appr_front[a]
-        for d in range(4):
-            b = int_appr[i, d]
+        mu = 3 * line_dir[a] + appr_front[a]
+        for k in range(n):
+            b = int_lines[i, k]
             if b == a or appr_front[b] < 0 or appr_front_gap[b] > gap_cells or not appr_open[b]:
                 continue
-            nu = 3 * appr_dir[b] + appr_front[b]
+            nu = 3 * line_dir[b] + appr_front[b]
             if mv_conflict[mu, nu] and mv_rank[nu] < mv_rank[mu]:
                 appr_open[a] = False
                 break
 
 
 @kernel
-def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count, lv_pos,
-                lv_mv, appr_front, appr_front_gap):
+def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lane_len, link_count, occ, lane_head,
+                lane_count, lv_pos, lv_mv, appr_front, appr_front_gap):
     """The front vehicle of every incoming link: its turn and its distance to the stop line
-    (with turns; read by :func:`core.ca.stopline_open`). A lane's queue holds, from its back,
-    the vehicles of its first link, of its first box, of its second link, … (as in
+    (with turns; read by :func:`core.ca.stopline_open`); and of every pocket
+    (:func:`pocket_fronts`). A lane's queue holds, from its back, the vehicles of
+    its first link, of its first box, of its second link, … (as in
     :func:`core.detection.count_links`), so the link counts say where each one sits."""
+    pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap)
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
         behind = 0
@@ -101,8 +107,9 @@ def turn_gap(lane, x, gap, merge, length, lane_cell, box_occ):
 def hand_over(lane, tr, net):
     """The turning vehicles of ``lane`` standing on their merge cell leave its queue and join
     the queue of their new lane, in place by position (the merge cell is a box cell of both
-    lanes, so nobody else moves and no cell changes hands). Front to back; the cells
-    travelled so far carry over (``lv_origin``)."""
+    lanes, so nobody else moves and no cell changes hands; or, at the taper of a left-turn
+    pocket, the vehicle moves sideways into the pocket's first cell if it is free,
+    :mod:`core.pockets`). Front to back; the cells travelled so far carry over (``lv_origin``)."""
     cap = tr.lv_pos.shape[1]
     k = 0
     while k < tr.lane_count[lane]:
@@ -112,9 +119,16 @@ def hand_over(lane, tr, net):
             k += 1
             continue
         turn = tr.lv_mv[lane, r] % 3
-        a = net.lane_stop[lane, x - (1 if turn == LEFT else 0)]   # the approach whose box it is in
-        lane2 = net.mv_lane[a, turn]
-        join = net.mv_join[a, turn]
+        taper = net.lane_appr[lane, x]   # a merge cell on a link: the taper of the approach's pocket
+        if taper >= 0:
+            lane2, join, merge2 = net.appr_pocket[taper], 0, net.lane_len[net.appr_pocket[taper]] - 1
+            if tr.occ[net.lane_cell[lane2, 0]] >= 0:  # the pocket is full: it waits at the taper
+                k += 1
+                continue
+        else:
+            a = net.line_appr[net.lane_stop[lane, x - (1 if turn == LEFT else 0)]]   # whose box it is in
+            lane2, join, merge2 = net.mv_lane[a, turn], net.mv_join[a, turn], NO_MERGE
+        old_cell, new_cell = net.lane_cell[lane, x], net.lane_cell[lane2, join]
         # take it out of this lane (the vehicles behind it close up by one slot)
         pos, vel, cls, gen = x, tr.lv_vel[lane, r], tr.lv_cls[lane, r], tr.lv_gen[lane, r]
         stopped, serial, mv = tr.lv_stopped[lane, r], tr.lv_serial[lane, r], tr.lv_mv[lane, r]
@@ -139,10 +153,16 @@ def hand_over(lane, tr, net):
         tr.lv_stopped[lane2, s] = stopped
         tr.lv_serial[lane2, s] = serial
         tr.lv_mv[lane2, s] = mv
-        tr.lv_merge[lane2, s] = NO_MERGE
+        tr.lv_merge[lane2, s] = merge2
         tr.lv_origin[lane2, s] = join - (pos - origin)
         tr.lv_hops[lane2, s] = hops
-        tr.occ[net.lane_cell[lane2, join]] = lane2
+        tr.occ[old_cell] = -1
+        tr.occ[new_cell] = lane2
+        old_link, new_link = net.cell_link[old_cell], net.cell_link[new_cell]
+        if old_link != new_link:  # into a pocket: from the approach's link to the pocket's
+            tr.link_count[old_link] -= 1
+            tr.link_count[new_link] += 1
+            tr.link_in[new_link] += 1
 
 
 @inline_kernel
@@ -157,3 +177,51 @@ def _copy_slot(tr, lane_from, r_from, lane_to, r_to):
     tr.lv_merge[lane_to, r_to] = tr.lv_merge[lane_from, r_from]
     tr.lv_origin[lane_to, r_to] = tr.lv_origin[lane_from, r_from]
     tr.lv_hops[lane_to, r_to] = tr.lv_hops[lane_from, r_from]
+
+
+# -- left-turn pockets (core/pockets.py: the geometry and the rules) ------------------------
+
+@inline_kernel
+def pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap):
+    """The front vehicle of every pocket before its stop line (line ``n_approaches + a``): a left
+    turn, and its distance to the line; -1 where the pocket holds none."""
+    n_appr = appr_pocket.shape[0]
+    cap = lv_pos.shape[1]
+    for a in range(n_appr):
+        lane = appr_pocket[a]
+        if lane < 0:
+            continue
+        stop = lane_len[lane] - 2
+        appr_front[n_appr + a] = -1
+        for k in range(lane_count[lane]):
+            x = lv_pos[lane, (lane_head[lane] + k) % cap]
+            if x < stop:
+                appr_front[n_appr + a] = LEFT
+                appr_front_gap[n_appr + a] = stop - x
+                break
+
+
+@inline_kernel
+def pocket_yields(n_appr, int_lines, i, appr_front, appr_front_gap, gap_cells, appr_open):
+    """The pockets of intersection ``i`` stay closed while a straight or right-turning vehicle of
+    their own approach may go and is within ``gap_cells`` of its line (both enter the first box
+    cell)."""
+    for k in range(int_lines.shape[1]):
+        line = int_lines[i, k]
+        if line < n_appr:
+            continue
+        a = line - n_appr
+        if appr_open[a] and appr_front[a] >= 0 and appr_front[a] != LEFT and appr_front_gap[a] <= gap_cells:
+            appr_open[line] = False
+
+
+@kernel
+def retry_tapers(tr, net):
+    """With pockets, after the step's hand-overs: the lanes whose taper holds one of their
+    vehicles hand over again (:func:`hand_over`): a left turn standing there right behind its
+    leader is skipped by the vehicle update, which so does not count it as merging, yet may be
+    waiting only for its pocket to free."""
+    for a in range(net.appr_pocket.shape[0]):
+        lane = net.appr_lane[a]
+        if tr.occ[net.lane_cell[lane, net.mv_merge[a, LEFT]]] == lane:
+            hand_over(lane, tr, net)

@@ -3,7 +3,9 @@
 Average delay against q with turning traffic (20 % left, 10 % right at every intersection,
 f = 20 % slow vehicles), one lane per approach shared by every movement, under the stage sets
 ``protected-lefts`` (4 stages) and ``lead-lefts`` (3 stages, the paper's Fig. 2 case), for
-every controller, RVD and VSN (fixed time and max-pressure read no detection: they run once).
+every controller, RVD and VSN (fixed time and max-pressure read no detection: they run once);
+and the same demand with a left-turn pocket of ``POCKET_CELLS`` on every approach for the
+controllers that run pockets so far (fixed time).
 The runs go to ``<out>/turns-runs.jsonl`` (resumable), the points to ``turns.csv`` (mean, sd,
 95 % Student-t interval, and how many runs locked the grid), the plot to ``turns.png`` (one
 panel per stage set and detection) and the tables to ``turns-summary.md``.
@@ -29,9 +31,10 @@ TURNS_Q = (60.0, 120.0, 180.0, 240.0, 300.0, 360.0)
 TURNS_STAGES = ("protected-lefts", "lead-lefts")
 TURN_SHARES = {"turn_left": 0.2, "turn_right": 0.1}
 TURNS_RUNS = 30
+POCKET_CELLS = 8   # the design's pocket variant: an 8-cell (60 m) left-turn pocket on every approach
 TITLE = "Average delay vs. flow volume with turning traffic (20 % left, 10 % right, f = 20 %)"
-CSV_COLUMNS = ["stages", "detection", "controller", "q_veh_h", "n", "mean_delay_s", "sd_delay_s", "ci95_lo_s",
-               "ci95_hi_s", "runs_locked", "mean_completed_share", "switches_per_intersection_h", "seeds"]
+CSV_COLUMNS = ["stages", "detection", "controller", "pocket_cells", "q_veh_h", "n", "mean_delay_s", "sd_delay_s",
+               "ci95_lo_s", "ci95_hi_s", "runs_locked", "mean_completed_share", "switches_per_intersection_h", "seeds"]
 TURN_STYLE = {**STYLE, "fixed": ("fixed", "x", "-", "#17becf"), "maxpressure": ("max-pressure", "P", "--", "#9467bd")}
 
 
@@ -40,19 +43,42 @@ def detections(controller: str) -> tuple:
     return ("rvd", "vsn") if registry.get(controller).uses_detection else ("rvd",)
 
 
+def pocket_controllers() -> list[str]:
+    """The controllers that run grids with left-turn pockets (the design's pocket variant)."""
+    return [c for c in registry.names() if registry.get(c).pockets]
+
+
 def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1) -> list[RunSpec]:
     """Every run of the design: stage set × detection × q × controller, ``runs`` seeds each
-    (the same seeds for every point: common random numbers)."""
+    (the same seeds for every point: common random numbers); and, per stage set, the
+    controllers that run pockets with a ``POCKET_CELLS`` pocket on every approach."""
     specs: list[RunSpec] = []
+
+    def add(base, vary):
+        offset = len({s.point for s in specs})
+        specs.extend(dataclasses.replace(s, point=s.point + offset) for s in plan_runs(base, vary, runs))
+
     for stages in TURNS_STAGES:
         for detection in ("rvd", "vsn"):
             controllers = [c for c in registry.names() if detection in detections(c)]
             base = Scenario(grid=grid, duration_s=duration_s, seed=seed, slow_fraction=0.2, stages=stages,
                             detection=detection, **TURN_SHARES)
-            vary = {"stages": [stages], "detection": [detection], "q": list(TURNS_Q), "controller": controllers}
-            offset = len({s.point for s in specs})
-            specs += [dataclasses.replace(s, point=s.point + offset) for s in plan_runs(base, vary, runs)]
+            add(base, {"stages": [stages], "detection": [detection], "q": list(TURNS_Q), "controller": controllers})
+    for stages in TURNS_STAGES:
+        base = Scenario(grid=grid, duration_s=duration_s, seed=seed, slow_fraction=0.2, stages=stages,
+                        pocket_cells=POCKET_CELLS, **TURN_SHARES)
+        add(base, {"stages": [stages], "detection": ["rvd"], "pocket_cells": [POCKET_CELLS], "q": list(TURNS_Q),
+                   "controller": pocket_controllers()})
     return specs
+
+
+def variants() -> list[tuple[str, int]]:
+    """The design's rows: every controller on the shared lane, then the pocket variant."""
+    return [(c, 0) for c in registry.names()] + [(c, POCKET_CELLS) for c in pocket_controllers()]
+
+
+def variant_label(controller: str, pockets: int) -> str:
+    return f"{controller}, {pockets}-cell pockets" if pockets else controller
 
 
 def reproduce_turns(runs: int, hours: float, out: str | Path, *, grid=(4, 4), seed: int = 1,
@@ -94,13 +120,13 @@ def point_table(rows: Sequence[Mapping]) -> list[dict]:
     extra: dict[tuple, list] = {}
     for row in rows:
         v, m = row["values"], row["measures"]
-        key = (v["stages"], v["detection"], v["controller"], float(v["q"]))
+        key = (v["stages"], v["detection"], v["controller"], v.get("pocket_cells", 0), float(v["q"]))
         share = m["vehicles_completed"] / m["vehicles_generated"] if m["vehicles_generated"] else 1.0
         extra.setdefault(key, []).append((m["gridlock_s"] is not None, share, m["switches_per_intersection_h"]))
     points = summarize_points(rows)
     for p in points:
         v = p["values"]
-        runs = extra[(v["stages"], v["detection"], v["controller"], float(v["q"]))]
+        runs = extra[(v["stages"], v["detection"], v["controller"], v.get("pocket_cells", 0), float(v["q"]))]
         p["locked"] = sum(1 for locked, _, _ in runs if locked)
         p["completed_share"] = sum(share for _, share, _ in runs) / len(runs)
         p["switches_h"] = sum(switches for _, _, switches in runs) / len(runs)
@@ -111,7 +137,8 @@ def turns_csv(points: Sequence[Mapping], prov: Provenance) -> str:
     buf, writer = csv_start(f"turns. {TITLE}", prov, CSV_COLUMNS)
     for p in points:
         v = p["values"]
-        writer.writerow([v["stages"], v["detection"], v["controller"], f"{v['q']:g}", p["n"],
+        writer.writerow([v["stages"], v["detection"], v["controller"], v.get("pocket_cells", 0), f"{v['q']:g}",
+                         p["n"],
                          *("" if p[k] is None else f"{p[k]:.6g}" for k in ("mean", "sd", "ci_lo", "ci_hi")),
                          p["locked"], f"{p['completed_share']:.4f}", f"{p['switches_h']:.4g}",
                          seed_text(p["seeds"])])
@@ -131,11 +158,13 @@ def plot_turns(points: Sequence[Mapping], path: str | Path, caption: str) -> Pat
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 2, squeeze=False)
     for ax, (stages, detection) in zip(axes.flat, _panels()):
-        for controller in registry.names():
+        for controller, pockets in variants():
             label, marker, line, colour = TURN_STYLE.get(controller, (controller, "x", "-", None))
+            if pockets:
+                label, marker, line = variant_label(label, pockets), "o", ":"
             sel = [p for p in points if p["values"]["stages"] == stages and p["values"]["controller"] == controller
                    and p["values"]["detection"] == (detection if detection in detections(controller) else "rvd")
-                   and p["mean"] is not None]
+                   and p["values"].get("pocket_cells", 0) == pockets and p["mean"] is not None]
             if not sel:
                 continue
             xs = [p["values"]["q"] for p in sel]
@@ -167,38 +196,44 @@ def turns_markdown(points: Sequence[Mapping], prov: Provenance) -> str:
     out += ["- cell: mean delay in s [95 % interval]; ⊘k: k runs locked the grid (no vehicle moved for 300 s); "
             "fixed time and max-pressure read no detection (the same runs in both tables)",
             "- what these numbers show and why (SOC / SOC_M holding empty stages, max-pressure locking, "
-            "saturation from q ≈ 180): docs/model.md, \"Turning movements\"", ""]
-    def point(stages, detection, controller, q):
+            "saturation from q ≈ 180): docs/model.md, \"Turning movements\"",
+            f"- \"{POCKET_CELLS}-cell pockets\": the same demand on the grid with a {POCKET_CELLS}-cell left-turn "
+            "pocket on every approach (core/pockets.py; the controllers that run pockets so far)", ""]
+    def point(stages, detection, variant, q):
+        controller, pockets = variant
         det = detection if detection in detections(controller) else "rvd"
-        return next((p for p in points if p["values"] == {"stages": stages, "detection": det, "q": q,
-                                                          "controller": controller}), None)
+        want = {"stages": stages, "detection": det, "q": q, "controller": controller}
+        if pockets:
+            want["pocket_cells"] = pockets
+        return next((p for p in points if p["values"] == want), None)
 
     header = ["| controller | " + " | ".join(f"q = {q:g}" for q in TURNS_Q) + " |", "|---|" + "---|" * len(TURNS_Q)]
     for stages, detection in _panels():
         out += [f"## {stages}, {detection.upper()}", "", "Mean delay [s]:", ""] + header
-        for controller in registry.names():
+        for variant in variants():
             cells = []
             for q in TURNS_Q:
-                p = point(stages, detection, controller, q)
+                p = point(stages, detection, variant, q)
                 if p is None or p["mean"] is None:
                     cells.append("–")
                     continue
                 band = f" [{p['ci_lo']:.0f}, {p['ci_hi']:.0f}]" if p["ci_lo"] is not None else ""
                 cells.append(f"{p['mean']:.0f}{band}" + (f" ⊘{p['locked']}" if p["locked"] else ""))
-            out.append(f"| {controller} | " + " | ".join(cells) + " |")
+            out.append(f"| {variant_label(*variant)} | " + " | ".join(cells) + " |")
         out += ["", "Switches per intersection-hour:", ""] + header
-        for controller in registry.names():
-            cells = [f"{p['switches_h']:.0f}" if (p := point(stages, detection, controller, q)) else "–"
+        for variant in variants():
+            cells = [f"{p['switches_h']:.0f}" if (p := point(stages, detection, variant, q)) else "–"
                      for q in TURNS_Q]
-            out.append(f"| {controller} | " + " | ".join(cells) + " |")
+            out.append(f"| {variant_label(*variant)} | " + " | ".join(cells) + " |")
         best = []
-        for q in TURNS_Q:
+        for q in TURNS_Q:  # on the shared lane (the pocket variant is another network)
             ranked = sorted((p["mean"], c) for c in registry.names()
-                            if (p := point(stages, detection, c, q)) and p["mean"] is not None)
+                            if (p := point(stages, detection, (c, 0), q)) and p["mean"] is not None)
             if ranked:
                 best.append(f"q = {q:g}: {ranked[0][1]} ({ranked[0][0]:.0f} s)")
         out += ["", "Lowest mean delay: " + "; ".join(best) + ".", ""]
     return "\n".join(out)
 
 
-__all__ = ["TURNS_Q", "TURNS_STAGES", "TURN_SHARES", "TURNS_RUNS", "plan_turns", "reproduce_turns", "point_table"]
+__all__ = ["TURNS_Q", "TURNS_STAGES", "TURN_SHARES", "TURNS_RUNS", "POCKET_CELLS", "plan_turns", "reproduce_turns",
+           "point_table"]

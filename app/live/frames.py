@@ -48,7 +48,8 @@ HELLO_FIELDS = (
     Field("actions", "array", 'the name of each action (stage) number, m of them (`["NS", "WE"]` two-phase, '
                               '`["NS-left", "NS", "WE"]` lead-lefts), as `sig_action` and `dec_chosen` number them'),
     Field("classes", "array", 'the name of each vehicle class (`["fast", "slow"]`), as `veh_cls` numbers them'),
-    Field("cell_xy", "i2", "[cell × 2]: the drawing position of every cell, x east, y south, in cells"),
+    Field("cell_xy", "f4", "[cell × 2]: the drawing position of every cell, x east, y south, in cells (a turn "
+                           "pocket's: half a cell inside its lane)"),
     Field("int_xy", "array", "[intersection][2]: the centre of each intersection's box, in cells"),
     Field("appr_cell", "i4", "[intersection × 4]: the cell just before each approach's stop line, by travel "
                              "direction S, N, E, W-bound"),

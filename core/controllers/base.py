@@ -44,6 +44,7 @@ class Controller:
     params: ClassVar[tuple[Param, ...]] = ()
     uses_detection: ClassVar[bool] = False   # whether the scenario's detection matters
     stage_sets: ClassVar[tuple[str, ...]] = ("two-phase",)  # the Scenario.stages it controls (core.network.STAGE_SETS)
+    pockets: ClassVar[bool] = False          # whether it runs grids with left-turn pockets (Scenario.pocket_cells)
     run_chunk: ClassVar[Callable]            # the module's jitted step loop (see advance)
 
     def __init__(self, scenario, network, threads: int = 1):
@@ -93,5 +94,6 @@ class Controller:
             "description": cls.description,
             "uses_detection": cls.uses_detection,
             "stage_sets": list(cls.stage_sets),
+            "pockets": cls.pockets,
             "params": [p.to_dict() for p in cls.params],
         }

@@ -57,6 +57,7 @@ class FixedTime(Controller):
     description = ("Fixed-time signals: equal greens in a fixed cycle, per-intersection offsets "
                    "(set offset_we_s or offset_ns_s for a green wave).")
     stage_sets = tuple(STAGE_SETS)
+    pockets = True  # reads no detector
     params = (
         Param("cycle_s", 60, 4, 600,
               "cycle length; each of the m actions gets an m-th of it (half on the two-phase grid), setup time included",

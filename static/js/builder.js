@@ -8,7 +8,7 @@ const LABELS = {
   p_fast: 'p fast (braking)', p_slow: 'p slow (braking)', v_max: 'v_max (cells/s)', duration_s: 'duration (s)', seed: 'seed',
   controller: 'controller', detection: 'detection', setup_time_s: 'setup time τ (s)', min_green_s: 'min green (s)',
   entry: 'blocked entry', demand: 'q applies to', turn_left: 'left turns (share)', turn_right: 'right turns (share)',
-  turn_gap_cells: 'turn gap (cells)',
+  turn_gap_cells: 'turn gap (cells)', pocket_cells: 'left-turn pocket (cells)',
 };
 const HELP = {
   grid: 'west–east streets × north–south streets; each crossing is an intersection',
@@ -29,10 +29,11 @@ const HELP = {
   turn_left: 'share of vehicles turning left at each intersection they reach (0: straight routes, the paper\'s grid)',
   turn_right: 'share of vehicles turning right at each intersection; left + right at most 1',
   turn_gap_cells: 'a turning vehicle yields while a conflicting priority vehicle is this close to its stop line',
+  pocket_cells: 'a lane of its own for the left turns, this many cells before each stop line (0: one shared lane; fixed time only so far)',
 };
 const SKIP = new Set(['controller_params', 'record_decisions']);
 const INTEGER = new Set(['grid', 'link_cells', 'v_max', 'duration_s', 'seed', 'setup_time_s', 'min_green_s',
-  'turn_gap_cells']);
+  'turn_gap_cells', 'pocket_cells']);
 
 const shown = (s) => JSON.stringify(String(s));
 const fmtLimit = (x) => (Math.abs(x) >= 1e6 ? x.toExponential(0) : String(x));

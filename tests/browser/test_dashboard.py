@@ -70,7 +70,7 @@ def test_live_canvas_changes_between_frames(page, server):
 
     assert set(decoded["out"]) == {f.name for f in RUN_FIELDS if f.is_array}
     assert all(ok for ok, _ in decoded["out"].values()), decoded
-    assert decoded["out"]["veh_cell"][1] == decoded["n_veh"] and decoded["cell_xy"] == "Int16Array"
+    assert decoded["out"]["veh_cell"][1] == decoded["n_veh"] and decoded["cell_xy"] == "Float32Array"
     assert decoded["out"]["dec_lo"][1] == decoded["n_int"] * decoded["n_act"]
     # clicking an intersection opens its decision history
     box = page.evaluate("(() => { const v = window.socsim.views[0]; const [x, y] = v.hello.int_xy[0];"

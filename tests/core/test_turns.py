@@ -134,6 +134,22 @@ def test_the_same_seed_gives_every_controller_the_same_routes():
 
 
 # -- invariants every step ----------------------------------------------------------------
+def check_cells_boxes_and_count(sim, v):
+    """After a step (``v``: ``sim.vehicles()``): one vehicle per cell and the occupancy array
+    agrees with the vehicles; no box holds two vehicles of conflicting movements; vehicles are
+    conserved (generated = completed + in the network + in the entry queues)."""
+    net, tr, met = sim.network.arrays, sim.world.tr, sim.world.met
+    assert len(np.unique(v["cell"])) == len(v["cell"])
+    assert (tr.occ >= 0).sum() == len(v["cell"])
+    assert np.array_equal(tr.occ[v["cell"]], v["lane"])
+    for i in range(net.int_box.shape[0]):
+        mvs = [int(tr.occ_mv[c]) for c in net.int_box[i] if tr.occ[c] >= 0]
+        for x in mvs:
+            for y in mvs:
+                assert not net.mv_conflict[x, y], f"box {i}: movements {x} and {y} at once"
+    assert met.generated.sum() == met.completed.sum() + len(v["cell"]) + tr.q_count.sum()
+
+
 def _check_turn_run(scenario, steps):
     sim = Simulation(scenario)
     net = sim.network.arrays
@@ -147,22 +163,7 @@ def _check_turn_run(scenario, steps):
         occupied_before = tr.occ.copy()
         sim.step(1)
         v = sim.vehicles()
-
-        # one vehicle per cell, and the occupancy array agrees with the vehicles
-        assert len(np.unique(v["cell"])) == len(v["cell"])
-        assert (tr.occ >= 0).sum() == len(v["cell"])
-        assert np.array_equal(tr.occ[v["cell"]], v["lane"])
-
-        # a box never holds two vehicles of conflicting movements
-        for i in range(net.int_box.shape[0]):
-            mvs = [int(tr.occ_mv[c]) for c in net.int_box[i] if tr.occ[c] >= 0]
-            for x in mvs:
-                for y in mvs:
-                    assert not net.mv_conflict[x, y], f"box {i}: movements {x} and {y} at once"
-
-        # conservation: generated = completed + in network + in entry queues
-        met = sim.world.met
-        assert met.generated.sum() == met.completed.sum() + len(v["cell"]) + tr.q_count.sum()
+        check_cells_boxes_and_count(sim, v)
 
         # crossing a stop line needs a green shown during this step, and a free exit on the way
         green_during = (sig.setup_left == 0) & (sig.green_time >= 1)

@@ -95,9 +95,10 @@ def test_every_reading_of_the_committed_ablation_reproduces():
 
 
 def test_the_committed_turns_experiment_is_complete_and_reproduces():
-    """docs/results/turns-runs.jsonl holds the whole turns design (144 points × 30 runs) and a
-    run of each stage set (first seed, q = 360: the costly end), one of each predictive agent
-    under one detection and stage set each, reruns to its stored measures."""
+    """docs/results/turns-runs.jsonl holds the whole turns design (156 points × 30 runs, the
+    pocket variant included) and a run of each stage set (first seed, q = 360: the costly end),
+    one of each predictive agent under one detection and stage set each, and fixed time with
+    pockets under each stage set, reruns to its stored measures."""
     from app.lab.turns import TURNS_RUNS, plan_turns
 
     rows = _store("turns-runs.jsonl")
@@ -107,7 +108,8 @@ def test_the_committed_turns_experiment_is_complete_and_reproduces():
         (r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
             ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
             ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
-            ("maxpressure", "protected-lefts", "rvd")})]
-    assert len(picks) == 6
+            ("maxpressure", "protected-lefts", "rvd")}) and "pocket_cells" not in r["values"]]
+    picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"]]
+    assert len(picks) == 8
     for row in picks:
         _reproduces(row)

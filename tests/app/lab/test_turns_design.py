@@ -3,7 +3,7 @@ tests/app/lab/test_committed_results.py)."""
 
 import csv
 
-from app.lab.turns import TURNS_Q, TURNS_STAGES, plan_turns, reproduce_turns
+from app.lab.turns import POCKET_CELLS, TURNS_Q, TURNS_STAGES, plan_turns, reproduce_turns
 from core.controllers import registry
 
 
@@ -16,8 +16,13 @@ def test_the_design_covers_every_controller_stage_set_and_detection_on_shared_se
         assert s.scenario["seed"] == 1 + s.rep
     detecting = [n for n in registry.names() if registry.get(n).uses_detection]
     blind = [n for n in registry.names() if not registry.get(n).uses_detection]
-    assert len(points) == len(TURNS_STAGES) * len(TURNS_Q) * (2 * len(detecting) + len(blind))
-    combos = {(p.values["stages"], p.values["detection"], p.values["controller"]) for p in points.values()}
+    pocketed = [n for n in registry.names() if registry.get(n).pockets]
+    assert pocketed == ["fixed"]
+    assert len(points) == len(TURNS_STAGES) * len(TURNS_Q) * (2 * len(detecting) + len(blind) + len(pocketed))
+    for p in points.values():   # the pocket variant: the same demand and seeds, pockets on every approach
+        assert p.scenario["pocket_cells"] == p.values.get("pocket_cells", 0) in (0, POCKET_CELLS)
+    combos = {(p.values["stages"], p.values["detection"], p.values["controller"]) for p in points.values()
+              if "pocket_cells" not in p.values}
     for stages in TURNS_STAGES:
         for name in blind:   # fixed time and max-pressure read no detection: one run each
             assert (stages, "rvd", name) in combos and (stages, "vsn", name) not in combos
@@ -29,11 +34,12 @@ def test_the_design_covers_every_controller_stage_set_and_detection_on_shared_se
 def test_a_small_run_writes_csv_png_and_summary_and_resumes(tmp_path):
     paths = reproduce_turns(1, 60 / 3600, tmp_path, grid=(1, 1), workers=1, progress=False, command="test")
     rows = list(csv.reader(line for line in open(paths["csv"]) if not line.startswith("#")))
-    assert rows[0][:4] == ["stages", "detection", "controller", "q_veh_h"]
+    assert rows[0][:5] == ["stages", "detection", "controller", "pocket_cells", "q_veh_h"]
     assert len(rows) - 1 == len({s.point for s in plan_turns(1, grid=(1, 1), duration_s=60)})
     assert open(paths["png"], "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     summary = open(paths["summary"]).read()
     assert "## lead-lefts, VSN" in summary and "| soc2m |" in summary
+    assert f"| fixed, {POCKET_CELLS}-cell pockets |" in summary
     def run_lines():
         return [line for line in (tmp_path / "turns-runs.jsonl").read_text().splitlines() if "_header" not in line]
 

@@ -60,11 +60,22 @@ def test_on_the_two_phase_grid_every_movement_of_a_served_approach_is_green_toge
         assert serving[a].tolist() == [d < 2, d >= 2], "NS serves the N and S approaches, WE the W and E ones"
 
 
-def test_every_vehicle_appears_once_at_its_cell_turning_ones_on_their_box_paths():
+@pytest.mark.parametrize("scenario", [TURNS, TURNS.replace(stages="protected-lefts", pocket_cells=6)],
+                         ids=["shared-lane", "pockets"])
+def test_every_vehicle_appears_once_at_its_cell_turning_ones_on_their_box_paths(scenario):
     """Second by second: the frame's vehicles are the model's, one per occupied cell (a turning
     vehicle handed over to its new lane at its merge cell is there once, not in both lanes), and a
-    vehicle in a box is on a cell of its movement's path through that box."""
-    session = LiveSession([TURNS], paused=True)
+    vehicle in a box is on a cell of its movement's path through that box; with turn pockets, the
+    hello draws the pockets' cells and left turns are drawn in them."""
+    session = LiveSession([scenario], paused=True)
+    hello = json.loads(json.dumps(session.hello()))
+    pocket_cells = set()
+    if scenario.pocket_cells:
+        arrays = session.runs[0].sim.network.arrays
+        pocket_cells = {int(c) for lane in arrays.appr_pocket for c in arrays.lane_cell[lane, :scenario.pocket_cells]}
+        xy = decoded("hello", hello)["cell_xy"].reshape(-1, 2)
+        assert hello["n_cells"] == len(xy) and max(pocket_cells) < len(xy)
+    drawn_in_pockets = 0
     sim = session.runs[0].sim
     net = sim.network
     box_of = {int(c): (i, k) for i, cells in enumerate(net.arrays.int_box) for k, c in enumerate(cells)}
@@ -86,7 +97,11 @@ def test_every_vehicle_appears_once_at_its_cell_turning_ones_on_their_box_paths(
                 assert k in paths[mv], f"a vehicle of movement {mv} in box cell {k}, off its path {paths[mv]}"
                 in_box[mv % 3] += 1
                 third += mv % 3 == 1 and k == paths[mv][2]
+            if int(cell) in pocket_cells:
+                assert mv % 3 == 1, "a vehicle other than a left turn drawn in a pocket"
+                drawn_in_pockets += 1
     assert min(in_box.values()) > 0 and third > 0, (in_box, third)
+    assert bool(drawn_in_pockets) == bool(scenario.pocket_cells)
 
 
 def test_the_viser_view_colours_a_head_per_movement_by_the_current_stage(tmp_path):

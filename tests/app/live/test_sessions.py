@@ -45,7 +45,7 @@ def test_hello_then_frames_with_vehicles_signals_and_decisions(app_client):
     with app_client.websocket_connect(f"/api/live/{sid}") as ws:
         hello = receive(ws, "hello")
         assert hello["grid"] == [2, 2] and hello["actions"] == ["NS", "WE"]
-        assert len(arr(hello["cell_xy"], "<i2")) == 2 * hello["n_cells"]
+        assert len(arr(hello["cell_xy"], "<f4")) == 2 * hello["n_cells"]
         assert step(ws, 120)["t"] == 120
         frame = receive(ws, "frame", lambda m: m["t"] == 120)
         run = frame["runs"][0]

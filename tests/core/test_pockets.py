@@ -1,0 +1,153 @@
+"""Left-turn pockets (core/pockets.py, Scenario.pocket_cells): geometry, the rules at every step,
+and what they change."""
+
+import numpy as np
+import pytest
+
+from core.config import ConfigError, Scenario
+from core.network import LEFT, Network
+from core.simulation import Simulation
+from tests.core.test_turns import check_cells_boxes_and_count
+
+
+def test_without_pockets_every_line_is_an_approach():
+    net = Network.grid(3, 2).arrays
+    assert (net.appr_pocket == -1).all()
+    assert np.array_equal(net.int_lines, net.int_appr)
+    assert np.array_equal(net.line_appr, np.arange(len(net.appr_int)))
+    assert np.array_equal(net.line_dir, net.appr_dir)
+
+
+def test_pocket_geometry():
+    plain, P = Network.grid(2, 3, link_cells=20), 6
+    net = Network.grid(2, 3, link_cells=20, pocket_cells=P)
+    a_, b = plain.arrays, net.arrays
+    n_lanes, n_appr = plain.n_lanes, len(a_.appr_int)
+    assert net.n_lanes == n_lanes + n_appr and net.n_entries == plain.n_entries
+    assert net.pocket_cells == P and plain.pocket_cells == 0
+    assert net.n_cells == plain.n_cells + n_appr * P
+    # the grid's own lanes keep their cells; left turns now merge at the taper
+    assert np.array_equal(b.lane_cell[:n_lanes, :a_.lane_cell.shape[1]], a_.lane_cell)
+    assert np.array_equal(b.mv_merge[:, LEFT], a_.appr_stop - P)
+    for a in range(n_appr):
+        lane, stop, pocket = a_.appr_lane[a], a_.appr_stop[a], b.appr_pocket[a]
+        assert b.lane_len[pocket] == P + 2
+        cells = b.lane_cell[pocket, :P]
+        assert (cells >= plain.n_cells).all() and len(set(cells.tolist())) == P
+        assert (b.cell_link[cells] == b.cell_link[cells[0]]).all() and b.link_lane[b.cell_link[cells[0]]] == pocket
+        # it ends in the approach's first two box cells, behind a stop line of its own
+        assert np.array_equal(b.lane_cell[pocket, P:P + 2], a_.lane_cell[lane, stop:stop + 2])
+        assert b.lane_stop[pocket, P] == n_appr + a and b.line_appr[n_appr + a] == a
+        assert n_appr + a in b.int_lines[a_.appr_int[a]]
+        # drawn half a cell inside its lane, beside the lane's last P link cells
+        beside = net.cell_xy[a_.lane_cell[lane, stop - P:stop]]
+        assert np.allclose(np.abs(net.cell_xy[cells] - beside).sum(1), 0.5)
+        assert (b.lane_appr[pocket] == -1).all() and (b.lane_apprs[pocket] == -1).all()
+
+
+@pytest.mark.parametrize("fields, name", [
+    ({"pocket_cells": 39}, "pocket_cells"),
+    ({"pocket_cells": -1}, "pocket_cells"),
+    ({"pocket_cells": 6, "controller": "soc2m"}, "pocket_cells"),
+    ({"pocket_cells": 6, "controller": "maxpressure"}, "pocket_cells"),
+])
+def test_bad_pockets_are_refused_by_name(fields, name):
+    with pytest.raises(ConfigError) as err:
+        Scenario(**fields)
+    assert err.value.field == name
+
+
+def _check_pocket_run(scenario, steps, each=None):
+    """Every step: one vehicle per cell, occupancy agrees, no conflicting movements in a box,
+    vehicles conserved; a left turn enters its pocket only from the taper into the pocket's first
+    cell, nobody else enters one; every stop line (an approach's or a pocket's) is crossed only on
+    a green shown for the vehicle's movement, with its exit free. Returns counts of what
+    happened."""
+    sim = Simulation(scenario)
+    net, P = sim.network.arrays, sim.network.pocket_cells
+    n_appr = len(net.appr_int)
+    tr, sig = sim.world.tr, sim.world.sig
+    seen = {"pocket_entries": 0, "pocket_crossings": 0, "lane_crossings": 0, "passed_a_waiting_left": 0}
+    for _ in range(steps):
+        v0 = sim.vehicles()
+        before = {s: (lane, pos, turn, vel) for s, lane, pos, turn, vel in
+                  zip(v0["serial"].tolist(), v0["lane"].tolist(), v0["pos"].tolist(), v0["turn"].tolist(),
+                      v0["vel"].tolist())}
+        occupied_before = tr.occ.copy()
+        sim.step(1)
+        v = sim.vehicles()
+        check_cells_boxes_and_count(sim, v)
+        green_during = (sig.setup_left == 0) & (sig.green_time >= 1)
+        pocket_lanes = set(net.appr_pocket.tolist())
+        # only left turns are in pockets
+        for lane, pos, turn in zip(v["lane"].tolist(), v["pos"].tolist(), v["turn"].tolist()):
+            if lane in pocket_lanes and pos < P:
+                assert turn == LEFT, "a vehicle other than a left turn in a pocket"
+        waiting_left = {int(a) for a in range(n_appr)
+                        if any(lane == net.appr_pocket[a] and pos == P - 1 and vel == 0
+                               for (lane, pos, _, vel) in before.values())}
+        for serial, lane, pos in zip(v["serial"].tolist(), v["lane"].tolist(), v["pos"].tolist()):
+            if serial not in before:
+                continue
+            lane0, pos0, turn0, _ = before[serial]
+            if lane0 in pocket_lanes:
+                a = int(np.flatnonzero(net.appr_pocket == lane0)[0])
+                if pos0 >= P or (lane == lane0 and pos < P):
+                    continue
+                seen["pocket_crossings"] += 1
+            else:
+                a = net.lane_appr[lane0, pos0]
+                if a < 0:
+                    continue
+                if lane == net.appr_pocket[a]:
+                    taper = net.appr_stop[a] - P  # reached this step, then moved sideways
+                    assert turn0 == LEFT and taper - scenario.v_max <= pos0 <= taper and pos == 0, \
+                        "entered a pocket off its taper"
+                    seen["pocket_entries"] += 1
+                    continue
+                if lane == lane0 and pos < net.appr_stop[a]:
+                    continue
+                assert turn0 != LEFT, "a left turn crossed its approach's line instead of its pocket's"
+                seen["lane_crossings"] += 1
+                seen["passed_a_waiting_left"] += a in waiting_left
+            i = net.appr_int[a]
+            assert green_during[i] and net.stage_mv[i, sig.action[i], 3 * (a % 4) + turn0], "crossed on red"
+            assert occupied_before[net.mv_exit[a, turn0]] < 0, "entered a blocked box"
+        if each is not None:
+            each(sim, seen)
+    return sim, seen
+
+
+@pytest.mark.parametrize("stages", ["two-phase", "protected-lefts", "lead-lefts"])
+def test_invariants_with_pockets_every_step(stages):
+    scenario = Scenario(grid=(2, 2), q=360, slow_fraction=0.3, turn_left=0.3, turn_right=0.1, pocket_cells=6,
+                        stages=stages, duration_s=900, seed=3)
+    _, seen = _check_pocket_run(scenario, 900)
+    assert seen["pocket_entries"] > 50 and seen["pocket_crossings"] > 50
+    assert seen["lane_crossings"] > 100
+    if stages != "two-phase":  # lefts wait on red in their pockets while the through stage goes
+        assert seen["passed_a_waiting_left"] > 20
+
+
+def test_a_full_pocket_holds_up_its_lane():
+    """Spill-back: with a one-cell pocket and long red for the left stages, a left turn waits at
+    the taper while the pocket is full, and the vehicle behind it stands too."""
+    scenario = Scenario(grid=(1, 1), q=900, turn_left=0.5, pocket_cells=1, stages="protected-lefts",
+                        controller_params={"cycle_s": 400}, duration_s=300, seed=2)
+
+    def spill_back(sim, seen):
+        net, P = sim.network.arrays, sim.network.pocket_cells
+        tr, cap = sim.world.tr, sim.world.tr.lv_pos.shape[1]
+        for a in range(len(net.appr_int)):
+            lane, taper = net.appr_lane[a], net.appr_stop[a] - P
+            if tr.occ[net.lane_cell[net.appr_pocket[a], 0]] < 0:
+                continue
+            slots = [(tr.lane_head[lane] + k) % cap for k in range(tr.lane_count[lane])]
+            for k, r in enumerate(slots[:-1]):
+                behind = slots[k + 1]
+                if (tr.lv_pos[lane, r] == taper and tr.lv_mv[lane, r] % 3 == LEFT
+                        and tr.lv_pos[lane, behind] == taper - 1 and tr.lv_vel[lane, behind] == 0):
+                    seen["spill_back"] = seen.get("spill_back", 0) + 1
+
+    _, seen = _check_pocket_run(scenario, 300, spill_back)
+    assert seen.get("spill_back", 0) > 10
