@@ -120,7 +120,7 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
                    help="gap rule: a turn yields to a priority vehicle this close to its stop line (default 8)")
     p.add_argument("--pocket-cells", type=int, default=0,
                    help="a left-turn pocket of this many cells before every stop line (default 0: one shared lane; "
-                        "fixed controller only so far)")
+                        "fixed and maxpressure only so far)")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="controller parameter, repeatable (see `socsim controllers`)")
 

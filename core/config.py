@@ -125,9 +125,10 @@ class Scenario:
                                         f"signals so far (got {self.stages!r}; fixed and maxpressure control every "
                                         f"stage set)")
         if self.pocket_cells > 0 and not spec.pockets:
+            runs = " and ".join(n for n in registry.names() if registry.get(n).pockets)
             raise ConfigError("pocket_cells", f"controller '{self.controller}' cannot see turn pockets yet (its "
-                                              f"observation of a pocket is not built); the fixed controller runs "
-                                              f"them (got {self.pocket_cells!r})")
+                                              f"observation of a pocket is not built); {runs} run them "
+                                              f"(got {self.pocket_cells!r})")
         set_(self, "controller_params", _FrozenParams(spec.validate_params(self.controller_params, self)))
 
     # ----------------------------------------------------------------------------------

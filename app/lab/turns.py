@@ -5,7 +5,7 @@ f = 20 % slow vehicles), one lane per approach shared by every movement, under t
 ``protected-lefts`` (4 stages) and ``lead-lefts`` (3 stages, the paper's Fig. 2 case), for
 every controller, RVD and VSN (fixed time and max-pressure read no detection: they run once);
 and the same demand with a left-turn pocket of ``POCKET_CELLS`` on every approach for the
-controllers that run pockets so far (fixed time).
+controllers that run pockets so far (fixed time and max-pressure).
 The runs go to ``<out>/turns-runs.jsonl`` (resumable), the points to ``turns.csv`` (mean, sd,
 95 % Student-t interval, and how many runs locked the grid), the plot to ``turns.png`` (one
 panel per stage set and detection) and the tables to ``turns-summary.md``.

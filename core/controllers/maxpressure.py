@@ -9,7 +9,9 @@ downstream = the vehicles on the link the movement leaves the box into. ``upstre
 movement`` reads instead every vehicle of the approach making the movement (Varaiya's
 x(l, m), whose model has a queue per movement). Movements whose turn has share 0 carry no traffic and
 are left out, so with straight routes an approach is one movement whose upstream is its whole
-link under either reading, as before turns existed. Queues are read
+link under either reading, as before turns existed. With left-turn pockets (core/pockets.py)
+a pocket's vehicles are the left turn's own queue, and a left turn still on the shared lane
+blocks no run (it leaves the lane at the pocket). Queues are read
 directly from the simulation (no detection model). Ties keep the current action. The
 decision record holds −pressure as each action's cost (lower is better, like every cost).
 """
@@ -26,7 +28,7 @@ from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.demand import vehicle_serial
 from core.jit import inline_kernel, kernel
-from core.network import STAGE_SETS
+from core.network import LEFT, STAGE_SETS
 from core.turns import plan_turn
 
 MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision", "run", "broken", "exists", "front_run"])
@@ -39,15 +41,34 @@ UPSTREAM = Choice("upstream", "front_run", ("front_run", "movement"),
 
 
 @inline_kernel
-def _count_vehicle(run, broken, a, turn, front_run):
+def _count_vehicle(run, broken, a, turn, front_run, leaves=False):
     """One more vehicle (front to back) of approach ``a``: it counts for every turn mask that
-    holds its turn; with ``front_run``, only until a vehicle of another turn broke the mask's run."""
+    holds its turn; with ``front_run``, only until a vehicle of another turn broke the mask's run.
+    A vehicle that ``leaves`` the lane before the line (a left turn bound for its pocket) breaks
+    no run."""
     for mask in range(8):
         if not broken[a, mask]:
             if (mask >> turn) & 1:
                 run[a, mask] += 1
-            elif front_run:
+            elif front_run and not leaves:
                 broken[a, mask] = True
+
+
+@inline_kernel
+def _count_pockets(net, tr, run):
+    """The left turns in each approach's pocket (core/pockets.py) before its line: a queue of
+    their own, which every stage that shows the left turn green can serve."""
+    cap = tr.lv_pos.shape[1]
+    for a in range(net.appr_pocket.shape[0]):
+        lane = net.appr_pocket[a]
+        stop = net.lane_len[lane] - 2
+        r = tr.lane_head[lane]
+        for _ in range(tr.lane_count[lane]):
+            if tr.lv_pos[lane, r] < stop:
+                for mask in range(8):
+                    if (mask >> LEFT) & 1:
+                        run[a, mask] += 1
+            r = r + 1 if r + 1 < cap else 0
 
 
 @inline_kernel
@@ -70,13 +91,17 @@ def upstream_runs(w, run, broken, front_run):
                 run[a, mask] = n
         return
     cap = tr.lv_pos.shape[1]
+    pockets = net.appr_pocket.shape[0] > 0 and net.appr_pocket[0] >= 0
     for lane in range(tr.lane_count.shape[0]):
         r = tr.lane_head[lane]
         for _ in range(tr.lane_count[lane]):
             a = net.lane_appr[lane, tr.lv_pos[lane, r]]
             if a >= 0:
-                _count_vehicle(run, broken, a, tr.lv_mv[lane, r] % 3, front_run)
+                turn = tr.lv_mv[lane, r] % 3
+                _count_vehicle(run, broken, a, turn, front_run, pockets and turn == LEFT)
             r = r + 1 if r + 1 < cap else 0
+    if pockets:
+        _count_pockets(net, tr, run)
     qcap = tr.q_gen.shape[1]
     for e in range(n_entries):   # queued vehicles, head first: their route is drawn already
         a = net.lane_appr[e, 0]
@@ -84,7 +109,7 @@ def upstream_runs(w, run, broken, front_run):
             t_gen = tr.q_gen[e, (tr.q_head[e] + k) % qcap]
             mv, _ = plan_turn(True, w.env.keys[3], w.env.turn_p53, vehicle_serial(t_gen, e, n_entries), 0, e, 0,
                               net.lane_dir, net.lane_appr, net.mv_merge)
-            _count_vehicle(run, broken, a, mv % 3, front_run)
+            _count_vehicle(run, broken, a, mv % 3, front_run, pockets and mv % 3 == LEFT)
 
 
 @inline_kernel
@@ -145,6 +170,7 @@ def run_chunk(w, s, t_end):
 class MaxPressure(Controller):
     name = "maxpressure"
     stage_sets = tuple(STAGE_SETS)
+    pockets = True  # a pocket's left turns are their own queue (_count_pockets)
     description = ("Max-pressure (Varaiya 2013): every slot, serve the action with the largest "
                    "upstream-minus-downstream vehicle count; queues read directly.")
     params = (

@@ -49,7 +49,7 @@ def test_pocket_geometry():
     ({"pocket_cells": 39}, "pocket_cells"),
     ({"pocket_cells": -1}, "pocket_cells"),
     ({"pocket_cells": 6, "controller": "soc2m"}, "pocket_cells"),
-    ({"pocket_cells": 6, "controller": "maxpressure"}, "pocket_cells"),
+    ({"pocket_cells": 6, "controller": "sotl"}, "pocket_cells"),
 ])
 def test_bad_pockets_are_refused_by_name(fields, name):
     with pytest.raises(ConfigError) as err:
@@ -118,10 +118,11 @@ def _check_pocket_run(scenario, steps, each=None):
     return sim, seen
 
 
+@pytest.mark.parametrize("controller", ["fixed", "maxpressure"])
 @pytest.mark.parametrize("stages", ["two-phase", "protected-lefts", "lead-lefts"])
-def test_invariants_with_pockets_every_step(stages):
+def test_invariants_with_pockets_every_step(stages, controller):
     scenario = Scenario(grid=(2, 2), q=360, slow_fraction=0.3, turn_left=0.3, turn_right=0.1, pocket_cells=6,
-                        stages=stages, duration_s=900, seed=3)
+                        stages=stages, controller=controller, duration_s=900, seed=3)
     _, seen = _check_pocket_run(scenario, 900)
     assert seen["pocket_entries"] > 50 and seen["pocket_crossings"] > 50
     assert seen["lane_crossings"] > 100
@@ -151,3 +152,24 @@ def test_a_full_pocket_holds_up_its_lane():
 
     _, seen = _check_pocket_run(scenario, 300, spill_back)
     assert seen.get("spill_back", 0) > 10
+
+
+@pytest.mark.parametrize("upstream, ns, ns_left", [("front_run", 3, 1), ("movement", 3, 2)])
+def test_max_pressure_reads_a_pocket_as_the_left_turns_own_queue(upstream, ns, ns_left):
+    """protected-lefts, north approach: two straight vehicles at the line, a left turn on the
+    lane behind the taper, one more straight behind it, one left turn in the pocket. The left
+    turn on the lane blocks no run (it leaves for the pocket): NS serves 3; NS-left serves the
+    pocket's (and, read per movement, the lane's left turn too)."""
+    P, L = 6, 40
+    sim = Simulation(Scenario(grid=(1, 1), q=0, controller="maxpressure", stages="protected-lefts", turn_left=0.2,
+                              pocket_cells=P, duration_s=60, record_decisions=True,
+                              controller_params={"upstream": upstream}))
+    north = 0
+    for pos, turn in ((L - 1, "straight"), (L - 2, "straight"), (L - P - 2, "left"), (L - P - 3, "straight")):
+        sim.place_vehicle(north, pos, vel=0, turn=turn)
+    sim.place_vehicle(int(sim.network.arrays.appr_pocket[north]), P - 1, vel=0)
+    sim.step(1)
+    rec = sim.decisions(0)
+    pressure = {n: -float(rec[f"cost_lo_{n}"][0, 0]) for n in sim.network.action_names}
+    assert pressure["NS"] == ns and pressure["NS-left"] == ns_left   # exits empty: pressure = upstream
+    assert pressure["WE"] == pressure["WE-left"] == 0

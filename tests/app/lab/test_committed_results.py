@@ -95,10 +95,10 @@ def test_every_reading_of_the_committed_ablation_reproduces():
 
 
 def test_the_committed_turns_experiment_is_complete_and_reproduces():
-    """docs/results/turns-runs.jsonl holds the whole turns design (156 points × 30 runs, the
+    """docs/results/turns-runs.jsonl holds the whole turns design (168 points × 30 runs, the
     pocket variant included) and a run of each stage set (first seed, q = 360: the costly end),
-    one of each predictive agent under one detection and stage set each, and fixed time with
-    pockets under each stage set, reruns to its stored measures."""
+    one of each predictive agent under one detection and stage set each, and fixed time and
+    max-pressure with pockets under each stage set, reruns to its stored measures."""
     from app.lab.turns import TURNS_RUNS, plan_turns
 
     rows = _store("turns-runs.jsonl")
@@ -110,6 +110,6 @@ def test_the_committed_turns_experiment_is_complete_and_reproduces():
             ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
             ("maxpressure", "protected-lefts", "rvd")}) and "pocket_cells" not in r["values"]]
     picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"]]
-    assert len(picks) == 8
+    assert len(picks) == 10
     for row in picks:
         _reproduces(row)

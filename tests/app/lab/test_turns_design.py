@@ -17,7 +17,7 @@ def test_the_design_covers_every_controller_stage_set_and_detection_on_shared_se
     detecting = [n for n in registry.names() if registry.get(n).uses_detection]
     blind = [n for n in registry.names() if not registry.get(n).uses_detection]
     pocketed = [n for n in registry.names() if registry.get(n).pockets]
-    assert pocketed == ["fixed"]
+    assert pocketed == ["fixed", "maxpressure"]
     assert len(points) == len(TURNS_STAGES) * len(TURNS_Q) * (2 * len(detecting) + len(blind) + len(pocketed))
     for p in points.values():   # the pocket variant: the same demand and seeds, pockets on every approach
         assert p.scenario["pocket_cells"] == p.values.get("pocket_cells", 0) in (0, POCKET_CELLS)
