@@ -56,7 +56,6 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lan
     (:func:`pocket_fronts`). A lane's queue holds, from its back, the vehicles of
     its first link, of its first box, of its second link, … (as in
     :func:`core.detection.count_links`), so the link counts say where each one sits."""
-    pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap)
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
         behind = 0
@@ -73,6 +72,7 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lan
             else:
                 appr_front[a] = -1
             behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
+    pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap)
 
 
 @inline_kernel
@@ -184,13 +184,17 @@ def _copy_slot(tr, lane_from, r_from, lane_to, r_to):
 @inline_kernel
 def pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap):
     """The front vehicle of every pocket before its stop line (line ``n_approaches + a``): a left
-    turn, and its distance to the line; -1 where the pocket holds none."""
+    turn, and its distance to the line; -1 where the pocket holds none. A left turn at the front
+    of an approach's own link is no front of that line (it leaves the lane at the taper and never
+    crosses it), so it takes no part in the gap rule there."""
     n_appr = appr_pocket.shape[0]
     cap = lv_pos.shape[1]
     for a in range(n_appr):
         lane = appr_pocket[a]
         if lane < 0:
             continue
+        if appr_front[a] == LEFT:
+            appr_front[a] = -1
         stop = lane_len[lane] - 2
         appr_front[n_appr + a] = -1
         for k in range(lane_count[lane]):

@@ -173,3 +173,24 @@ def test_max_pressure_reads_a_pocket_as_the_left_turns_own_queue(upstream, ns, n
     pressure = {n: -float(rec[f"cost_lo_{n}"][0, 0]) for n in sim.network.action_names}
     assert pressure["NS"] == ns and pressure["NS-left"] == ns_left   # exits empty: pressure = upstream
     assert pressure["WE"] == pressure["WE-left"] == 0
+
+
+def test_a_left_turn_on_the_lane_is_no_front_of_its_lanes_line():
+    """A left turn at the front of its approach's link leaves the lane at the taper and never
+    crosses the lane's stop line: it is no front there (so it yields nobody by the gap rule),
+    while the pocket's front is a left turn at its distance to the pocket's line."""
+    from core.turns import find_fronts
+
+    P, L = 6, 40
+    sim = Simulation(Scenario(grid=(1, 1), q=0, turn_left=0.2, pocket_cells=P, duration_s=60))
+    net, tr = sim.network.arrays, sim.world.tr
+    north, south, n_appr = 0, 1, len(net.appr_int)
+    sim.place_vehicle(north, L - P, vel=0, turn="left")        # waiting at its taper
+    sim.place_vehicle(south, L - 1, vel=0, turn="straight")
+    sim.place_vehicle(int(net.appr_pocket[south]), P - 3, vel=0)
+    find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, net.appr_pocket, net.lane_len,
+                tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, tr.appr_front,
+                tr.appr_front_gap)
+    assert tr.appr_front[north] == -1 and tr.appr_front[n_appr + north] == -1
+    assert tr.appr_front[south] == 0 and tr.appr_front_gap[south] == 1
+    assert tr.appr_front[n_appr + south] == LEFT and tr.appr_front_gap[n_appr + south] == 3
