@@ -79,7 +79,7 @@ NetArrays = namedtuple(
     [
         "lane_cell",      # [lane, k] global cell id of the k-th cell along the lane (-1 past its end)
         "lane_len",       # [lane] number of cells
-        "lane_stop",      # [lane, k] approach id whose stop line lies before cell k, else -1
+        "lane_stop",      # [lane, k] the stop line (an approach id, or a pocket's line) before cell k, else -1
         "lane_stop_ahead",  # [lane, k] cells from k to the next stop line ahead (lane_stop >= 0), else NO_STOP
         "lane_appr",      # [lane, k] approach whose incoming link holds cell k, else -1
         "lane_apprs",     # [lane, j] the approaches along the lane in driving order, -1 padded
@@ -107,7 +107,8 @@ NetArrays = namedtuple(
         "lane_dir",       # [lane] travel direction (0 S, 1 N, 2 E, 3 W)
         "appr_dir",       # [approach] travel direction of its lane
         "mv_lane",        # [approach, τ] lane the vehicle drives on after the box
-        "mv_merge",       # [approach, τ] index on the approach's lane of the merge cell (NO_MERGE: straight)
+        "mv_merge",       # [approach, τ] index on the approach's lane of the merge cell (NO_MERGE: straight; with
+                          # pockets a left turn's is its taper, core.pockets)
         "mv_join",        # [approach, τ] index of the merge cell on the new lane
         "mv_exit",        # [approach, τ] global id of the first cell after the box (don't block the box)
         "mv_conflict",    # [μ, ν] True if the movements' box paths share a cell (different approaches only)

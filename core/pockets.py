@@ -32,11 +32,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.geometry import EASTBOUND, LEFT, NORTHBOUND, SOUTHBOUND, stop_distances
+from core.geometry import EASTBOUND, LEFT, NORTHBOUND, SOUTHBOUND, WESTBOUND, stop_distances
 
 # Drawing offset of a pocket from its lane, toward the inside of the street (right-hand traffic).
-POCKET_OFFSET = {SOUTHBOUND: (0.5, 0.0), NORTHBOUND: (-0.5, 0.0), EASTBOUND: (0.0, -0.5)}
-POCKET_OFFSET_WEST = (0.0, 0.5)
+POCKET_OFFSET = {SOUTHBOUND: (0.5, 0.0), NORTHBOUND: (-0.5, 0.0), EASTBOUND: (0.0, -0.5), WESTBOUND: (0.0, 0.5)}
 
 
 def add_pockets(arrays, cell_xy: np.ndarray, pocket_cells: int) -> tuple:
@@ -59,7 +58,7 @@ def add_pockets(arrays, cell_xy: np.ndarray, pocket_cells: int) -> tuple:
     for a in range(n_appr):
         lane, stop, d = arrays.appr_lane[a], arrays.appr_stop[a], arrays.appr_dir[a]
         pocket = n_lanes + a
-        offset = POCKET_OFFSET.get(int(d), POCKET_OFFSET_WEST)
+        offset = POCKET_OFFSET[int(d)]
         for j in range(P):
             cell = n_cells + a * P + j
             lane_cell[pocket, j] = cell
