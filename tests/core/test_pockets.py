@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from core.config import ConfigError, Scenario
+from core.jit import numba_threads
 from core.network import LEFT, Network
 from core.simulation import Simulation
 from tests.core.test_turns import check_cells_boxes_and_count
@@ -194,3 +195,14 @@ def test_a_left_turn_on_the_lane_is_no_front_of_its_lanes_line():
     assert tr.appr_front[north] == -1 and tr.appr_front[n_appr + north] == -1
     assert tr.appr_front[south] == 0 and tr.appr_front_gap[south] == 1
     assert tr.appr_front[n_appr + south] == LEFT and tr.appr_front_gap[n_appr + south] == 3
+
+
+@pytest.mark.skipif(numba_threads() < 2, reason="numba has one thread here (NUMBA_NUM_THREADS)")
+def test_pockets_give_the_same_run_on_two_threads():
+    """Lanes move side by side on threads (core.ca.move_lanes_parallel): a pocket shares its box
+    cells with its lane, and the run is still the serial one, measure for measure."""
+    threaded = Simulation(Scenario(pocket_cells=6, turn_left=0.2), threads=2)
+    assert threaded.threads == 2 and threaded.world.env.threads[0] == 2
+    scenario = Scenario(grid=(3, 3), q=300, turn_left=0.25, turn_right=0.1, stages="lead-lefts", pocket_cells=6,
+                        controller="maxpressure", duration_s=1800, seed=4)
+    assert Simulation(scenario).run().measures == Simulation(scenario, threads=2).run().measures
