@@ -42,6 +42,7 @@ from collections import namedtuple
 import numpy as np
 from numba import prange
 
+from core.geometry import LEFT
 from core.interval import endpoint_step
 from core.jit import inline_kernel, kernel, parallel_kernel
 
@@ -68,17 +69,23 @@ Observation = namedtuple(
         "vmax_hi",        # ... of its upper endpoint
         "free_speed",     # the point estimate's speed, cells/s
         "movements",      # True if the agents read each vehicle's turn (a stage shows part of an approach's turns)
+        "pocket_link",    # [approach] its pocket's link (left-turn pockets; empty without): rows are stop lines
+        "last_out",       # [row] RVD with pockets: vehicles that had crossed the row's stop line by one step earlier
     ],
 )
 
 
 def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed: float,
-                     movements: bool = False) -> Observation:
+                     movements: bool = False, pocket_links=()) -> Observation:
     """An empty view of ``n_approaches`` incoming links of ``link_cells`` cells. ``vmax`` (the
     interval endpoints' v_max) and ``free_speed`` (the point estimate's speed) come from the
     controller's parameters (their defaults: :mod:`core.controllers.agent`); with
-    ``movements``, each vehicle's turn is kept too."""
+    ``movements``, each vehicle's turn is kept too. With ``pocket_links`` (approach a's pocket
+    link), the view has a row per stop line: row a the lane's straight and right-turning
+    vehicles, row ``n_approaches + a`` the left turns of approach a (module docstring)."""
     cap = link_cells
+    pocket_links = np.asarray(pocket_links, np.int64)
+    n_approaches = n_approaches * (2 if len(pocket_links) else 1)
     z = lambda dtype=np.int64: np.zeros((n_approaches, cap), dtype)  # noqa: E731
     return Observation(
         n=np.zeros(n_approaches, np.int64), xlo=z(), xhi=z(), vlo=z(), vhi=z(), xp=z(np.float64),
@@ -88,7 +95,7 @@ def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed
         seen_cell=np.zeros(n_approaches, np.int64), seen_speed=np.zeros(n_approaches, np.int64),
         seen_turn=np.zeros(n_approaches, np.int8), epoch=np.zeros(n_approaches, np.int64),
         stop=int(link_cells), vmax_lo=int(vmax[0]), vmax_hi=int(vmax[1]), free_speed=float(free_speed),
-        movements=bool(movements),
+        movements=bool(movements), pocket_link=pocket_links, last_out=np.zeros(n_approaches, np.int64),
     )
 
 
@@ -99,9 +106,12 @@ def observe(net, tr, obs, vsn, interval, parallel=False):
     interval estimate with ``interval``, else the point estimate). With ``parallel``, RVD's
     approaches are updated side by side (:func:`rvd_parallel`; each reads and writes only
     its own rows), with the same result."""
-    if vsn:
+    if vsn and obs.pocket_link.shape[0] > 0:
+        vsn_observe_lines(net.lane_appr, net.appr_first, net.lane_len, tr.lane_head, tr.lane_count, tr.lv_pos,
+                          tr.lv_vel, tr.lv_mv, obs)
+    elif vsn:
         vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, obs)
-    elif parallel:
+    elif parallel and obs.pocket_link.shape[0] == 0:
         count_links(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
                     tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs)
         rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n, obs.last_in,
@@ -112,11 +122,30 @@ def observe(net, tr, obs, vsn, interval, parallel=False):
                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs, interval)
 
 
+@inline_kernel
+def _observe_vehicle(xlo, xhi, vlo, vhi, xp, vp, turn, count, vmax_lo, vmax_hi, movements, a, cell, v, lv_mv, lane, r,
+                     queue):
+    """Put a vehicle at ``cell`` with speed ``v`` (its movement in slot ``r`` of ``lane``) at the
+    back of row ``a`` (with ``queue``, at most a cell behind the row's last vehicle)."""
+    k = count[a]
+    if queue and k > 0:
+        cell = min(cell, xlo[a, k - 1] - 1)
+    xlo[a, k] = cell
+    xhi[a, k] = cell
+    vlo[a, k] = min(v, vmax_lo)
+    vhi[a, k] = min(v, vmax_hi)
+    xp[a, k] = cell
+    vp[a, k] = v
+    if movements:
+        turn[a, k] = lv_mv[lane, r] % 3
+    count[a] = k + 1
+
+
 @kernel
 def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_mv, obs):
     """VSN: the exact state of every incoming link. Walks every lane front to back and copies
     the vehicles on incoming links into the observation (front first per approach; with
-    ``obs.movements``, their turns)."""
+    ``obs.movements``, their turns); with pockets, :func:`vsn_observe_lines`."""
     vmax_lo, vmax_hi = obs.vmax_lo, obs.vmax_hi
     xlo, xhi, vlo, vhi, xp, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.n
     count[:] = 0
@@ -141,6 +170,41 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv
                 if obs.movements:
                     obs.turn[a, k] = lv_mv[lane, r] % 3
                 count[a] = k + 1
+            r = r + 1 if r + 1 < cap else 0
+
+
+@kernel
+def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv_pos, lv_vel, lv_mv, obs):
+    """:func:`vsn_observe` with left-turn pockets: a row per stop line. A pocket line's row
+    holds its pocket's vehicles (pocket cell j is beside link cell ``stop`` − P + j), then the
+    left turns behind them still on the lane, so the pockets are walked first; a left turn
+    standing beside the pocket's full first cell is placed a cell behind it (a queue)."""
+    xlo, xhi, vlo, vhi, xp, vp, turn, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n
+    vmax_lo, vmax_hi, movements = obs.vmax_lo, obs.vmax_hi, obs.movements
+    count[:] = 0
+    for a in range(count.shape[0]):
+        obs.epoch[a] += 1
+    cap = lv_pos.shape[1]
+    n_lanes, n_pockets, n_appr = lane_count.shape[0], obs.pocket_link.shape[0], appr_first.shape[0]
+    n_main = n_lanes - n_pockets
+    for lane in range(n_main, n_lanes):  # the pockets (lanes after the grid's, one per approach)
+        r = lane_head[lane]
+        p = lane_len[lane] - 2
+        for _ in range(lane_count[lane]):
+            x = lv_pos[lane, r]
+            if x < p:
+                _observe_vehicle(xlo, xhi, vlo, vhi, xp, vp, turn, count, vmax_lo, vmax_hi, movements,
+                                 n_appr + lane - n_main, x + obs.stop - p, lv_vel[lane, r], lv_mv, lane, r, False)
+            r = r + 1 if r + 1 < cap else 0
+    for lane in range(n_main):
+        r = lane_head[lane]
+        for _ in range(lane_count[lane]):
+            x = lv_pos[lane, r]
+            a = lane_appr[lane, x]
+            if a >= 0:
+                left = lv_mv[lane, r] % 3 == LEFT  # still on the lane: its pocket line's
+                _observe_vehicle(xlo, xhi, vlo, vhi, xp, vp, turn, count, vmax_lo, vmax_hi, movements,
+                                 n_appr + a if left else a, x - appr_first[a], lv_vel[lane, r], lv_mv, lane, r, left)
             r = r + 1 if r + 1 < cap else 0
 
 
@@ -238,30 +302,62 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                 seen_in[a] = link_in[appr_link_in[a]]
                 seen_cell[a] = lv_pos[lane, r] - appr_first[a]
                 seen_speed[a] = lv_vel[lane, r]
-                if obs.movements:
+                if obs.movements or obs.pocket_link.shape[0] > 0:
                     obs.seen_turn[a] = lv_mv[lane, r] % 3  # a detector with turn indication
             behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
 
 
 @inline_kernel
+def rvd_line(r, entered, crossed, cell, speed, turn_seen, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, epoch, stop,
+             vmax_lo, vmax_hi, free_speed, interval, movements):
+    """RVD for row ``r``: advance its estimate by the second just simulated, then apply its
+    detector events: ``crossed`` vehicles crossed its stop line, and with ``entered`` a
+    vehicle at ``cell`` with ``speed`` (and turn ``turn_seen``) joined it."""
+    n = est_n[r]
+    if n > 0:
+        _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, r, n, stop, vmax_lo, vmax_hi, free_speed, interval)
+    n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, r, n, crossed, movements)
+    if entered:
+        n = _append(xlo, xhi, vlo, vhi, xp, vp, turn, r, n, cell, speed, turn_seen, vmax_lo, vmax_hi)
+    if entered or crossed > 0:
+        epoch[r] += 1
+    est_n[r] = n
+
+
+@inline_kernel
 def rvd_approach(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
                  seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements):
-    """RVD for approach ``a``: advance its estimate by the second just simulated, then apply
-    its detector events (``seen_*``, :func:`count_links`)."""
-    n = est_n[a]
-    if n > 0:
-        _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, a, n, stop, vmax_lo, vmax_hi, free_speed, interval)
+    """RVD for approach ``a``: its detector events (``seen_*``, :func:`count_links`) applied to
+    its estimate (:func:`rvd_line`)."""
     entered = seen_n[a] > 0 and seen_in[a] > last_in[a]  # the newest vehicle is new: someone entered
     crossed = last_n[a] + (1 if entered else 0) - seen_n[a]
-    n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, crossed, movements)
+    rvd_line(a, entered, crossed, seen_cell[a], seen_speed[a], seen_turn[a], xlo, xhi, vlo, vhi, xp, vp, turn, est_n,
+             epoch, stop, vmax_lo, vmax_hi, free_speed, interval, movements)
     if entered:
-        n = _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, seen_cell[a], seen_speed[a], seen_turn[a], vmax_lo,
-                    vmax_hi)
         last_in[a] = seen_in[a]
-    if entered or crossed > 0:
-        epoch[a] += 1
-    est_n[a] = n
     last_n[a] = seen_n[a]
+
+
+@inline_kernel
+def rvd_pocket_approach(a, n_appr, lane_link, link_count, link_in, obs, interval):
+    """RVD for approach ``a`` with a left-turn pocket: two stop lines, two rows. An entering
+    vehicle joins the row of its turn (the entry detector's turn indication: left turns the
+    pocket line's); each row loses the vehicles its own stop-line detector counts (the lane's:
+    those that left the link less those that moved into the pocket, ``link_in`` of the
+    pocket's link)."""
+    pocket_link = obs.pocket_link[a]
+    entered = obs.seen_n[a] > 0 and obs.seen_in[a] > obs.last_in[a]
+    left = entered and obs.seen_turn[a] == LEFT
+    out_lane = link_in[lane_link] - link_count[lane_link] - link_in[pocket_link]
+    out_pocket = link_in[pocket_link] - link_count[pocket_link]
+    for r, joins, out in ((a, entered and not left, out_lane), (n_appr + a, left, out_pocket)):
+        rvd_line(r, joins, out - obs.last_out[r], obs.seen_cell[a], obs.seen_speed[a], obs.seen_turn[a], obs.xlo,
+                 obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.epoch, obs.stop, obs.vmax_lo,
+                 obs.vmax_hi, obs.free_speed, interval, obs.movements)
+        obs.last_out[r] = out
+    if entered:
+        obs.last_in[a] = obs.seen_in[a]
+    obs.last_n[a] = obs.seen_n[a]
 
 
 @kernel
@@ -270,7 +366,12 @@ def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_
     """RVD: advance the estimate by the second just simulated, then apply its events."""
     count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                 lv_pos, lv_vel, lv_mv, link_in, obs)
-    for a in range(obs.n.shape[0]):
+    n_appr = appr_link_in.shape[0]
+    if obs.pocket_link.shape[0] > 0:
+        for a in range(n_appr):
+            rvd_pocket_approach(a, n_appr, appr_link_in[a], link_count, link_in, obs, interval)
+        return
+    for a in range(n_appr):
         rvd_approach(a, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n,
                      obs.last_in, obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.seen_turn,
                      obs.stop, obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval, obs.movements)

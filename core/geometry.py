@@ -7,6 +7,7 @@ import numpy as np
 
 SOUTHBOUND, NORTHBOUND, EASTBOUND, WESTBOUND = 0, 1, 2, 3   # travel directions
 STRAIGHT, LEFT, RIGHT = 0, 1, 2                              # turns
+ALL_TURNS = 7                                                # bits 1 << τ of all three turns
 
 
 NO_STOP = 1 << 20  # "no stop line ahead": farther than any vehicle looks
@@ -24,3 +25,10 @@ def stop_distances(lane_stop: np.ndarray) -> np.ndarray:
             if lane_stop[lane, k] >= 0:
                 nxt = k
     return out
+
+
+def plain_greens(green: np.ndarray) -> np.ndarray:
+    """Per row of ``green`` (bits of the turns each action shows, 7 = all): True if every action
+    shows all of them or none, and one action at most shows them (two-phase): the agents'
+    models need no vehicle's turn there."""
+    return np.all((green == 0) | (green == ALL_TURNS), axis=1) & ((green == ALL_TURNS).sum(1) <= 1)

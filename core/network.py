@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.geometry import (  # noqa: F401 (names of this module since the first round)
+    ALL_TURNS,
     EASTBOUND,
     LEFT,
     NO_STOP,
@@ -47,9 +48,10 @@ from core.geometry import (  # noqa: F401 (names of this module since the first 
     SOUTHBOUND,
     STRAIGHT,
     WESTBOUND,
+    plain_greens,
     stop_distances,
 )
-from core.pockets import add_pockets
+from core.pockets import add_pockets, line_stage_tables
 
 AXIS_OF_DIRECTION = (0, 0, 1, 1)        # 0 = north–south (action NS), 1 = west–east (action WE)
 ACTION_NAMES = ("NS", "WE")
@@ -63,7 +65,6 @@ TURNED = ((SOUTHBOUND, EASTBOUND, WESTBOUND), (NORTHBOUND, WESTBOUND, EASTBOUND)
 MERGE_AT = (-1, 1, 0)
 JOIN_AT = (-1, 0, 1)
 N_MOVEMENTS = 12           # 3 d + τ
-ALL_TURNS = 7              # appr_green's bits of straight, left and right
 _NS, _WE = (SOUTHBOUND, NORTHBOUND), (EASTBOUND, WESTBOUND)
 # Stage sets (Scenario.stages): each stage (control action) is a set of movements, green together.
 STAGE_SETS = {
@@ -122,7 +123,15 @@ NetArrays = namedtuple(
         "int_lines",      # [intersection, k] its stop lines: the approaches', then the pockets'
         "line_dir",       # [line] travel direction at the line
         "line_appr",      # [line] the approach it belongs to
+        # What each action shows on each line (core.pockets.line_stage_tables; without pockets the approach tables):
+        # the agents' and SOTL's view, one queue per line.
+        "line_green",     # [line, action] appr_green of the turns the line carries (7: every one it carries)
+        "line_serving",   # [line, action] True if the action shows the line any green
+        "line_plain",     # [line] appr_plain of the line
+        "act_line",       # [intersection, action, k] lines green under the action, -1 padded
+        "act_line_wait",  # [intersection, action, k] lines red under the action, -1 padded
     ],
+    defaults=(None,) * 5,  # filled in by Network.grid / ring from the other tables
 )
 
 
@@ -276,6 +285,7 @@ class Network:
         )
         if pocket_cells > 0:
             arrays, cell_xy = add_pockets(arrays, cell_xy, pocket_cells)
+        arrays = arrays._replace(**line_stage_tables(arrays))
         names = tuple(name for name, _, _ in STAGE_SETS[stages])
         return cls(rows, cols, link_cells, arrays, cell_xy, action_names=names, stages=stages)
 
@@ -304,6 +314,7 @@ class Network:
             **movement_tables(0, 0, [SOUTHBOUND] * lanes, empty, empty, lane_cell),
             **identity_lines(np.zeros((0, 4), np.int32)),
         )
+        arrays = arrays._replace(**line_stage_tables(arrays))
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
 
@@ -346,7 +357,7 @@ def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
     for a in range(n_int * n_dir):
         for turn in range(3):
             green[a] |= stage_mv[a // n_dir, :, 3 * (a % n_dir) + turn].astype(np.int8) << turn
-    plain = np.all((green == 0) | (green == ALL_TURNS), axis=1) & ((green == ALL_TURNS).sum(1) <= 1)
+    plain = plain_greens(green)
     return {"int_n_actions": np.full(n_int, n_act, np.int32), "act_appr": served[:, :, :width].copy(),
             "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving, "stage_mv": stage_mv,
             "appr_green": green, "appr_plain": plain}

@@ -248,7 +248,7 @@ class Simulation:
         Vehicles join the back of their lane's queue, so place each lane's vehicles from the
         front (largest ``pos``) to the back. ``turn`` ("straight", "left", "right"): its
         movement at the next box, on an incoming link only (default: its route's draw, straight
-        without turns); later boxes follow its route's draws.
+        without turns; in a left-turn pocket always left); later boxes follow its route's draws.
         """
         net, tr = self.network.arrays, self.world.tr
         if not (0 <= lane < len(net.lane_len)) or not (0 <= pos < net.lane_len[lane]):
@@ -264,10 +264,15 @@ class Simulation:
         self._placed += 1
         serial = (1 << 48) + self._placed  # never collides with generated vehicles' serials
         self.world.met.generated[cls] += 1
+        pocket = bool(np.any(net.appr_pocket == lane))
+        if pocket:  # a left-turn pocket (core.pockets) holds left turns only
+            if turn not in (None, "left"):
+                raise ValueError(f"turn: a left-turn pocket holds left turns only (got {turn!r})")
+            turn = "left"
         if turn is not None:
             if turn not in TURN_NAMES:
                 raise ValueError(f"turn: must be one of {', '.join(TURN_NAMES)} (got {turn!r})")
-            if net.lane_appr[lane, pos] < 0:
+            if net.lane_appr[lane, pos] < 0 and not pocket:
                 raise ValueError(f"turn: cell {pos} of lane {lane} is on no incoming link")
         m = push_vehicle(tr, self.world.env, net, lane, pos, cls, vmax if vel is None else vel, self.t, serial)
         if turn is not None and not self.world.env.turns[0]:
@@ -279,7 +284,8 @@ class Simulation:
         if turn is not None:
             k = TURN_NAMES.index(turn)
             tr.lv_mv[lane, m] = 3 * int(net.lane_dir[lane]) + k
-            tr.lv_merge[lane, m] = net.mv_merge[net.lane_appr[lane, pos], k]
+            # in a pocket it leaves at the second box cell, as a left turn handed over from the taper
+            tr.lv_merge[lane, m] = net.lane_len[lane] - 1 if pocket else net.mv_merge[net.lane_appr[lane, pos], k]
 
     # ----------------------------------------------------------------------------------
     def _make_queue_room(self, steps: int) -> None:

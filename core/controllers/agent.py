@@ -102,10 +102,12 @@ def value(values: dict, param) -> object:
 def make_observation_for(controller, interval_estimate: bool):
     """The observation a controller's agents keep (RVD point estimate at FREE_SPEED unless the
     controller sets its own; each vehicle's turn where a stage shows part of an approach's turns)."""
-    v, net = controller.values, controller.network
-    return make_observation(len(net.arrays.appr_int), net.link_cells,
+    v, arrays = controller.values, controller.network.arrays
+    pockets = arrays.appr_pocket[arrays.appr_pocket >= 0]
+    return make_observation(len(arrays.appr_int), controller.network.link_cells,
                             vmax=(value(v, VMAX_LO), value(v, VMAX_HI)), free_speed=value(v, FREE_SPEED),
-                            movements=not bool(np.all(net.arrays.appr_plain)))
+                            movements=not bool(np.all(arrays.line_plain)),
+                            pocket_links=arrays.cell_link[arrays.lane_cell[pockets, 0]])
 
 
 def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) -> AgentState:
@@ -130,7 +132,7 @@ def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) 
         scratch_x=np.zeros((2, width), np.int64),
         scratch_v=np.zeros((2, width), np.int64),
         acc=np.zeros(n_acc),
-        memo=make_wait_memo(len(net.arrays.appr_int), memo_updates),
+        memo=make_wait_memo(len(net.arrays.line_appr), memo_updates),
         par_x=np.zeros((rows, 2, width), np.int64),
         par_v=np.zeros((rows, 2, width), np.int64),
         par_acc=np.zeros((rows, n_acc)),
@@ -198,25 +200,23 @@ def decide_frame(w, s, cost_kind, select_kind):
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
     if s.par_x.shape[0] > 1:
         decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.request, net.int_n_actions,
-                        net.int_appr, net.act_appr, net.act_wait, net.appr_serving, net.appr_green, net.appr_plain,
-                        obs.n, obs.turn, obs.xlo,
-                        obs.xhi, obs.vlo,
-                        obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo.epoch, s.memo.t0,
-                        s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window,
-                        dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green,
-                        c.t_crit, c.clear_cap, c.free_speed, c.headway, c.queue_window, c.common_horizon, s.par_x,
-                        s.par_v, s.par_acc)
+                        net.int_lines, net.act_line, net.act_line_wait, net.line_serving, net.line_green,
+                        net.line_plain, obs.n, obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop,
+                        obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo.epoch, s.memo.t0, s.memo.length, s.memo.counts,
+                        use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain,
+                        dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap,
+                        c.free_speed, c.headway, c.queue_window, c.common_horizon, s.par_x, s.par_v, s.par_acc)
         return
     for i in range(sig.action.shape[0]):
         if not sig.deciding[i]:
             continue
         sig.request[i] = decide_one(
-            i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_appr, net.act_appr,
-            net.act_wait, net.appr_serving, net.appr_green, net.appr_plain, obs.n, obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop,
-            obs.vmax_lo,
-            obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen,
-            dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap,
-            c.free_speed, c.headway, c.queue_window, c.common_horizon, s.scratch_x, s.scratch_v, s.acc)
+            i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_lines, net.act_line,
+            net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n, obs.turn, obs.xlo, obs.xhi,
+            obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time,
+            dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
+            dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap, c.free_speed, c.headway, c.queue_window,
+            c.common_horizon, s.scratch_x, s.scratch_v, s.acc)
 
 
 @parallel_kernel
@@ -256,6 +256,7 @@ class PredictiveAgent(Controller):
 
     uses_detection = True
     stage_sets = tuple(STAGE_SETS)
+    pockets = True  # one queue per stop line (core.detection, core.pockets.line_stage_tables)
     params = (T_CRIT, VMAX_LO, VMAX_HI)
     interval_estimate = True  # RVD estimate kept by the interval model (else the point estimate)
     cost_kind: int            # COST_* above

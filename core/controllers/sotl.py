@@ -93,7 +93,7 @@ def next_due(counters, i, green, m, theta):
 def decide(w, s):
     c, obs = s.config, s.obs
     observe(w.net, w.tr, obs, c.vsn, False)
-    act_appr, appr_green, int_n_actions = w.net.act_appr, w.net.appr_green, w.net.int_n_actions
+    act_appr, appr_green, int_n_actions = w.net.act_line, w.net.line_green, w.net.int_n_actions  # per stop line
     obs_n, turn, xp, vp, stop = obs.n, obs.turn, obs.xp, obs.vp, obs.stop
     counters, prev_action = s.counters, s.prev_action
     action, deciding, request, green_time = w.sig.action, w.sig.deciding, w.sig.request, w.sig.green_time
@@ -139,6 +139,7 @@ class Sotl(Controller):
                    "reaches θ, keeping platoons of 1…μ vehicles together.")
     uses_detection = True
     stage_sets = tuple(STAGE_SETS)
+    pockets = True  # one queue per stop line (core.detection, core.pockets.line_stage_tables)
     params = (
         Param("theta", 50, 1, 10000, "threshold θ of the counter κ (vehicle-seconds)"),
         Param("mu", 3, 0, 50, "platoon size μ kept together at the green signal", integer=True),

@@ -49,13 +49,44 @@ def test_pocket_geometry():
 @pytest.mark.parametrize("fields, name", [
     ({"pocket_cells": 39}, "pocket_cells"),
     ({"pocket_cells": -1}, "pocket_cells"),
-    ({"pocket_cells": 6, "controller": "soc2m"}, "pocket_cells"),
-    ({"pocket_cells": 6, "controller": "sotl"}, "pocket_cells"),
 ])
 def test_bad_pockets_are_refused_by_name(fields, name):
     with pytest.raises(ConfigError) as err:
         Scenario(**fields)
     assert err.value.field == name
+
+
+def test_every_controller_runs_pockets_and_one_that_cannot_is_refused(monkeypatch):
+    from core.controllers import registry
+    from core.controllers.sotl import Sotl
+
+    assert all(registry.get(name).pockets for name in registry.names())
+    monkeypatch.setattr(Sotl, "pockets", False)
+    with pytest.raises(ConfigError) as err:
+        Scenario(pocket_cells=6, controller="sotl")
+    assert err.value.field == "pocket_cells" and "sotl" in str(err.value)
+    Scenario(pocket_cells=0, controller="sotl")
+
+
+def test_line_tables_are_the_approach_tables_without_pockets_and_plain_with_them():
+    for stages in ("two-phase", "protected-lefts", "lead-lefts"):
+        net = Network.grid(2, 2, stages=stages).arrays
+        for line, appr in (("line_green", "appr_green"), ("line_serving", "appr_serving"),
+                           ("line_plain", "appr_plain"), ("act_line", "act_appr"), ("act_line_wait", "act_wait")):
+            assert np.array_equal(getattr(net, line), getattr(net, appr)), (stages, line)
+        pk = Network.grid(2, 2, stages=stages, pocket_cells=4).arrays
+        n_appr = len(pk.appr_int)
+        assert pk.line_plain.all()  # a line carries straight + right, or left: each stage shows all or none
+        for a in range(n_appr):
+            for act in range(pk.line_green.shape[1]):
+                shown = int(pk.appr_green[a, act])
+                assert bool(pk.line_green[a, act]) == bool(shown & 0b101)   # the lane: straight, right
+                assert bool(pk.line_green[n_appr + a, act]) == bool(shown & 0b010)  # the pocket: left
+        for i in range(len(pk.int_appr)):
+            for act in range(pk.line_green.shape[1]):
+                on, off = set(pk.act_line[i, act]) - {-1}, set(pk.act_line_wait[i, act]) - {-1}
+                assert on | off == set(pk.int_lines[i]) and not on & off
+                assert all(pk.line_serving[line, act] for line in on)
 
 
 def _check_pocket_run(scenario, steps, each=None):
@@ -119,7 +150,7 @@ def _check_pocket_run(scenario, steps, each=None):
     return sim, seen
 
 
-@pytest.mark.parametrize("controller", ["fixed", "maxpressure"])
+@pytest.mark.parametrize("controller", ["fixed", "maxpressure", "sotl", "soc2m"])
 @pytest.mark.parametrize("stages", ["two-phase", "protected-lefts", "lead-lefts"])
 def test_invariants_with_pockets_every_step(stages, controller):
     scenario = Scenario(grid=(2, 2), q=360, slow_fraction=0.3, turn_left=0.3, turn_right=0.1, pocket_cells=6,
@@ -203,6 +234,81 @@ def test_pockets_give_the_same_run_on_two_threads():
     cells with its lane, and the run is still the serial one, measure for measure."""
     threaded = Simulation(Scenario(pocket_cells=6, turn_left=0.2), threads=2)
     assert threaded.threads == 2 and threaded.world.env.threads[0] == 2
-    scenario = Scenario(grid=(3, 3), q=300, turn_left=0.25, turn_right=0.1, stages="lead-lefts", pocket_cells=6,
-                        controller="maxpressure", duration_s=1800, seed=4)
-    assert Simulation(scenario).run().measures == Simulation(scenario, threads=2).run().measures
+    for controller in ("maxpressure", "soc2m"):  # the agents decide side by side too (one queue per line)
+        scenario = Scenario(grid=(3, 3), q=300, turn_left=0.25, turn_right=0.1, stages="lead-lefts", pocket_cells=6,
+                            controller=controller, duration_s=1800, seed=4)
+        assert Simulation(scenario).run().measures == Simulation(scenario, threads=2).run().measures, controller
+
+
+def _line_truth(sim):
+    """Per stop line (the agents' rows, core.detection): the cells of its vehicles front first in
+    link coordinates. A pocket line's row is its pocket's vehicles, then the left turns still on
+    the lane; one standing beside the pocket's first cell is counted a cell behind it."""
+    net, P, L = sim.network.arrays, sim.network.pocket_cells, sim.network.link_cells
+    n_appr = len(net.appr_int)
+    pocket_of = {int(lane): a for a, lane in enumerate(net.appr_pocket)}
+    lane_rows, pocket_rows = {r: [] for r in range(2 * n_appr)}, {r: [] for r in range(2 * n_appr)}
+    v = sim.vehicles()
+    for lane, pos, turn in zip(v["lane"].tolist(), v["pos"].tolist(), v["turn"].tolist()):
+        if lane in pocket_of:
+            if pos < P:
+                pocket_rows[n_appr + pocket_of[lane]].append(L - P + pos)
+            continue
+        a = int(net.lane_appr[lane, pos])
+        if a >= 0:
+            lane_rows[n_appr + a if turn == LEFT else a].append(pos - int(net.appr_first[a]))
+    rows = {}
+    for r in range(2 * n_appr):
+        cells = pocket_rows[r] + lane_rows[r]
+        for k in range(1, len(cells)):
+            cells[k] = min(cells[k], cells[k - 1] - 1)
+        rows[r] = cells
+    return rows
+
+
+@pytest.mark.parametrize("detection", ["rvd", "vsn"])
+def test_the_agents_read_a_pocket_as_its_left_turns_own_line(detection):
+    """SOTL's and the agents' view with pockets (core.detection): a row per stop line. Under VSN
+    each row is the truth; under RVD each row's estimate holds exactly the vehicles of its line
+    at every step (the entry detector's turn indication sends a left turn to its pocket's row,
+    each stop-line detector removes its own row's front), and never places one beyond its line.
+    A short pocket makes left-turn queues longer than the pocket (spill-back onto the lane)."""
+    P = 3
+    scenario = Scenario(grid=(2, 2), q=420, slow_fraction=0.3, turn_left=0.35, turn_right=0.1, pocket_cells=P,
+                        stages="protected-lefts", controller="soc2m", detection=detection, duration_s=900, seed=5)
+    sim = Simulation(scenario)
+    obs = sim.controller.state.obs
+    n_appr = len(sim.network.arrays.appr_int)
+    assert obs.n.shape[0] == 2 * n_appr and not obs.movements  # every line plain: no turn is read
+    seen_left, longer_than_pocket = 0, 0
+    for _ in range(scenario.duration_s):
+        truth = _line_truth(sim)
+        sim.step(1)
+        for r, cells in truth.items():
+            n = int(obs.n[r])
+            assert n == len(cells), f"row {r}: the view holds {n} vehicles, its line {len(cells)}"
+            assert (obs.xhi[r, :n] < obs.stop).all() and (obs.xlo[r, :n] <= obs.xhi[r, :n]).all()
+            if detection == "vsn":
+                assert obs.xlo[r, :n].tolist() == cells == obs.xhi[r, :n].tolist()
+            if r >= n_appr:
+                seen_left += n
+                longer_than_pocket += n > P
+    assert seen_left > 2000 and longer_than_pocket > 50
+
+
+def test_an_agent_sees_the_left_turns_waiting_in_a_pocket():
+    """protected-lefts, NS green, four left turns standing in the north pocket and nothing else:
+    SOC_2's prediction (VSN) finds switching to NS-left certainly cheaper than keeping NS or
+    going to either WE stage, which leave them waiting."""
+    P = 6
+    sim = Simulation(Scenario(grid=(1, 1), q=0, controller="soc2", stages="protected-lefts", turn_left=0.2,
+                              pocket_cells=P, detection="vsn", duration_s=60, record_decisions=True))
+    pocket = int(sim.network.arrays.appr_pocket[0])
+    for pos in range(P - 1, P - 5, -1):
+        sim.place_vehicle(pocket, pos, vel=0)
+    sim.step(1)
+    rec = sim.decisions(0)
+    cost = {n: (float(rec[f"cost_lo_{n}"][0, 0]), float(rec[f"cost_hi_{n}"][0, 0]))
+            for n in sim.network.action_names}
+    assert cost["NS-left"][1] < min(cost[n][0] for n in ("NS", "WE", "WE-left"))
+    assert cost["NS"][0] > 0
