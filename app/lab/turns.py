@@ -4,8 +4,8 @@ Average delay against q with turning traffic (20 % left, 10 % right at every int
 f = 20 % slow vehicles), one lane per approach shared by every movement, under the stage sets
 ``protected-lefts`` (4 stages) and ``lead-lefts`` (3 stages, the paper's Fig. 2 case), for
 every controller, RVD and VSN (fixed time and max-pressure read no detection: they run once);
-and the same demand with a left-turn pocket of ``POCKET_CELLS`` on every approach for the
-controllers that run pockets so far (fixed time and max-pressure).
+and the same demand with a left-turn pocket of ``POCKET_CELLS`` on every approach, for every
+controller that runs pockets (all of them), under the same detections.
 The runs go to ``<out>/turns-runs.jsonl`` (resumable), the points to ``turns.csv`` (mean, sd,
 95 % Student-t interval, and how many runs locked the grid), the plot to ``turns.png`` (one
 panel per stage set and detection) and the tables to ``turns-summary.md``.
@@ -69,6 +69,11 @@ def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1) -
                         pocket_cells=POCKET_CELLS, **TURN_SHARES)
         add(base, {"stages": [stages], "detection": ["rvd"], "pocket_cells": [POCKET_CELLS], "q": list(TURNS_Q),
                    "controller": pocket_controllers()})
+    for stages in TURNS_STAGES:  # the pocket variant under VSN (after the RVD one: its points keep their ids)
+        base = Scenario(grid=grid, duration_s=duration_s, seed=seed, slow_fraction=0.2, stages=stages,
+                        detection="vsn", pocket_cells=POCKET_CELLS, **TURN_SHARES)
+        add(base, {"stages": [stages], "detection": ["vsn"], "pocket_cells": [POCKET_CELLS], "q": list(TURNS_Q),
+                   "controller": [c for c in pocket_controllers() if "vsn" in detections(c)]})
     return specs
 
 
@@ -198,7 +203,7 @@ def turns_markdown(points: Sequence[Mapping], prov: Provenance) -> str:
             "- what these numbers show and why (SOC / SOC_M holding empty stages, max-pressure locking, "
             "saturation from q ≈ 180): docs/model.md, \"Turning movements\"",
             f"- \"{POCKET_CELLS}-cell pockets\": the same demand on the grid with a {POCKET_CELLS}-cell left-turn "
-            "pocket on every approach (core/pockets.py; the controllers that run pockets so far)", ""]
+            "pocket on every approach (core/pockets.py; SOTL and the agents read one queue per stop line)", ""]
     def point(stages, detection, variant, q):
         controller, pockets = variant
         det = detection if detection in detections(controller) else "rvd"

@@ -95,10 +95,11 @@ def test_every_reading_of_the_committed_ablation_reproduces():
 
 
 def test_the_committed_turns_experiment_is_complete_and_reproduces():
-    """docs/results/turns-runs.jsonl holds the whole turns design (168 points × 30 runs, the
+    """docs/results/turns-runs.jsonl holds the whole turns design (288 points × 30 runs, the
     pocket variant included) and a run of each stage set (first seed, q = 360: the costly end),
-    one of each predictive agent under one detection and stage set each, and fixed time and
-    max-pressure with pockets under each stage set, reruns to its stored measures."""
+    one of each predictive agent under one detection and stage set each, fixed time and
+    max-pressure with pockets under each stage set, and SOTL and each agent with pockets under
+    one detection and stage set each, reruns to its stored measures."""
     from app.lab.turns import TURNS_RUNS, plan_turns
 
     rows = _store("turns-runs.jsonl")
@@ -109,7 +110,11 @@ def test_the_committed_turns_experiment_is_complete_and_reproduces():
             ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
             ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
             ("maxpressure", "protected-lefts", "rvd")}) and "pocket_cells" not in r["values"]]
-    picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"]]
-    assert len(picks) == 10
+    picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"] and (
+        r["values"]["controller"] in ("fixed", "maxpressure") or (
+            r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
+            ("sotl", "protected-lefts", "vsn"), ("soc", "protected-lefts", "rvd"), ("soc2", "lead-lefts", "vsn"),
+            ("socm", "lead-lefts", "rvd"), ("soc2m", "protected-lefts", "rvd")})]
+    assert len(picks) == 15
     for row in picks:
         _reproduces(row)
