@@ -119,8 +119,7 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
     p.add_argument("--turn-gap-cells", type=int, default=8,
                    help="gap rule: a turn yields to a priority vehicle this close to its stop line (default 8)")
     p.add_argument("--pocket-cells", type=int, default=0,
-                   help="a left-turn pocket of this many cells before every stop line (default 0: one shared lane; "
-                        "fixed and maxpressure only so far)")
+                   help="a left-turn pocket of this many cells before every stop line (default 0: one shared lane)")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="controller parameter, repeatable (see `socsim controllers`)")
 

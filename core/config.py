@@ -125,7 +125,7 @@ class Scenario:
                                         f"signals so far (got {self.stages!r}; fixed and maxpressure control every "
                                         f"stage set)")
         if self.pocket_cells > 0 and not spec.pockets:
-            runs = " and ".join(n for n in registry.names() if registry.get(n).pockets)
+            runs = ", ".join(n for n in registry.names() if registry.get(n).pockets)
             raise ConfigError("pocket_cells", f"controller '{self.controller}' cannot see turn pockets yet (its "
                                               f"observation of a pocket is not built); {runs} run them "
                                               f"(got {self.pocket_cells!r})")

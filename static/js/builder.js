@@ -29,7 +29,7 @@ const HELP = {
   turn_left: 'share of vehicles turning left at each intersection they reach (0: straight routes, the paper\'s grid)',
   turn_right: 'share of vehicles turning right at each intersection; left + right at most 1',
   turn_gap_cells: 'a turning vehicle yields while a conflicting priority vehicle is this close to its stop line',
-  pocket_cells: 'a lane of its own for the left turns, this many cells before each stop line (0: one shared lane; fixed time and max-pressure only so far)',
+  pocket_cells: 'a lane of its own for the left turns, this many cells before each stop line (0: one shared lane)',
 };
 const SKIP = new Set(['controller_params', 'record_decisions']);
 const INTEGER = new Set(['grid', 'link_cells', 'v_max', 'duration_s', 'seed', 'setup_time_s', 'min_green_s',

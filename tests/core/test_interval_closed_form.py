@@ -36,13 +36,15 @@ def reference_zeros(x0, v0, n, vmax, stop, green_from, horizon):
     return sum(endpoint_step(x, v, 0, n, vmax, stop, t < green_from) for t in range(horizon + 1))
 
 
+def reference_waiting_series(x0, v0, n, vmax, stop, steps):
+    """The definition, after each of ``steps`` red updates: [0, vehicles with v = 0 in update 1, …]."""
+    x, v = x0.copy(), np.minimum(v0, vmax)
+    return [0] + [endpoint_step(x, v, 0, n, vmax, stop, True) for _ in range(steps)]
+
+
 def reference_waiting(x0, v0, n, vmax, stop, steps):
     """The definition: vehicles with v = 0 in the last of ``steps`` red updates."""
-    x, v = x0.copy(), np.minimum(v0, vmax)
-    stopped = 0
-    for _ in range(steps):
-        stopped = endpoint_step(x, v, 0, n, vmax, stop, True)
-    return stopped
+    return reference_waiting_series(x0, v0, n, vmax, stop, steps)[-1]
 
 
 @st.composite
@@ -113,10 +115,11 @@ def test_recorded_red_run_gives_every_waiting_count(lane, steps):
     counts = np.full((3, steps + 1), -1, np.int64)
     done, standing = red_updates(x0, v0, 0, n, vmax, stop, steps, *scratch(), counts, 1)
     assert 1 <= done <= steps and standing == counts[1, done]
+    reference = reference_waiting_series(x0, v0, n, vmax, stop, steps)
     for s in range(1, done + 1):
-        assert counts[1, s] == reference_waiting(x0, v0, n, vmax, stop, s)
+        assert counts[1, s] == reference[s]
     if done < steps:
-        assert standing == n == reference_waiting(x0, v0, n, vmax, stop, steps)
+        assert standing == n == reference[steps]
     assert np.all(counts[[0, 2]] == -1) and counts[1, 0] == -1 and np.all(counts[1, done + 1:] == -1)
 
 

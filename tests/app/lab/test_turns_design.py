@@ -17,17 +17,21 @@ def test_the_design_covers_every_controller_stage_set_and_detection_on_shared_se
     detecting = [n for n in registry.names() if registry.get(n).uses_detection]
     blind = [n for n in registry.names() if not registry.get(n).uses_detection]
     pocketed = [n for n in registry.names() if registry.get(n).pockets]
-    assert pocketed == ["fixed", "maxpressure"]
-    assert len(points) == len(TURNS_STAGES) * len(TURNS_Q) * (2 * len(detecting) + len(blind) + len(pocketed))
+    assert pocketed == registry.names()  # every controller runs pockets
+    # the pocket variant: every controller under RVD, those that read detection under VSN too
+    assert len(points) == len(TURNS_STAGES) * len(TURNS_Q) * 2 * (2 * len(detecting) + len(blind))
     for p in points.values():   # the pocket variant: the same demand and seeds, pockets on every approach
         assert p.scenario["pocket_cells"] == p.values.get("pocket_cells", 0) in (0, POCKET_CELLS)
     combos = {(p.values["stages"], p.values["detection"], p.values["controller"]) for p in points.values()
               if "pocket_cells" not in p.values}
+    pocket_combos = {(p.values["stages"], p.values["detection"], p.values["controller"]) for p in points.values()
+                     if "pocket_cells" in p.values}
     for stages in TURNS_STAGES:
         for name in blind:   # fixed time and max-pressure read no detection: one run each
-            assert (stages, "rvd", name) in combos and (stages, "vsn", name) not in combos
+            for found in (combos, pocket_combos):
+                assert (stages, "rvd", name) in found and (stages, "vsn", name) not in found
         for name in detecting:
-            assert {(stages, "rvd", name), (stages, "vsn", name)} <= combos
+            assert {(stages, "rvd", name), (stages, "vsn", name)} <= combos & pocket_combos
     assert len({s.key for s in specs}) == len(specs)
 
 
@@ -39,7 +43,7 @@ def test_a_small_run_writes_csv_png_and_summary_and_resumes(tmp_path):
     assert open(paths["png"], "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     summary = open(paths["summary"]).read()
     assert "## lead-lefts, VSN" in summary and "| soc2m |" in summary
-    assert f"| fixed, {POCKET_CELLS}-cell pockets |" in summary
+    assert f"| fixed, {POCKET_CELLS}-cell pockets |" in summary and f"| soc2m, {POCKET_CELLS}-cell pockets |" in summary
     def run_lines():
         return [line for line in (tmp_path / "turns-runs.jsonl").read_text().splitlines() if "_header" not in line]
 
