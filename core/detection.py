@@ -123,22 +123,29 @@ def observe(net, tr, obs, vsn, interval, parallel=False):
 
 
 @inline_kernel
-def _observe_vehicle(xlo, xhi, vlo, vhi, xp, vp, turn, count, vmax_lo, vmax_hi, movements, a, cell, v, lv_mv, lane, r,
-                     queue):
-    """Put a vehicle at ``cell`` with speed ``v`` (its movement in slot ``r`` of ``lane``) at the
-    back of row ``a`` (with ``queue``, at most a cell behind the row's last vehicle)."""
-    k = count[a]
-    if queue and k > 0:
-        cell = min(cell, xlo[a, k - 1] - 1)
+def _put(xlo, xhi, vlo, vhi, xp, vp, a, k, cell, v, vmax_lo, vmax_hi):
+    """Vehicle ``k`` of row ``a`` is at ``cell`` with speed ``v``: both interval endpoints and the
+    point estimate there, each velocity clipped to its endpoint's v_max."""
     xlo[a, k] = cell
     xhi[a, k] = cell
     vlo[a, k] = min(v, vmax_lo)
     vhi[a, k] = min(v, vmax_hi)
     xp[a, k] = cell
     vp[a, k] = v
-    if movements:
-        turn[a, k] = lv_mv[lane, r] % 3
-    count[a] = k + 1
+
+
+@inline_kernel
+def _observe_vehicle(obs, a, cell, v, lv_mv, lane, r, queue):
+    """VSN: the vehicle in slot ``r`` of ``lane``, at ``cell`` with speed ``v``, joins the back of
+    row ``a`` (with ``queue``, at most a cell behind the row's last vehicle; with
+    ``obs.movements``, with its turn)."""
+    k = obs.n[a]
+    if queue and k > 0:
+        cell = min(cell, obs.xlo[a, k - 1] - 1)
+    _put(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, a, k, cell, v, obs.vmax_lo, obs.vmax_hi)
+    if obs.movements:
+        obs.turn[a, k] = lv_mv[lane, r] % 3
+    obs.n[a] = k + 1
 
 
 @kernel
@@ -146,10 +153,8 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv
     """VSN: the exact state of every incoming link. Walks every lane front to back and copies
     the vehicles on incoming links into the observation (front first per approach; with
     ``obs.movements``, their turns); with pockets, :func:`vsn_observe_lines`."""
-    vmax_lo, vmax_hi = obs.vmax_lo, obs.vmax_hi
-    xlo, xhi, vlo, vhi, xp, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.n
-    count[:] = 0
-    for a in range(count.shape[0]):
+    obs.n[:] = 0
+    for a in range(obs.n.shape[0]):
         obs.epoch[a] += 1
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
@@ -158,18 +163,7 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv
             x = lv_pos[lane, r]
             a = lane_appr[lane, x]
             if a >= 0:
-                k = count[a]
-                cell = x - appr_first[a]
-                v = lv_vel[lane, r]
-                xlo[a, k] = cell
-                xhi[a, k] = cell
-                vlo[a, k] = min(v, vmax_lo)
-                vhi[a, k] = min(v, vmax_hi)
-                xp[a, k] = cell
-                obs.vp[a, k] = v
-                if obs.movements:
-                    obs.turn[a, k] = lv_mv[lane, r] % 3
-                count[a] = k + 1
+                _observe_vehicle(obs, a, x - appr_first[a], lv_vel[lane, r], lv_mv, lane, r, False)
             r = r + 1 if r + 1 < cap else 0
 
 
@@ -179,10 +173,8 @@ def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv
     holds its pocket's vehicles (pocket cell j is beside link cell ``stop`` − P + j), then the
     left turns behind them still on the lane, so the pockets are walked first; a left turn
     standing beside the pocket's full first cell is placed a cell behind it (a queue)."""
-    xlo, xhi, vlo, vhi, xp, vp, turn, count = obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n
-    vmax_lo, vmax_hi, movements = obs.vmax_lo, obs.vmax_hi, obs.movements
-    count[:] = 0
-    for a in range(count.shape[0]):
+    obs.n[:] = 0
+    for a in range(obs.n.shape[0]):
         obs.epoch[a] += 1
     cap = lv_pos.shape[1]
     n_lanes, n_pockets, n_appr = lane_count.shape[0], obs.pocket_link.shape[0], appr_first.shape[0]
@@ -193,8 +185,7 @@ def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv
         for _ in range(lane_count[lane]):
             x = lv_pos[lane, r]
             if x < p:
-                _observe_vehicle(xlo, xhi, vlo, vhi, xp, vp, turn, count, vmax_lo, vmax_hi, movements,
-                                 n_appr + lane - n_main, x + obs.stop - p, lv_vel[lane, r], lv_mv, lane, r, False)
+                _observe_vehicle(obs, n_appr + lane - n_main, x + obs.stop - p, lv_vel[lane, r], lv_mv, lane, r, False)
             r = r + 1 if r + 1 < cap else 0
     for lane in range(n_main):
         r = lane_head[lane]
@@ -203,8 +194,8 @@ def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv
             a = lane_appr[lane, x]
             if a >= 0:
                 left = lv_mv[lane, r] % 3 == LEFT  # still on the lane: its pocket line's
-                _observe_vehicle(xlo, xhi, vlo, vhi, xp, vp, turn, count, vmax_lo, vmax_hi, movements,
-                                 n_appr + a if left else a, x - appr_first[a], lv_vel[lane, r], lv_mv, lane, r, left)
+                _observe_vehicle(obs, n_appr + a if left else a, x - appr_first[a], lv_vel[lane, r], lv_mv, lane, r,
+                                 left)
             r = r + 1 if r + 1 < cap else 0
 
 
@@ -249,12 +240,7 @@ def _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, cell, speed, turn_seen, vmax
     it."""
     if n >= xlo.shape[1]:
         return n
-    xlo[a, n] = cell
-    xhi[a, n] = cell
-    vlo[a, n] = min(speed, vmax_lo)
-    vhi[a, n] = min(speed, vmax_hi)
-    xp[a, n] = cell
-    vp[a, n] = speed
+    _put(xlo, xhi, vlo, vhi, xp, vp, a, n, cell, speed, vmax_lo, vmax_hi)
     turn[a, n] = turn_seen
     for k in range(n - 1, -1, -1):
         xlo[a, k] = max(xlo[a, k], xlo[a, k + 1] + 1)
