@@ -260,10 +260,6 @@ class Simulation:
         n = tr.lane_count[lane]
         if n > 0 and pos >= tr.lv_pos[lane, (tr.lane_head[lane] + n - 1) % tr.lv_pos.shape[1]]:
             raise ValueError("pos: place a lane's vehicles from the front (largest pos) to the back")
-        vmax = int(self.world.env.cls_vmax[cls])
-        self._placed += 1
-        serial = (1 << 48) + self._placed  # never collides with generated vehicles' serials
-        self.world.met.generated[cls] += 1
         pocket = bool(np.any(net.appr_pocket == lane))
         if pocket:  # a left-turn pocket (core.pockets) holds left turns only
             if turn not in (None, "left"):
@@ -274,6 +270,10 @@ class Simulation:
                 raise ValueError(f"turn: must be one of {', '.join(TURN_NAMES)} (got {turn!r})")
             if net.lane_appr[lane, pos] < 0 and not pocket:
                 raise ValueError(f"turn: cell {pos} of lane {lane} is on no incoming link")
+        vmax = int(self.world.env.cls_vmax[cls])  # checked: from here on the vehicle is placed
+        self._placed += 1
+        serial = (1 << 48) + self._placed  # never collides with generated vehicles' serials
+        self.world.met.generated[cls] += 1
         m = push_vehicle(tr, self.world.env, net, lane, pos, cls, vmax if vel is None else vel, self.t, serial)
         if turn is not None and not self.world.env.turns[0]:
             # the turning machinery on (with shares 0 every draw is straight); it keeps the box

@@ -5,7 +5,10 @@ the approaches it shows any green ``act_appr[i, α]``, the others ``act_wait[i, 
 padded: :mod:`core.network`), so these kernels hold no assumption about how many actions an
 intersection has or which movements they group; where a stage shows part of an approach's
 turns, the vehicles it serves there are the front run whose turns it shows
-(:func:`green_run`: one lane per approach, a held vehicle blocks those behind it).
+(:func:`green_run`: one lane per approach, a held vehicle blocks those behind it). The
+agents pass the stop-line tables (``int_lines``, ``act_line``, ``line_green``, …:
+:func:`core.pockets.line_stage_tables`), so an "approach" here is a row of the observation,
+one per stop line: the approach itself without pockets, its lane or its pocket with them.
 
 Definitions the paper leaves open (docs/model.md, "Agents"): for action α with served streams
 S(α) and waiting streams W(α), τ_α = 0 for the current action and τ otherwise; Δw_α =

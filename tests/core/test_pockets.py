@@ -6,7 +6,7 @@ import pytest
 
 from core.config import ConfigError, Scenario
 from core.jit import numba_threads
-from core.network import LEFT, Network
+from core.network import LEFT, TURNED, Network
 from core.simulation import Simulation
 from tests.core.test_turns import check_cells_boxes_and_count
 
@@ -312,3 +312,24 @@ def test_an_agent_sees_the_left_turns_waiting_in_a_pocket():
             for n in sim.network.action_names}
     assert cost["NS-left"][1] < min(cost[n][0] for n in ("NS", "WE", "WE-left"))
     assert cost["NS"][0] > 0
+
+
+def test_placing_a_vehicle_in_a_pocket_makes_a_left_turn_and_a_refused_one_is_not_counted():
+    P = 4
+    sim = Simulation(Scenario(grid=(1, 1), q=0, turn_left=0.2, pocket_cells=P, duration_s=60))
+    net, tr = sim.network.arrays, sim.world.tr
+    pocket = int(net.appr_pocket[0])
+    generated = sim.world.met.generated.copy()
+    with pytest.raises(ValueError, match="left turns only"):
+        sim.place_vehicle(pocket, P - 1, turn="straight")
+    assert (sim.world.met.generated == generated).all() and tr.lane_count[pocket] == 0
+    sim.place_vehicle(pocket, P - 1, vel=0)
+    v = sim.vehicles()
+    assert v["turn"][v["lane"] == pocket].tolist() == [LEFT]
+    for _ in range(120):  # nothing else on the grid: it leaves the pocket through the box on its left turn
+        sim.step(1)
+        if tr.lane_count[pocket] == 0:
+            break
+    v = sim.vehicles()
+    assert tr.lane_count[pocket] == 0 and len(v["lane"]) == 1 and sim.world.met.generated.sum() == generated.sum() + 1
+    assert net.lane_dir[v["lane"][0]] == TURNED[int(net.appr_dir[0])][LEFT]
