@@ -30,6 +30,13 @@ only (one per second), so the agents may reuse a prediction of its red future ma
 the steps at which anything else changed approach ``a``'s estimate: an entry or a crossing
 under RVD, every step under VSN (the truth is observed afresh).
 
+With left-turn pockets (:mod:`core.pockets`) the view has a row per stop line: row a holds
+approach a's straight and right-turning vehicles, row ``n_approaches + a`` its left turns (in
+the pocket, then behind it on the lane), so every model reads one queue per line
+(:func:`core.pockets.line_stage_tables`). Under RVD an entering vehicle joins the row of its
+turn (the entry detector's turn indication) and each row loses what its own stop-line detector
+counts (:func:`rvd_pocket_approach`); docs/model.md, "Turn pockets".
+
 The events themselves are derived from the simulation state, which is how a detector sees
 it: per step, how many vehicles are on each incoming link, how many have entered it so far
 and where the newest sits (:func:`count_links`).
