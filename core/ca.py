@@ -48,7 +48,7 @@ import numpy as np
 from numba import prange
 
 from core.demand import vehicle_serial
-from core.jit import inline_kernel, kernel, nonneg, parallel_kernel
+from core.jit import inline_kernel, kernel, nonneg, parallel_kernel, prange_index
 from core.metrics import record_exit
 from core.network import NO_MERGE
 from core.rng import draw53
@@ -444,7 +444,7 @@ def move_lanes_parallel(t, tr, env, net):
     """:func:`advance_vehicles`' lanes on numba's threads (:func:`move_lane` per lane), leaving
     each lane's results in ``lane_exit`` for the caller (no reduction: numba's would allocate)."""
     for lane in prange(net.lane_len.shape[0]):
-        move_lane(t, lane, tr, env, net)
+        move_lane(t, prange_index(lane), tr, env, net)
     return 0
 
 

@@ -51,7 +51,7 @@ from numba import prange
 
 from core.geometry import LEFT
 from core.interval import endpoint_step
-from core.jit import inline_kernel, kernel, parallel_kernel
+from core.jit import inline_kernel, kernel, parallel_kernel, prange_index
 
 Observation = namedtuple(
     "Observation",
@@ -384,6 +384,6 @@ def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch
                  seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements):
     """:func:`rvd_update`'s approach loop on numba's threads (after :func:`count_links`)."""
     for a in prange(est_n.shape[0]):
-        rvd_one(a, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
+        rvd_one(prange_index(a), xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
                 seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements)
     return 0

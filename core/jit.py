@@ -6,7 +6,8 @@ and one index cast.
 * :func:`parallel_kernel` — :func:`kernel` with ``prange`` loops shared among numba's
   threads (``parallel=True``); used only where the iterations are independent and the result
   is the serial loop's, bit for bit (tests/core/test_threads.py);
-* :data:`nonneg` — an index known to be ≥ 0, as an unsigned integer.
+* :data:`nonneg` — an index known to be ≥ 0, as an unsigned integer;
+* :data:`prange_index` — a ``prange`` index as the serial loop's integer type.
 
 Why ``_nrt=False``: no kernel allocates; every array is made in Python and passed in, and
 every kernel returns numbers. Numba's runtime (NRT) would still count references to each
@@ -54,6 +55,14 @@ def numba_threads() -> int:
 # here, before any kernel loads, costs ~1 ms; worker pools are spawned (app.lab.executors),
 # never forked, so no child inherits a started pool.
 numba.get_num_threads()
+
+prange_index = np.int64
+"""``kernel(prange_index(i), …)`` in a ``prange`` body: numba types a prange's index as an
+unsigned integer where a serial loop's is ``int64``, so a kernel called with the bare index
+compiles a second time for the other type (``decide_one``: ~55 s of a cold start, and the
+parallel path's copy was the one not shared with the serial path). Cast, the body calls the
+serial path's compiled kernel.
+"""
 
 nonneg = np.uint64
 """``a[nonneg(i)]``: the index ``i`` is known to be ≥ 0 (a position, a cell, a ring slot).

@@ -1,6 +1,8 @@
 """Shared fixtures. Kernels are cached on disk (core/__init__.py); warming them once per
 session keeps compile time out of the individual tests."""
 
+import os
+
 import pytest
 from hypothesis import settings
 
@@ -10,12 +12,24 @@ settings.load_profile("socsim")
 
 from core.config import Scenario
 from core.controllers import registry
+from core.controllers.agent import PredictiveAgent
 from core.simulation import Simulation
+
+
+def warm_order(names, worker: str) -> list:
+    """The controllers in the order a test worker warms them: the predictive agents (one shared
+    kernel, the longest compile) first on even workers, last on odd ones. On a cold cache two
+    workers then compile different kernels side by side and load the other's from the disk
+    cache, instead of both compiling everything."""
+    agents = [n for n in names if issubclass(registry.get(n), PredictiveAgent)]
+    others = [n for n in names if n not in agents]
+    index = int(worker[2:]) if worker.startswith("gw") and worker[2:].isdigit() else 0
+    return agents + others if index % 2 == 0 else others + agents
 
 
 @pytest.fixture(scope="session", autouse=True)
 def warm_kernels():
-    for name in registry.names():
+    for name in warm_order(registry.names(), os.environ.get("PYTEST_XDIST_WORKER", "")):
         Simulation(Scenario(grid=(1, 1), duration_s=2, controller=name)).step(2)
 
 

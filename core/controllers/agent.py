@@ -39,7 +39,7 @@ from core.controllers.interval_model import (
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
-from core.jit import inline_kernel, kernel, numba_threads, parallel_kernel
+from core.jit import inline_kernel, kernel, numba_threads, parallel_kernel, prange_index
 from core.network import STAGE_SETS
 from core.params import Choice, ConfigError, Param
 
@@ -159,7 +159,12 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
     costs and windows, the critical-window rule, the selection rule, and the decision record.
     It reads the shared observation and writes only intersection ``i``'s rows (and SOC_M's
     records of ``i``'s approaches), so intersections may decide side by side
-    (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch."""
+    (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch.
+
+    SOC's and SOC_M's cost functions are kernels of their own, SOC_2's and SOC_2M's are inlined:
+    with all of them inlined this kernel took ~50 s to compile cold (about 15 s less split so;
+    same machine code per path), and splitting the interval model's two as well cost SOC_2 /
+    SOC_2M 1–2 % of a run."""
     if cost_kind == COST_QUEUE_EQ12:
         queue_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi,
                          window, stop, tau, free_speed, headway)
@@ -244,7 +249,7 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_
             tid = get_thread_id()
             memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
             request[i] = decide_one(
-                i, cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, act_appr, act_wait, appr_serving,
+                prange_index(i), cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, act_appr, act_wait, appr_serving,
                 appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time,
                 cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
                 min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, leave_finished, par_x[tid],

@@ -27,7 +27,7 @@ from core.interval import (
     endpoint_zeros_red_or_switch,
     red_updates,
 )
-from core.jit import inline_kernel
+from core.jit import inline_kernel, kernel
 from core.network import ALL_TURNS
 
 WaitMemo = namedtuple(
@@ -138,7 +138,7 @@ def interval_windows(i, current, n_actions, act_appr, appr_green, obs_n, turn, x
         window[i, action] = t_win
 
 
-@inline_kernel
+@kernel
 def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, obs_n, turn, xlo, xhi, vlo, vhi,
                         red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch,
                         memo, use_memo):

@@ -56,7 +56,7 @@ def queue_green_needed(i, action, act_appr, appr_green, obs_n, turn, xlo, xhi, s
     return max(g, 1.0)
 
 
-@inline_kernel
+@kernel
 def queue_windows(i, current, n_actions, act_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
                   free_speed, headway):
     """T(α) (eq. 13) for every action, with G_α from the queue model on the centres of the
@@ -70,7 +70,7 @@ def queue_windows(i, current, n_actions, act_appr, appr_green, obs_n, turn, xlo,
         window[i, action] = t_win
 
 
-@inline_kernel
+@kernel
 def queue_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo,
                      cost_hi, window, stop, tau, free_speed, headway):
     """SOC (§5.1.2): eq. 12 with N_α, G_α from the queue model (numbers), and T(α) (eq. 13).

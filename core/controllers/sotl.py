@@ -45,6 +45,8 @@ SotlConfig = namedtuple(
         "platoon_cells",  # distance of the platoon rule, cells
         "phi_min",        # minimum green φ_min, s
         "moving_only",    # the platoon rule counts approaching (moving) vehicles only
+        "interval",       # False: RVD keeps the point estimate (observe's flags are values, not literals,
+        "parallel",       # False: RVD serial         so SOTL and the agents share one compiled observe)
     ],
 )
 
@@ -92,7 +94,7 @@ def next_due(counters, i, green, m, theta):
 @inline_kernel
 def decide(w, s):
     c, obs = s.config, s.obs
-    observe(w.net, w.tr, obs, c.vsn, False)
+    observe(w.net, w.tr, obs, c.vsn, c.interval, c.parallel)
     act_appr, appr_green, int_n_actions = w.net.act_line, w.net.line_green, w.net.int_n_actions  # per stop line
     obs_n, turn, xp, vp, stop = obs.n, obs.turn, obs.xp, obs.vp, obs.stop
     counters, prev_action = s.counters, s.prev_action
@@ -154,7 +156,8 @@ class Sotl(Controller):
         v, net = self.values, self.network
         config = SotlConfig(vsn=self.scenario.detection == "vsn", theta=float(v["theta"]), mu=int(v["mu"]),
                             count_cells=int(v["count_cells"]), platoon_cells=int(v["platoon_cells"]),
-                            phi_min=int(v["phi_min_s"]), moving_only=v["platoon_count"] == "moving")
+                            phi_min=int(v["phi_min_s"]), moving_only=v["platoon_count"] == "moving", interval=False,
+                            parallel=False)
         return SotlState(obs=make_observation_for(self, interval_estimate=False), config=config,
                          counters=np.zeros((net.n_intersections, net.max_actions)),
                          prev_action=self.initial_actions().astype(np.int64))
