@@ -31,11 +31,11 @@ demo: $(VENV)/.installed
 
 # Everything (CI runs this).
 test: $(VENV)/.installed-dev
-	$(PY) -m pytest -n auto -q
+	$(PY) -m pytest -n auto --dist worksteal -q
 
 # The fast loop while working: everything but the tests marked slow (long integration, 3 h runs).
 test-fast: $(VENV)/.installed-dev
-	$(PY) -m pytest -n auto -q -m "not slow"
+	$(PY) -m pytest -n auto --dist worksteal -q -m "not slow"
 
 bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_startup.py

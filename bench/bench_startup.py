@@ -7,7 +7,11 @@ imports of the CLI path are listed from ``python -X importtime`` (cumulative, la
 so a regression shows where it comes from. Results go to stdout and to
 bench/results/startup-<timestamp>.json (and latest-startup.json).
 
-    python bench/bench_startup.py [--repeats 7] [--controllers fixed,soc2m,socm]
+The first run after an install or an edit of ``core/`` compiles the kernels instead (a cold
+cache): each controller's first ``socsim run`` into an empty cache folder is timed once, with
+its ratio to the warm start (``--no-cold`` skips it; it takes minutes).
+
+    python bench/bench_startup.py [--repeats 7] [--controllers fixed,soc2m,socm] [--no-cold]
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -27,13 +32,20 @@ ROOT = Path(__file__).resolve().parents[1]
 SOCSIM = [sys.executable, "-m", "app"]
 
 
-def wall(cmd: list[str], repeats: int) -> dict:
+def wall(cmd: list[str], repeats: int, env=None) -> dict:
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
         times.append(time.perf_counter() - start)
     return {"median_s": statistics.median(times), "walls_s": times}
+
+
+def cold_start(name: str) -> dict:
+    """``socsim run`` for 1 s with an empty kernel cache: the first run after an install."""
+    with tempfile.TemporaryDirectory(prefix="socsim-cold-") as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        return wall(SOCSIM + ["run", "--controller", name, "--hours", str(1 / 3600), "--json"], 1, env)
 
 
 def import_times(top: int = 12) -> list[dict]:
@@ -52,6 +64,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--controllers", default="fixed,soc2m,socm")
+    parser.add_argument("--no-cold", action="store_true", help="skip the cold-cache first runs")
     args = parser.parse_args(argv)
     env_note = {"NUMBA_CACHE_DIR": os.environ.get("NUMBA_CACHE_DIR", "(core/__init__.py default)")}
     for name in args.controllers.split(","):  # fill the kernel cache first
@@ -66,6 +79,14 @@ def main(argv=None) -> int:
         report["socsim_run_1s"][name] = r
         print(f"socsim run 1 s {name:9s} {r['median_s']:.3f} s  ({r['ratio_to_bare_python']:.1f}x a bare interpreter; "
               f"target <= 0.8 s)")
+    if not args.no_cold:
+        report["cold_first_run_1s"] = {}
+        for name in args.controllers.split(","):
+            r = cold_start(name)
+            r["ratio_to_warm_start"] = r["median_s"] / report["socsim_run_1s"][name]["median_s"]
+            report["cold_first_run_1s"][name] = r
+            print(f"first run, cold cache {name:9s} {r['median_s']:.1f} s  ({r['ratio_to_warm_start']:.0f}x the warm "
+                  f"start: compiling its kernels)")
     report["imports"] = import_times()
     web = [r["module"] for r in import_times(400) if r["module"].split(".")[0] in
            ("fastapi", "starlette", "sqlmodel", "sqlalchemy", "uvicorn", "viser", "matplotlib", "tqdm")]

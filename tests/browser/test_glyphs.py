@@ -35,7 +35,7 @@ def overlap(a, b):
 def test_each_controller_draws_its_glyph_inside_its_frame(page, server, controller):
     ready(page, server)
     small(page, controller=controller)
-    page.select_option("#speed", "100")
+    page.select_option("#speed", "30")
     start(page)
     wait_t(page, 150)
     page.wait_for_timeout(300)
