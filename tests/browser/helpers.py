@@ -38,6 +38,19 @@ def wait_t(page, t, timeout=30000):
     page.wait_for_function(f"window.socsim.client.last && window.socsim.client.last.t >= {t}", timeout=timeout)
 
 
+def step_to(page, t, timeout=30000):
+    """Pause the running session and step it to simulated second ``t`` exactly (the state
+    there is the seeded run's, whatever the wall clock did); waits for that frame."""
+    page.evaluate("window.socsim.client.send({cmd: 'pause'})")
+    page.wait_for_function("window.socsim.client.last && window.socsim.client.last.paused", timeout=timeout)
+    now = page.evaluate("window.socsim.client.last.t")
+    assert now <= t, f"the session was already at t = {now} s, past {t} s"
+    if now < t:
+        page.evaluate(f"window.socsim.client.send({{cmd: 'step', n: {t - now}}})")
+    wait_t(page, t, timeout)
+    assert page.evaluate("window.socsim.client.last.t") == t
+
+
 def set_range(page, sel, value):
     page.evaluate("([sel, v]) => { const el = document.querySelector(sel); el.value = v;"
                   " el.dispatchEvent(new Event('input')); el.dispatchEvent(new Event('change')); }", [sel, str(value)])

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.helpers import ready, small, start, wait_t
+from tests.browser.helpers import ready, small, start, step_to
 
 FAMILY = {"fixed": "none", "maxpressure": "pressure", "sotl": "counter", "soc": "number", "soc2": "interval",
           "socm": "interval", "soc2m": "interval"}
@@ -35,9 +35,8 @@ def overlap(a, b):
 def test_each_controller_draws_its_glyph_inside_its_frame(page, server, controller):
     ready(page, server)
     small(page, controller=controller)
-    page.select_option("#speed", "30")
     start(page)
-    wait_t(page, 150)
+    step_to(page, 150)
     page.wait_for_timeout(300)
     geo = page.evaluate(GEOMETRY)
     fam = FAMILY[controller]

@@ -20,6 +20,7 @@ def _check_run(scenario, steps):
     net = sim.network.arrays
     occ = sim.world.tr.occ
     sig = sim.world.sig
+    lane_apprs = {lane: np.flatnonzero(net.appr_lane == lane).tolist() for lane in range(net.lane_len.shape[0])}
     crossings = 0
     for _ in range(steps):
         before, _ = _state(sim)
@@ -52,7 +53,7 @@ def _check_run(scenario, steps):
             if serial not in before:
                 continue
             old = before[serial][1]
-            for a in np.flatnonzero(net.appr_lane == lane):
+            for a in lane_apprs[lane]:
                 stop = net.appr_stop[a]
                 if old < stop <= pos:
                     crossings += 1

@@ -100,6 +100,8 @@ def _check_pocket_run(scenario, steps, each=None):
     n_appr = len(net.appr_int)
     tr, sig = sim.world.tr, sim.world.sig
     seen = {"pocket_entries": 0, "pocket_crossings": 0, "lane_crossings": 0, "passed_a_waiting_left": 0}
+    pocket_lanes = set(net.appr_pocket.tolist())
+    pocket_appr = {int(lane): a for a, lane in enumerate(net.appr_pocket.tolist()) if lane >= 0}
     for _ in range(steps):
         v0 = sim.vehicles()
         before = {s: (lane, pos, turn, vel) for s, lane, pos, turn, vel in
@@ -110,20 +112,18 @@ def _check_pocket_run(scenario, steps, each=None):
         v = sim.vehicles()
         check_cells_boxes_and_count(sim, v)
         green_during = (sig.setup_left == 0) & (sig.green_time >= 1)
-        pocket_lanes = set(net.appr_pocket.tolist())
         # only left turns are in pockets
         for lane, pos, turn in zip(v["lane"].tolist(), v["pos"].tolist(), v["turn"].tolist()):
             if lane in pocket_lanes and pos < P:
                 assert turn == LEFT, "a vehicle other than a left turn in a pocket"
-        waiting_left = {int(a) for a in range(n_appr)
-                        if any(lane == net.appr_pocket[a] and pos == P - 1 and vel == 0
-                               for (lane, pos, _, vel) in before.values())}
+        standing_at_line = {lane for (lane, pos, _, vel) in before.values() if pos == P - 1 and vel == 0}
+        waiting_left = {a for a in range(n_appr) if net.appr_pocket[a] in standing_at_line}
         for serial, lane, pos in zip(v["serial"].tolist(), v["lane"].tolist(), v["pos"].tolist()):
             if serial not in before:
                 continue
             lane0, pos0, turn0, _ = before[serial]
             if lane0 in pocket_lanes:
-                a = int(np.flatnonzero(net.appr_pocket == lane0)[0])
+                a = pocket_appr[lane0]
                 if pos0 >= P or (lane == lane0 and pos < P):
                     continue
                 seen["pocket_crossings"] += 1

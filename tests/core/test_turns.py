@@ -142,11 +142,13 @@ def check_cells_boxes_and_count(sim, v):
     assert len(np.unique(v["cell"])) == len(v["cell"])
     assert (tr.occ >= 0).sum() == len(v["cell"])
     assert np.array_equal(tr.occ[v["cell"]], v["lane"])
-    for i in range(net.int_box.shape[0]):
-        mvs = [int(tr.occ_mv[c]) for c in net.int_box[i] if tr.occ[c] >= 0]
-        for x in mvs:
-            for y in mvs:
-                assert not net.mv_conflict[x, y], f"box {i}: movements {x} and {y} at once"
+    present = tr.occ[net.int_box] >= 0                       # [box, cell]
+    mv = np.where(present, tr.occ_mv[net.int_box], 0)
+    both = present[:, :, None] & present[:, None, :]          # every pair of occupied cells of a box
+    clash = net.mv_conflict[mv[:, :, None], mv[:, None, :]] & both
+    if clash.any():
+        i, j, k = np.argwhere(clash)[0]
+        raise AssertionError(f"box {i}: movements {mv[i, j]} and {mv[i, k]} at once")
     assert met.generated.sum() == met.completed.sum() + len(v["cell"]) + tr.q_count.sum()
 
 
