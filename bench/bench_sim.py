@@ -7,7 +7,12 @@ f = 0.2, 3 h, seed 1. socsim is timed after warm-up (kernels compiled and cached
 the same invocation, so the ratio SUMO wall / socsim wall compares like with like on this
 machine. Results go to stdout and to bench/results/sim-<timestamp>.json (and latest-sim.json).
 
-    python bench/bench_sim.py [--repeats 3] [--hours 3] [--no-sumo]
+Each predictive agent is timed a second time with ``in_min_green = skip`` (no decision while
+the signal refuses any switch; the same traffic, fewer decision records: what that reading of
+Algorithm 1 would save), reported beside the default as ``<name>+skip`` (``--no-skip`` leaves
+it out).
+
+    python bench/bench_sim.py [--repeats 3] [--hours 3] [--no-sumo] [--no-skip]
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ def main(argv=None) -> int:
     parser.add_argument("--hours", type=float, default=3.0)
     parser.add_argument("--controllers", default=",".join(registry.names()))
     parser.add_argument("--no-sumo", action="store_true", help="skip the SUMO side of the comparison")
+    parser.add_argument("--no-skip", action="store_true", help="no second timing with in_min_green = skip")
     args = parser.parse_args(argv)
 
     duration = round(args.hours * 3600)
@@ -71,11 +77,16 @@ def main(argv=None) -> int:
         "scenario": base.to_dict(),
         "socsim": {},
     }
-    for name in args.controllers.split(","):
-        result = time_socsim(base.replace(controller=name), args.repeats)
+    runs = [(name, base.replace(controller=name)) for name in args.controllers.split(",")]
+    if not args.no_skip:
+        runs += [(f"{name}+skip", base.replace(controller=name, controller_params={"in_min_green": "skip"}))
+                 for name in args.controllers.split(",") if any(p.name == "in_min_green" for p in registry.get(name).params)]
+    for name, scenario in runs:
+        result = time_socsim(scenario, args.repeats)
         report["socsim"][name] = result
         print(f"socsim {name:12s} {result['wall_s']:7.3f} s   {result['vehicle_updates_per_s'] / 1e6:6.1f} M "
-              f"vehicle-updates/s   avg delay {result['avg_delay_s']:.1f} s", flush=True)
+              f"vehicle-updates/s   avg delay {result['avg_delay_s']:.1f} s   {result['decisions']} decisions",
+              flush=True)
 
     sumo = None
     if not args.no_sumo:

@@ -52,6 +52,7 @@ AgentConfig = namedtuple(
         "queue_window",      # T(α)'s G_α from the queue model (WINDOW = queue) instead of the interval model
         "common_horizon",    # one horizon τ + min green for every stream (HORIZON = common)
         "leave_finished",    # a finished current action is left for one with vehicles (EMPTY_STAGE = leave)
+        "skip_min_green",    # no decision while the signal refuses a switch (IN_MIN_GREEN = skip)
         "tau",               # setup time τ, s
         "min_green",         # minimum green, s
         "t_crit",            # critical window T_crit, s (0: none)
@@ -86,6 +87,11 @@ EMPTY_STAGE = Choice("empty_stage", "hold", ("hold", "leave"),
                      "SOC / SOC_M on a current action with no vehicle to serve: eq. 12 as written (its cost is "
                      "N × 1 s, so it may be held until T_crit) or leave it: choose among the actions with vehicles "
                      "to serve")
+IN_MIN_GREEN = Choice("in_min_green", "decide", ("decide", "skip"),
+                      "the agents' decisions while the signal refuses any switch (its green has not lasted the "
+                      "minimum green): taken and recorded at every step but setup time (Algorithm 1 as written), or "
+                      "skipped as in setup time; the traffic is the same (a refused request changes nothing), the "
+                      "decision history and counts have no entries there")
 HORIZON = Choice("horizon", "stream", ("stream", "common"),
                  "prediction horizon of the cost intervals (§4.2): per stream (green now: min green; red now: "
                  "setup + min green) or one common horizon τ + min green for every stream")
@@ -96,7 +102,7 @@ FREE_SPEED = Param("free_speed", 1.5, 0.1, 5.0, "free-flow speed of the queue mo
 SATURATION_FLOW = Param("saturation_flow_veh_s", round(SOC_SATURATION_FLOW_VEH_S, 4), 0.01, 1.0,
                         "saturation flow of the queue model, measured from the CA (core/calibration.py)",
                         unit="veh/s")
-SIMULATED_COST_PARAMS = (T_CRIT, VMAX_LO, VMAX_HI, WINDOW, HORIZON)  # SOC_2 and SOC_2M
+SIMULATED_COST_PARAMS = (T_CRIT, VMAX_LO, VMAX_HI, WINDOW, HORIZON, IN_MIN_GREEN)  # SOC_2 and SOC_2M
 
 
 def value(values: dict, param) -> object:
@@ -126,7 +132,7 @@ def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) 
     config = AgentConfig(
         vsn=scenario.detection == "vsn", interval_estimate=bool(interval_estimate), reuse_red_runs=True,
         queue_window=value(v, WINDOW) == "queue", common_horizon=value(v, HORIZON) == "common",
-        leave_finished=value(v, EMPTY_STAGE) == "leave",
+        leave_finished=value(v, EMPTY_STAGE) == "leave", skip_min_green=value(v, IN_MIN_GREEN) == "skip",
         tau=int(scenario.setup_time_s), min_green=int(scenario.min_green_s), t_crit=int(t_crit), clear_cap=int(cap),
         free_speed=float(value(v, FREE_SPEED)), headway=1.0 / value(v, SATURATION_FLOW))
     width = max(net.link_cells, 1)
@@ -202,6 +208,14 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
 
 
 @inline_kernel
+def deciding_now(deciding, green_time, i, skip_min_green, min_green):
+    """Intersection ``i`` decides this step: not in setup time (``deciding``) and, with
+    ``skip_min_green``, its green has lasted the minimum green (before that the signal refuses
+    any switch, :func:`core.signals.apply_requests`)."""
+    return deciding[i] and not (skip_min_green and green_time[i] < min_green)
+
+
+@inline_kernel
 def decide_frame(w, s, cost_kind, select_kind):
     """Algorithm 1 for every deciding intersection, with the agent's traffic model
     (``cost_kind``) and selection rule (``select_kind``); each decision is recorded (certain
@@ -213,7 +227,8 @@ def decide_frame(w, s, cost_kind, select_kind):
     t = w.tr.clock[0]
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
     if s.par_x.shape[0] > 1:
-        decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.request, net.int_n_actions,
+        decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.green_time, c.skip_min_green,
+                        sig.request, net.int_n_actions,
                         net.int_lines, net.act_line, net.act_line_wait, net.line_serving, net.line_green,
                         net.line_plain, obs.n, obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop,
                         obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo.epoch, s.memo.t0, s.memo.length, s.memo.counts,
@@ -223,7 +238,7 @@ def decide_frame(w, s, cost_kind, select_kind):
                         s.par_acc)
         return
     for i in range(sig.action.shape[0]):
-        if not sig.deciding[i]:
+        if not deciding_now(sig.deciding, sig.green_time, i, c.skip_min_green, c.min_green):
             continue
         sig.request[i] = decide_one(
             i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_lines, net.act_line,
@@ -235,8 +250,8 @@ def decide_frame(w, s, cost_kind, select_kind):
 
 
 @parallel_kernel
-def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_actions, int_appr, act_appr,
-                    act_wait, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop,
+def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, skip_min_green, request, int_n_actions,
+                    int_appr, act_appr, act_wait, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop,
                     vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0, memo_length, memo_counts, use_memo, red_time,
                     cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
                     min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, leave_finished, par_x,
@@ -245,7 +260,7 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, request, int_n_
     decisions of one step are independent: :func:`decide_one`); each thread has its own
     scratch row of ``par_x``, ``par_v``, ``par_acc``. Same decisions as the serial loop."""
     for i in prange(action.shape[0]):
-        if deciding[i]:
+        if deciding_now(deciding, green_time, i, skip_min_green, min_green):
             tid = get_thread_id()
             memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
             request[i] = decide_one(

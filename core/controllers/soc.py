@@ -10,6 +10,7 @@ from __future__ import annotations
 from core.controllers.agent import (
     COST_QUEUE_EQ12,
     EMPTY_STAGE,
+    IN_MIN_GREEN,
     FREE_SPEED,
     SATURATION_FLOW,
     SELECT_MIN,
@@ -24,7 +25,7 @@ class Soc(PredictiveAgent):
     name = "soc"
     description = ("SOC (§5.1.2): eq. 12 cost and eq. 13 window from a queue model (constant free-flow "
                    "speed and saturation flow); the action of minimum cost.")
-    params = (T_CRIT, FREE_SPEED, SATURATION_FLOW, EMPTY_STAGE)
+    params = (T_CRIT, FREE_SPEED, SATURATION_FLOW, EMPTY_STAGE, IN_MIN_GREEN)
     interval_estimate = False
     cost_kind = COST_QUEUE_EQ12
     select_kind = SELECT_MIN

@@ -56,3 +56,34 @@ def test_decision_records_of_an_interval_agent():
     current, chosen = h["current"][decided], h["chosen"][decided]
     assert np.all(chosen[uncertain] == current[uncertain])
     assert np.any(chosen[~uncertain] != current[~uncertain])
+
+
+@pytest.mark.parametrize("controller, threads", [("soc", 1), ("soc2", 1), ("socm", 1), ("soc2m", 1), ("soc2m", 2)])
+def test_skipping_the_decisions_of_the_minimum_green_changes_no_vehicle_and_drops_exactly_those(controller, threads):
+    """``in_min_green = skip``: no decision while the signal would refuse any switch. Every
+    vehicle moves as under the default; the records lack exactly the decisions taken before
+    the green had lasted the minimum green, and every other record is the same."""
+    base = Scenario(grid=(3, 3), q=540, controller=controller, duration_s=1800, seed=6, record_decisions=True)
+    full = Simulation(base)
+    young = np.zeros((base.duration_s, 9), bool)      # steps at which a green had not lasted the minimum green
+    for t in range(base.duration_s):
+        young[t] = full.signals()["green_time"] < base.min_green_s
+        full.step(1)
+    skip = Simulation(base.replace(controller_params={"in_min_green": "skip"}), threads=threads)
+    skip.run()
+    a, b = full.result(), skip.result()
+    decision_keys = {"decisions", "uncertain_decision_share"}
+    assert {k: v for k, v in a.measures.items() if k not in decision_keys} == \
+           {k: v for k, v in b.measures.items() if k not in decision_keys}
+    assert all(np.array_equal(a.timeseries[k], b.timeseries[k]) for k in a.timeseries)
+    va, vb = full.vehicles(), skip.vehicles()
+    assert all(np.array_equal(va[k], vb[k]) for k in va)
+    ra, rb = full.decision_history(), skip.decision_history()
+    dropped = (ra["decided"] > 0) & young
+    assert dropped.sum() > 100, "the run really decided during minimum greens"
+    assert np.array_equal(rb["decided"] > 0, (ra["decided"] > 0) & ~young)
+    kept = rb["decided"] > 0
+    for name in ra:
+        if name != "decided":
+            assert np.array_equal(ra[name][kept], rb[name][kept], equal_nan=True), name
+    assert b.measures["decisions"] == a.measures["decisions"] - dropped.sum()
