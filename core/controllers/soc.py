@@ -10,8 +10,8 @@ from __future__ import annotations
 from core.controllers.agent import (
     COST_QUEUE_EQ12,
     EMPTY_STAGE,
-    IN_MIN_GREEN,
     FREE_SPEED,
+    IN_MIN_GREEN,
     SATURATION_FLOW,
     SELECT_MIN,
     T_CRIT,

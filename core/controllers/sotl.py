@@ -45,8 +45,8 @@ SotlConfig = namedtuple(
         "platoon_cells",  # distance of the platoon rule, cells
         "phi_min",        # minimum green φ_min, s
         "moving_only",    # the platoon rule counts approaching (moving) vehicles only
-        "interval",       # False: RVD keeps the point estimate (observe's flags are values, not literals,
-        "parallel",       # False: RVD serial         so SOTL and the agents share one compiled observe)
+        "interval",       # False: under RVD, the point estimate (a value, not a literal, like "parallel":
+        "parallel",       # False: RVD serial; SOTL then calls the agents' compiled observe, not a second one)
     ],
 )
 

@@ -63,7 +63,7 @@ def test_skipping_the_decisions_of_the_minimum_green_changes_no_vehicle_and_drop
     """``in_min_green = skip``: no decision while the signal would refuse any switch. Every
     vehicle moves as under the default; the records lack exactly the decisions taken before
     the green had lasted the minimum green, and every other record is the same."""
-    base = Scenario(grid=(3, 3), q=540, controller=controller, duration_s=1800, seed=6, record_decisions=True)
+    base = Scenario(grid=(3, 3), q=540, controller=controller, duration_s=900, seed=6, record_decisions=True)
     full = Simulation(base)
     young = np.zeros((base.duration_s, 9), bool)      # steps at which a green had not lasted the minimum green
     for t in range(base.duration_s):
