@@ -24,7 +24,7 @@ from collections import namedtuple
 import numpy as np
 from numba import get_thread_id, prange
 
-from core import decisions, engine
+from core import decisions, engine, signals
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
 from core.controllers.base import Controller
 from core.controllers.frame import argmin_keep, critical_action, is_finished, serving_costs
@@ -208,11 +208,11 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
 
 
 @inline_kernel
-def deciding_now(deciding, green_time, i, skip_min_green, min_green):
+def deciding_now(deciding, green_time, timing, i, skip_min_green):
     """Intersection ``i`` decides this step: not in setup time (``deciding``) and, with
-    ``skip_min_green``, its green has lasted the minimum green (before that the signal refuses
-    any switch, :func:`core.signals.apply_requests`)."""
-    return deciding[i] and not (skip_min_green and green_time[i] < min_green)
+    ``skip_min_green``, only once the signal would execute a switch
+    (:func:`core.signals.may_switch`: its green has lasted the minimum green)."""
+    return deciding[i] and (not skip_min_green or signals.may_switch(green_time, timing, i))
 
 
 @inline_kernel
@@ -227,17 +227,17 @@ def decide_frame(w, s, cost_kind, select_kind):
     t = w.tr.clock[0]
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
     if s.par_x.shape[0] > 1:
-        decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.green_time, c.skip_min_green,
-                        sig.request, net.int_n_actions, net.int_lines, net.act_line, net.act_line_wait,
-                        net.line_serving, net.line_green, net.line_plain, obs.n, obs.turn, obs.xlo, obs.xhi, obs.vlo,
-                        obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo.epoch, s.memo.t0,
-                        s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window,
-                        dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, c.tau, c.min_green,
-                        c.t_crit, c.clear_cap, c.free_speed, c.headway, c.queue_window, c.common_horizon,
-                        c.leave_finished, s.par_x, s.par_v, s.par_acc)
+        decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.green_time, sig.timing,
+                        c.skip_min_green, sig.request, net.int_n_actions, net.int_lines, net.act_line,
+                        net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n, obs.turn, obs.xlo,
+                        obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch,
+                        s.memo.epoch, s.memo.t0, s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo,
+                        dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
+                        dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap, c.free_speed, c.headway,
+                        c.queue_window, c.common_horizon, c.leave_finished, s.par_x, s.par_v, s.par_acc)
         return
     for i in range(sig.action.shape[0]):
-        if not deciding_now(sig.deciding, sig.green_time, i, c.skip_min_green, c.min_green):
+        if not deciding_now(sig.deciding, sig.green_time, sig.timing, i, c.skip_min_green):
             continue
         sig.request[i] = decide_one(
             i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_lines, net.act_line,
@@ -249,17 +249,17 @@ def decide_frame(w, s, cost_kind, select_kind):
 
 
 @parallel_kernel
-def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, skip_min_green, request, int_n_actions,
-                    int_appr, act_appr, act_wait, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo,
-                    vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0, memo_length, memo_counts, use_memo,
-                    red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain,
-                    tau, min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, leave_finished,
-                    par_x, par_v, par_acc):
+def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, timing, skip_min_green, request,
+                    int_n_actions, int_appr, act_appr, act_wait, appr_serving, appr_green, appr_plain, obs_n, turn,
+                    xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0, memo_length,
+                    memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided,
+                    n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window,
+                    common_horizon, leave_finished, par_x, par_v, par_acc):
     """:func:`decide_frame`'s loop with the intersections shared among numba's threads (the
     decisions of one step are independent: :func:`decide_one`); each thread has its own
     scratch row of ``par_x``, ``par_v``, ``par_acc``. Same decisions as the serial loop."""
     for i in prange(action.shape[0]):
-        if deciding_now(deciding, green_time, i, skip_min_green, min_green):
+        if deciding_now(deciding, green_time, timing, i, skip_min_green):
             tid = get_thread_id()
             memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
             request[i] = decide_one(

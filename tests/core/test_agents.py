@@ -65,7 +65,7 @@ def test_skipping_the_decisions_of_the_minimum_green_changes_no_vehicle_and_drop
     the green had lasted the minimum green, and every other record is the same."""
     base = Scenario(grid=(3, 3), q=540, controller=controller, duration_s=900, seed=6, record_decisions=True)
     full = Simulation(base)
-    young = np.zeros((base.duration_s, 9), bool)      # steps at which a green had not lasted the minimum green
+    young = np.zeros((base.duration_s, full.network.n_intersections), bool)   # greens younger than the minimum green
     for t in range(base.duration_s):
         young[t] = full.signals()["green_time"] < base.min_green_s
         full.step(1)
