@@ -50,7 +50,7 @@ LIMITS: dict[str, tuple[float, float, str]] = {
 KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8, "stages": "two-phase",
                                "pocket_cells": 0, "keep_clear": "cell"}
 # Controller parameters added the same way (in ``controller_params``): at these values the run key leaves them out.
-KEY_NEUTRAL_PARAMS: dict[str, Any] = {"empty_stage": "hold", "in_min_green": "decide"}
+KEY_NEUTRAL_PARAMS: dict[str, Any] = {"empty_stage": "hold", "in_min_green": "decide", "pocket_queues": "apart"}
 
 # Fields with named values: one table, used by validation and by the docs/API.
 CHOICES: dict[str, tuple[str, ...]] = {

@@ -51,6 +51,7 @@ from numba import prange
 
 from core.geometry import LEFT
 from core.interval import endpoint_step
+from core.interval_pair import pair_advance, pocket_split
 from core.jit import inline_kernel, kernel, parallel_kernel, prange_index
 
 Observation = namedtuple(
@@ -78,18 +79,22 @@ Observation = namedtuple(
         "movements",      # True if the agents read each vehicle's turn (a stage shows part of an approach's turns)
         "pocket_link",    # [approach] its pocket's link (left-turn pockets; empty without): rows are stop lines
         "last_out",       # [row] RVD with pockets: vehicles that had crossed the row's stop line by one step earlier
+        "taper",          # with pockets, the taper's link cell where the interval estimate couples lane and pocket
+                          # (core.interval_pair; 0: each row apart, and VSN places a left turn waiting at the taper
+                          # beside a full pocket a cell behind it, as a queue)
     ],
 )
 
 
 def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed: float,
-                     movements: bool = False, pocket_links=()) -> Observation:
+                     movements: bool = False, pocket_links=(), taper: int = 0) -> Observation:
     """An empty view of ``n_approaches`` incoming links of ``link_cells`` cells. ``vmax`` (the
     interval endpoints' v_max) and ``free_speed`` (the point estimate's speed) come from the
     controller's parameters (their defaults: :mod:`core.controllers.agent`); with
     ``movements``, each vehicle's turn is kept too. With ``pocket_links`` (approach a's pocket
     link), the view has a row per stop line: row a the lane's straight and right-turning
-    vehicles, row ``n_approaches + a`` the left turns of approach a (module docstring)."""
+    vehicles, row ``n_approaches + a`` the left turns of approach a (module docstring); with
+    ``taper`` > 0, the interval estimate moves each approach's two rows coupled at that cell."""
     cap = link_cells
     pocket_links = np.asarray(pocket_links, np.int64)
     n_approaches = n_approaches * (2 if len(pocket_links) else 1)
@@ -103,6 +108,7 @@ def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed
         seen_turn=np.zeros(n_approaches, np.int8), epoch=np.zeros(n_approaches, np.int64),
         stop=int(link_cells), vmax_lo=int(vmax[0]), vmax_hi=int(vmax[1]), free_speed=float(free_speed),
         movements=bool(movements), pocket_link=pocket_links, last_out=np.zeros(n_approaches, np.int64),
+        taper=int(taper),
     )
 
 
@@ -179,7 +185,8 @@ def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv
     """:func:`vsn_observe` with left-turn pockets: a row per stop line. A pocket line's row
     holds its pocket's vehicles (pocket cell j is beside link cell ``stop`` − P + j), then the
     left turns behind them still on the lane, so the pockets are walked first; a left turn
-    standing beside the pocket's full first cell is placed a cell behind it (a queue)."""
+    standing beside the pocket's full first cell is placed a cell behind it (a queue), except
+    for a coupled model (``obs.taper``), which reads it on the taper (:mod:`core.interval_pair`)."""
     obs.n[:] = 0
     for a in range(obs.n.shape[0]):
         obs.epoch[a] += 1
@@ -202,7 +209,7 @@ def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv
             if a >= 0:
                 left = lv_mv[lane, r] % 3 == LEFT  # still on the lane: its pocket line's
                 _observe_vehicle(obs, n_appr + a if left else a, x - appr_first[a], lv_vel[lane, r], lv_mv, lane, r,
-                                 left)
+                                 left and obs.taper == 0)
             r = r + 1 if r + 1 < cap else 0
 
 
@@ -241,18 +248,29 @@ def _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, count, movements):
 
 
 @inline_kernel
-def _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, cell, speed, turn_seen, vmax_lo, vmax_hi):
+def _keep_ahead(x, row, first, n, cell):
+    """Vehicles ``first`` … n − 1 of ``row`` (front first) moved up, where the estimate had them
+    behind, to lie ahead of ``cell`` and each ahead of the one behind it: an entry event proves
+    that the vehicles ahead of the newest are beyond its cell."""
+    behind = cell
+    for k in range(n - 1, first - 1, -1):
+        x[row, k] = max(x[row, k], behind + 1)
+        behind = x[row, k]
+
+
+@inline_kernel
+def _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, cell, speed, turn_seen, vmax_lo, vmax_hi, first_lo=0, first_hi=0):
     """An entry event: a vehicle at ``cell`` with ``speed`` (and turn indication ``turn_seen``)
     joins the back of the estimate; vehicles ahead are moved up if the estimate had them behind
-    it."""
+    it (those from ``first_lo`` / ``first_hi`` of each endpoint: a coupled pocket row's
+    vehicles on the lane, not those in the pocket beside it)."""
     if n >= xlo.shape[1]:
         return n
     _put(xlo, xhi, vlo, vhi, xp, vp, a, n, cell, speed, vmax_lo, vmax_hi)
     turn[a, n] = turn_seen
-    for k in range(n - 1, -1, -1):
-        xlo[a, k] = max(xlo[a, k], xlo[a, k + 1] + 1)
-        xhi[a, k] = max(xhi[a, k], xhi[a, k + 1] + 1)
-        xp[a, k] = max(xp[a, k], xp[a, k + 1] + 1.0)
+    _keep_ahead(xlo, a, first_lo, n, xlo[a, n])
+    _keep_ahead(xhi, a, first_hi, n, xhi[a, n])
+    _keep_ahead(xp, a, 0, n, xp[a, n])
     return n + 1
 
 
@@ -302,16 +320,22 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
 
 @inline_kernel
 def rvd_line(r, entered, crossed, cell, speed, turn_seen, xlo, xhi, vlo, vhi, xp, vp, turn, est_n, epoch, stop,
-             vmax_lo, vmax_hi, free_speed, interval, movements):
+             vmax_lo, vmax_hi, free_speed, interval, movements, advanced=False, taper=0):
     """RVD for row ``r``: advance its estimate by the second just simulated, then apply its
     detector events: ``crossed`` vehicles crossed its stop line, and with ``entered`` a
-    vehicle at ``cell`` with ``speed`` (and turn ``turn_seen``) joined it."""
+    vehicle at ``cell`` with ``speed`` (and turn ``turn_seen``) joined it. ``advanced``: the
+    estimate has moved already (a coupled approach, :func:`rvd_pocket_approach`); with ``taper``
+    > 0 the row is a coupled pocket row (:func:`core.interval_pair.pocket_split`)."""
     n = est_n[r]
-    if n > 0:
+    if n > 0 and not advanced:
         _advance_estimate(xlo, xhi, vlo, vhi, xp, vp, r, n, stop, vmax_lo, vmax_hi, free_speed, interval)
     n = _drop_front(xlo, xhi, vlo, vhi, xp, vp, turn, r, n, crossed, movements)
     if entered:
-        n = _append(xlo, xhi, vlo, vhi, xp, vp, turn, r, n, cell, speed, turn_seen, vmax_lo, vmax_hi)
+        first_lo, first_hi = 0, 0
+        if taper > 0:
+            first_lo, first_hi = pocket_split(xlo, r, n, taper), pocket_split(xhi, r, n, taper)
+        n = _append(xlo, xhi, vlo, vhi, xp, vp, turn, r, n, cell, speed, turn_seen, vmax_lo, vmax_hi, first_lo,
+                    first_hi)
     if entered or crossed > 0:
         epoch[r] += 1
     est_n[r] = n
@@ -337,17 +361,30 @@ def rvd_pocket_approach(a, n_appr, lane_link, link_count, link_in, obs, interval
     vehicle joins the row of its turn (the entry detector's turn indication: left turns the
     pocket line's); each row loses the vehicles its own stop-line detector counts (the lane's:
     those that left the link less those that moved into the pocket, ``link_in`` of the
-    pocket's link)."""
+    pocket's link). With ``obs.taper`` (the interval estimate of ``pocket_queues = coupled``)
+    both rows advance together (:func:`core.interval_pair.pair_advance`), and an entry moves
+    the other row's vehicles on the lane ahead of the newest too."""
     pocket_link = obs.pocket_link[a]
     entered = obs.seen_n[a] > 0 and obs.seen_in[a] > obs.last_in[a]
     left = entered and obs.seen_turn[a] == LEFT
     out_lane = link_in[lane_link] - link_count[lane_link] - link_in[pocket_link]
     out_pocket = link_in[pocket_link] - link_count[pocket_link]
-    for r, joins, out in ((a, entered and not left, out_lane), (n_appr + a, left, out_pocket)):
+    k = n_appr + a
+    taper = obs.taper if interval else 0
+    if taper > 0:  # the coupled interval estimate: both rows advance together (core.interval_pair)
+        pair_advance(obs.xlo, obs.vlo, a, k, obs.n[a], obs.n[k], obs.vmax_lo, obs.stop, taper)
+        pair_advance(obs.xhi, obs.vhi, a, k, obs.n[a], obs.n[k], obs.vmax_hi, obs.stop, taper)
+    for r, joins, out in ((a, entered and not left, out_lane), (k, left, out_pocket)):
         rvd_line(r, joins, out - obs.last_out[r], obs.seen_cell[a], obs.seen_speed[a], obs.seen_turn[a], obs.xlo,
                  obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.epoch, obs.stop, obs.vmax_lo,
-                 obs.vmax_hi, obs.free_speed, interval, obs.movements)
+                 obs.vmax_hi, obs.free_speed, interval, obs.movements, taper > 0, taper if r == k else 0)
         obs.last_out[r] = out
+    if taper > 0 and entered:  # the vehicles of the other row on the lane are ahead of the newest too
+        other = a if left else k
+        first_lo = pocket_split(obs.xlo, k, obs.n[k], taper) if other == k else 0
+        first_hi = pocket_split(obs.xhi, k, obs.n[k], taper) if other == k else 0
+        _keep_ahead(obs.xlo, other, first_lo, obs.n[other], obs.seen_cell[a])
+        _keep_ahead(obs.xhi, other, first_hi, obs.n[other], obs.seen_cell[a])
     if entered:
         obs.last_in[a] = obs.seen_in[a]
     obs.last_n[a] = obs.seen_n[a]
@@ -384,6 +421,6 @@ def rvd_parallel(xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch
                  seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements):
     """:func:`rvd_update`'s approach loop on numba's threads (after :func:`count_links`)."""
     for a in prange(est_n.shape[0]):
-        rvd_one(prange_index(a), xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in, seen_cell,
-                seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements)
+        rvd_one(prange_index(a), xlo, xhi, vlo, vhi, xp, vp, turn, est_n, last_n, last_in, epoch, seen_n, seen_in,
+                seen_cell, seen_speed, seen_turn, stop, vmax_lo, vmax_hi, free_speed, interval, movements)
     return 0

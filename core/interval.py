@@ -30,6 +30,17 @@ _FAR = 1 << 30
 
 
 @inline_kernel
+def endpoint_velocity(xo, vo, lead, closed, stop_cell, vmax):
+    """Eqs. 1–2 for one endpoint of one vehicle at ``xo`` with velocity ``vo``: v = min(vo + 1,
+    g, v_max), the gap g counting the free cells up to ``lead`` (the same endpoint of the vehicle
+    ahead, at the start of the step) and, while ``closed``, up to ``stop_cell``."""
+    gap = lead - xo - 1
+    if closed and xo < stop_cell:
+        gap = min(gap, stop_cell - xo - 1)
+    return min(vo + 1, gap, vmax)
+
+
+@inline_kernel
 def endpoint_step(x, v, row, n, vmax, stop_cell, red, lead=_FAR, turn=None, trow=0, green=0):
     """One update (eqs. 1–2) of one endpoint of the ``n`` vehicles in ``x[row]``, ``v[row]``
     (front first; 2-D arrays and a row index, so that callers need no array views).
@@ -46,13 +57,10 @@ def endpoint_step(x, v, row, n, vmax, stop_cell, red, lead=_FAR, turn=None, trow
     leader_old = lead
     for k in range(n):
         xo = x[row, k]
-        gap = leader_old - xo - 1
         closed = red
         if turn is not None:
             closed = red or ((green >> turn[trow, k]) & 1) == 0
-        if closed and xo < stop_cell:
-            gap = min(gap, stop_cell - xo - 1)
-        vk = min(v[row, k] + 1, gap, vmax)
+        vk = endpoint_velocity(xo, v[row, k], leader_old, closed, stop_cell, vmax)
         leader_old = xo
         x[row, k] = xo + vk
         v[row, k] = vk

@@ -36,6 +36,7 @@ from core.controllers.interval_model import (
     WaitMemo,
     make_wait_memo,
 )
+from core.controllers.pocket_model import pair_costs, pair_eq12_costs, pair_windows
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
@@ -53,6 +54,7 @@ AgentConfig = namedtuple(
         "common_horizon",    # one horizon τ + min green for every stream (HORIZON = common)
         "leave_finished",    # a finished current action is left for one with vehicles (EMPTY_STAGE = leave)
         "skip_min_green",    # no decision while the signal refuses a switch (IN_MIN_GREEN = skip)
+        "taper",             # with pockets and POCKET_QUEUES = coupled: the taper's link cell (0: lines apart)
         "tau",               # setup time τ, s
         "min_green",         # minimum green, s
         "t_crit",            # critical window T_crit, s (0: none)
@@ -92,6 +94,11 @@ IN_MIN_GREEN = Choice("in_min_green", "decide", ("decide", "skip"),
                       "minimum green): taken and recorded at every step but setup time (Algorithm 1 as written), or "
                       "skipped as in setup time; the traffic is the same (a refused request changes nothing), the "
                       "decision history and counts have no entries there")
+POCKET_QUEUES = Choice("pocket_queues", "apart", ("apart", "coupled"),
+                       "the interval model of an approach with a left-turn pocket (SOC_2, SOC_M, SOC_2M; the RVD "
+                       "interval estimate too): each stop line's queue on its own, or the lane and the pocket "
+                       "stepped together, so that left turns queued back beyond a full pocket hold up the lane "
+                       "(spill-back) and a lane held for good is not served")
 HORIZON = Choice("horizon", "stream", ("stream", "common"),
                  "prediction horizon of the cost intervals (§4.2): per stream (green now: min green; red now: "
                  "setup + min green) or one common horizon τ + min green for every stream")
@@ -102,7 +109,7 @@ FREE_SPEED = Param("free_speed", 1.5, 0.1, 5.0, "free-flow speed of the queue mo
 SATURATION_FLOW = Param("saturation_flow_veh_s", round(SOC_SATURATION_FLOW_VEH_S, 4), 0.01, 1.0,
                         "saturation flow of the queue model, measured from the CA (core/calibration.py)",
                         unit="veh/s")
-SIMULATED_COST_PARAMS = (T_CRIT, VMAX_LO, VMAX_HI, WINDOW, HORIZON, IN_MIN_GREEN)  # SOC_2 and SOC_2M
+SIMULATED_COST_PARAMS = (T_CRIT, VMAX_LO, VMAX_HI, WINDOW, HORIZON, IN_MIN_GREEN, POCKET_QUEUES)  # SOC_2 and SOC_2M
 
 
 def value(values: dict, param) -> object:
@@ -110,15 +117,28 @@ def value(values: dict, param) -> object:
     return values.get(param.name, param.default)
 
 
+def coupled_taper(controller) -> int:
+    """The link cell of the taper where the controller's interval model couples each approach's
+    lane and pocket (:mod:`core.controllers.pocket_model`): on a grid with pockets, for an agent
+    that declares POCKET_QUEUES at ``coupled``; 0 (each line apart) otherwise."""
+    declared = any(p.name == POCKET_QUEUES.name for p in controller.params)
+    pockets = int(controller.scenario.pocket_cells)
+    if not declared or pockets == 0 or value(controller.values, POCKET_QUEUES) != "coupled":
+        return 0
+    return int(controller.network.link_cells) - pockets
+
+
 def make_observation_for(controller, interval_estimate: bool):
     """The observation a controller's agents keep (RVD point estimate at FREE_SPEED unless the
-    controller sets its own; each vehicle's turn where a stage shows part of an approach's turns)."""
+    controller sets its own; each vehicle's turn where a stage shows part of an approach's turns;
+    with pockets, the lane and the pocket coupled at :func:`coupled_taper`)."""
     v, arrays = controller.values, controller.network.arrays
     pockets = arrays.appr_pocket[arrays.appr_pocket >= 0]
     return make_observation(len(arrays.appr_int), controller.network.link_cells,
                             vmax=(value(v, VMAX_LO), value(v, VMAX_HI)), free_speed=value(v, FREE_SPEED),
                             movements=not bool(np.all(arrays.line_plain)),
-                            pocket_links=arrays.cell_link[arrays.lane_cell[pockets, 0]])
+                            pocket_links=arrays.cell_link[arrays.lane_cell[pockets, 0]],
+                            taper=coupled_taper(controller) if interval_estimate else 0)
 
 
 def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) -> AgentState:
@@ -127,12 +147,13 @@ def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) 
     scenario, net, v = controller.scenario, controller.network, controller.values
     t_crit = v.get(T_CRIT.name, 0)  # the agents that declare no T_crit have none
     cap = t_crit if t_crit > 0 else NO_T_CRIT_CAP
-    memo_used = reuse_red_runs and scenario.detection == "rvd" and interval_estimate
+    memo_used = reuse_red_runs and scenario.detection == "rvd" and interval_estimate and coupled_taper(controller) == 0
     memo_updates = min(scenario.setup_time_s + cap, MEMO_MAX_UPDATES) if memo_used else 0
     config = AgentConfig(
         vsn=scenario.detection == "vsn", interval_estimate=bool(interval_estimate), reuse_red_runs=True,
         queue_window=value(v, WINDOW) == "queue", common_horizon=value(v, HORIZON) == "common",
         leave_finished=value(v, EMPTY_STAGE) == "leave", skip_min_green=value(v, IN_MIN_GREEN) == "skip",
+        taper=coupled_taper(controller),
         tau=int(scenario.setup_time_s), min_green=int(scenario.min_green_s), t_crit=int(t_crit), clear_cap=int(cap),
         free_speed=float(value(v, FREE_SPEED)), headway=1.0 / value(v, SATURATION_FLOW))
     width = max(net.link_cells, 1)
@@ -159,13 +180,15 @@ SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
 def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act_wait, appr_serving, appr_green,
                appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo,
                red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
-               min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, leave_finished, sx, sv,
-               acc):
+               min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, leave_finished, taper, sx,
+               sv, acc):
     """Algorithm 1 at intersection ``i`` (current action ``current``, ``m`` actions): the agent's
     costs and windows, the critical-window rule, the selection rule, and the decision record.
     It reads the shared observation and writes only intersection ``i``'s rows (and SOC_M's
     records of ``i``'s approaches), so intersections may decide side by side
-    (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch.
+    (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch. With ``taper``
+    > 0 (pockets, ``pocket_queues = coupled``) the interval model couples each approach's lane
+    and pocket (:mod:`core.controllers.pocket_model`).
 
     SOC's and SOC_M's cost functions are kernels of their own, SOC_2's and SOC_2M's are inlined:
     with all of them inlined this kernel took ~50 s to compile cold (about 15 s less split so;
@@ -174,17 +197,27 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
     if cost_kind == COST_QUEUE_EQ12:
         queue_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi,
                          window, stop, tau, free_speed, headway)
+    elif cost_kind == COST_INTERVAL_EQ12 and taper > 0:
+        pair_eq12_costs(i, current, m, int_appr, act_appr, appr_green, appr_serving, obs_n, turn, xlo, xhi, vlo, vhi,
+                        red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, taper)
     elif cost_kind == COST_INTERVAL_EQ12:
         interval_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
                             cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo,
                             use_memo)
     else:
-        interval_costs(i, current, m, int_appr, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo,
-                       vhi, stop, vmax_lo, vmax_hi, tau, min_green, cost_lo, cost_hi, window, sx, sv, acc,
-                       common_horizon)
+        if taper > 0:
+            pair_costs(i, current, m, int_appr, appr_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
+                       min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon, taper)
+        else:
+            interval_costs(i, current, m, int_appr, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo,
+                           vhi, stop, vmax_lo, vmax_hi, tau, min_green, cost_lo, cost_hi, window, sx, sv, acc,
+                           common_horizon)
         if queue_window:
             queue_windows(i, current, m, act_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
                           free_speed, headway)
+        elif taper > 0:
+            pair_windows(i, current, m, int_appr, act_appr, appr_green, appr_serving, obs_n, turn, xlo, xhi, vlo, vhi,
+                         red_time, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, taper)
         else:
             interval_windows(i, current, m, act_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
                              window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv)
@@ -234,7 +267,7 @@ def decide_frame(w, s, cost_kind, select_kind):
                         s.memo.epoch, s.memo.t0, s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo,
                         dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
                         dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap, c.free_speed, c.headway,
-                        c.queue_window, c.common_horizon, c.leave_finished, s.par_x, s.par_v, s.par_acc)
+                        c.queue_window, c.common_horizon, c.leave_finished, c.taper, s.par_x, s.par_v, s.par_acc)
         return
     for i in range(sig.action.shape[0]):
         if not deciding_now(sig.deciding, sig.green_time, sig.timing, i, c.skip_min_green):
@@ -245,7 +278,7 @@ def decide_frame(w, s, cost_kind, select_kind):
             obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time,
             dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
             dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap, c.free_speed, c.headway, c.queue_window,
-            c.common_horizon, c.leave_finished, s.scratch_x, s.scratch_v, s.acc)
+            c.common_horizon, c.leave_finished, c.taper, s.scratch_x, s.scratch_v, s.acc)
 
 
 @parallel_kernel
@@ -254,7 +287,7 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, tim
                     xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0, memo_length,
                     memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided,
                     n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window,
-                    common_horizon, leave_finished, par_x, par_v, par_acc):
+                    common_horizon, leave_finished, taper, par_x, par_v, par_acc):
     """:func:`decide_frame`'s loop with the intersections shared among numba's threads (the
     decisions of one step are independent: :func:`decide_one`); each thread has its own
     scratch row of ``par_x``, ``par_v``, ``par_acc``. Same decisions as the serial loop."""
@@ -267,7 +300,7 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, tim
                 appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi,
                 epoch, memo, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided,
                 n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window,
-                common_horizon, leave_finished, par_x[tid], par_v[tid], par_acc[tid])
+                common_horizon, leave_finished, taper, par_x[tid], par_v[tid], par_acc[tid])
     return 0
 
 

@@ -80,27 +80,36 @@ def interval_costs(i, current, n_actions, int_appr, appr_serving, appr_green, ap
                 acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv, turn, green)
                 acc[m + action] += endpoint_zeros(xhi, vhi, a, n, vmax_hi, stop, green_from, horizon, sx, sv, turn,
                                                   green)
-        elif appr_serving[a, current]:
-            # green now, horizon = minimum green: stays green if kept, red if the agent switches
-            horizon = tau + min_green if common_horizon else min_green
-            for action in range(n_actions):
-                green_from = 0 if action == current else horizon + 1
-                acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv)
-                acc[m + action] += endpoint_zeros(xhi, vhi, a, n, vmax_hi, stop, green_from, horizon, sx, sv)
         else:
-            # red now, horizon = setup + minimum green: stays red under an action that keeps it
-            # red, green after the setup time under one that serves it (both plans share their
-            # first τ red steps)
-            horizon = tau + min_green
-            red, switch = endpoint_zeros_red_or_switch(xlo, vlo, a, n, vmax_lo, stop, tau, horizon, sx, sv)
-            for action in range(n_actions):
-                acc[action] += switch if appr_serving[a, action] else red
-            red, switch = endpoint_zeros_red_or_switch(xhi, vhi, a, n, vmax_hi, stop, tau, horizon, sx, sv)
-            for action in range(n_actions):
-                acc[m + action] += switch if appr_serving[a, action] else red
+            plain_line_zeros(a, n, current, n_actions, appr_serving, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
+                             min_green, sx, sv, acc, m, common_horizon)
     for action in range(n_actions):
         lo, hi = acc[action], acc[m + action]
         decisions.set_cost(cost_lo, cost_hi, window, i, action, min(lo, hi), max(lo, hi), 0.0)
+
+
+@inline_kernel
+def plain_line_zeros(a, n, current, n_actions, appr_serving, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
+                     min_green, sx, sv, acc, m, common_horizon):
+    """Adds S⁻ and S⁺ of line ``a`` (``n`` ≥ 1 vehicles, shown all its turns or none by every
+    action) under each action's plan (:func:`stream_plan`) to ``acc[action]``, ``acc[m + action]``."""
+    if appr_serving[a, current]:
+        # green now, horizon = minimum green: stays green if kept, red if the agent switches
+        for action in range(n_actions):
+            green_from, horizon = stream_plan(True, True, action == current, tau, min_green, common_horizon)
+            acc[action] += endpoint_zeros(xlo, vlo, a, n, vmax_lo, stop, green_from, horizon, sx, sv)
+            acc[m + action] += endpoint_zeros(xhi, vhi, a, n, vmax_hi, stop, green_from, horizon, sx, sv)
+    else:
+        # red now, horizon = setup + minimum green: stays red under an action that keeps it
+        # red, green after the setup time under one that serves it (both plans share their
+        # first τ red steps)
+        switch_at, horizon = stream_plan(False, True, False, tau, min_green, common_horizon)
+        red, switch = endpoint_zeros_red_or_switch(xlo, vlo, a, n, vmax_lo, stop, switch_at, horizon, sx, sv)
+        for action in range(n_actions):
+            acc[action] += switch if appr_serving[a, action] else red
+        red, switch = endpoint_zeros_red_or_switch(xhi, vhi, a, n, vmax_hi, stop, switch_at, horizon, sx, sv)
+        for action in range(n_actions):
+            acc[m + action] += switch if appr_serving[a, action] else red
 
 
 @inline_kernel
@@ -182,13 +191,36 @@ def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, o
                         waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
             acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
             acc[2 + e] = waiting
-        dw = switch_back_delay(i, action, current, act_appr, appr_green, obs_n, turn, tau)
-        lo = min(acc[2], acc[3]) * (tau_a + min(acc[0], acc[1])) + dw
-        hi = max(acc[2], acc[3]) * (tau_a + max(acc[0], acc[1])) + dw
-        t_win = 0.0
-        if has_window(i, action, current, act_appr, appr_green, obs_n, turn):
-            t_win = eq13_window(red_time, i, action, tau_a, max(acc[0], acc[1]))
-        decisions.set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_win)
+        set_eq12_interval(i, action, current, act_appr, appr_green, obs_n, turn, tau, tau_a, acc, red_time, cost_lo,
+                          cost_hi, window)
+
+
+@inline_kernel
+def set_eq12_interval(i, action, current, act_appr, appr_green, obs_n, turn, tau, tau_a, acc, red_time, cost_lo,
+                      cost_hi, window):
+    """SOC_M's C(α) and T(α) from G^e (``acc[0:2]``) and N^e (``acc[2:4]``) of both endpoints:
+    with all terms ≥ 0, C = [N_min (τ_α + G_min) + Δw, N_max (τ_α + G_max) + Δw]; T(α) uses G_max."""
+    dw = switch_back_delay(i, action, current, act_appr, appr_green, obs_n, turn, tau)
+    lo = min(acc[2], acc[3]) * (tau_a + min(acc[0], acc[1])) + dw
+    hi = max(acc[2], acc[3]) * (tau_a + max(acc[0], acc[1])) + dw
+    t_win = 0.0
+    if has_window(i, action, current, act_appr, appr_green, obs_n, turn):
+        t_win = eq13_window(red_time, i, action, tau_a, max(acc[0], acc[1]))
+    decisions.set_cost(cost_lo, cost_hi, window, i, action, lo, hi, t_win)
+
+
+@inline_kernel
+def stream_plan(green_now, served, kept, tau, min_green, common_horizon):
+    """One stream's plan under an action (paper §4.2, SPEC §4): (first green step, horizon). A
+    stream green now is simulated for the minimum green (τ + minimum green with
+    ``common_horizon``): green throughout under the current action (``kept``), red throughout
+    if the agent switches; a stream red now for τ + minimum green: green after the setup time
+    under an action that serves it (``served``), red throughout otherwise."""
+    if green_now:
+        horizon = tau + min_green if common_horizon else min_green
+        return (0 if kept else horizon + 1), horizon
+    horizon = tau + min_green
+    return (tau if served else horizon + 1), horizon
 
 
 @inline_kernel

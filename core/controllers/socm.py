@@ -10,6 +10,7 @@ from core.controllers.agent import (
     COST_INTERVAL_EQ12,
     EMPTY_STAGE,
     IN_MIN_GREEN,
+    POCKET_QUEUES,
     SELECT_ALGORITHM2,
     T_CRIT,
     VMAX_HI,
@@ -25,4 +26,4 @@ class SocM(PredictiveAgent):
     description = "SOC_M (§5.1.4): eq. 12 in interval arithmetic with G and N from the interval model; Algorithm 2 (switch only when certainly better)."
     cost_kind = COST_INTERVAL_EQ12
     select_kind = SELECT_ALGORITHM2
-    params = (T_CRIT, VMAX_LO, VMAX_HI, EMPTY_STAGE, IN_MIN_GREEN)
+    params = (T_CRIT, VMAX_LO, VMAX_HI, EMPTY_STAGE, IN_MIN_GREEN, POCKET_QUEUES)

@@ -162,6 +162,17 @@ def test_invariants_with_pockets_every_step(stages, controller):
         assert seen["passed_a_waiting_left"] > 20
 
 
+@pytest.mark.parametrize("controller, detection", [("soc2", "vsn"), ("socm", "rvd"), ("soc2m", "rvd")])
+def test_invariants_with_coupled_pocket_queues_every_step(controller, detection):
+    """The agents with the reading ``pocket_queues = coupled`` (core/interval_pair.py) run the
+    same checked plant; with long left-turn queues their prediction differs from the apart one."""
+    base = Scenario(grid=(2, 2), q=360, slow_fraction=0.3, turn_left=0.3, turn_right=0.1, pocket_cells=4,
+                    stages="lead-lefts", controller=controller, detection=detection, duration_s=900, seed=3)
+    sim, seen = _check_pocket_run(base.replace(controller_params={"pocket_queues": "coupled"}), 900)
+    assert seen["pocket_entries"] > 50 and seen["pocket_crossings"] > 50 and seen["lane_crossings"] > 100
+    assert sim.result().measures != Simulation(base).run().measures
+
+
 def test_a_full_pocket_holds_up_its_lane():
     """Spill-back: with a one-cell pocket and long red for the left stages, a left turn waits at
     the taper while the pocket is full, and the vehicle behind it stands too."""
@@ -234,16 +245,18 @@ def test_pockets_give_the_same_run_on_two_threads():
     cells with its lane, and the run is still the serial one, measure for measure."""
     threaded = Simulation(Scenario(pocket_cells=6, turn_left=0.2), threads=2)
     assert threaded.threads == 2 and threaded.world.env.threads[0] == 2
-    for controller in ("maxpressure", "soc2m"):  # the agents decide side by side too (one queue per line)
+    # the agents decide side by side too (one queue per line, or lane and pocket coupled)
+    for controller, params in (("maxpressure", {}), ("soc2m", {}), ("soc2m", {"pocket_queues": "coupled"})):
         scenario = Scenario(grid=(3, 3), q=300, turn_left=0.25, turn_right=0.1, stages="lead-lefts", pocket_cells=6,
-                            controller=controller, duration_s=1800, seed=4)
+                            controller=controller, duration_s=1800, seed=4, controller_params=params)
         assert Simulation(scenario).run().measures == Simulation(scenario, threads=2).run().measures, controller
 
 
-def _line_truth(sim):
+def _line_truth(sim, queue=True):
     """Per stop line (the agents' rows, core.detection): the cells of its vehicles front first in
     link coordinates. A pocket line's row is its pocket's vehicles, then the left turns still on
-    the lane; one standing beside the pocket's first cell is counted a cell behind it."""
+    the lane; one standing beside the pocket's first cell is counted a cell behind it (with
+    ``queue``; a coupled model reads it on the taper)."""
     net, P, L = sim.network.arrays, sim.network.pocket_cells, sim.network.link_cells
     n_appr = len(net.appr_int)
     pocket_of = {int(lane): a for a, lane in enumerate(net.appr_pocket)}
@@ -260,29 +273,35 @@ def _line_truth(sim):
     rows = {}
     for r in range(2 * n_appr):
         cells = pocket_rows[r] + lane_rows[r]
-        for k in range(1, len(cells)):
+        for k in range(1, len(cells) if queue else 0):
             cells[k] = min(cells[k], cells[k - 1] - 1)
         rows[r] = cells
     return rows
 
 
+@pytest.mark.parametrize("pocket_queues", ["apart", "coupled"])
 @pytest.mark.parametrize("detection", ["rvd", "vsn"])
-def test_the_agents_read_a_pocket_as_its_left_turns_own_line(detection):
+def test_the_agents_read_a_pocket_as_its_left_turns_own_line(detection, pocket_queues):
     """SOTL's and the agents' view with pockets (core.detection): a row per stop line. Under VSN
     each row is the truth; under RVD each row's estimate holds exactly the vehicles of its line
     at every step (the entry detector's turn indication sends a left turn to its pocket's row,
-    each stop-line detector removes its own row's front), and never places one beyond its line.
-    A short pocket makes left-turn queues longer than the pocket (spill-back onto the lane)."""
+    each stop-line detector removes its own row's front), and never places one beyond its line
+    (the coupled estimate, core.interval_pair, too: a left turn on the lane never beyond the
+    taper, the pocket's vehicles in distinct cells). A short pocket makes left-turn queues
+    longer than the pocket (spill-back onto the lane)."""
     P = 3
     scenario = Scenario(grid=(2, 2), q=420, slow_fraction=0.3, turn_left=0.35, turn_right=0.1, pocket_cells=P,
-                        stages="protected-lefts", controller="soc2m", detection=detection, duration_s=900, seed=5)
+                        stages="protected-lefts", controller="soc2m", detection=detection, duration_s=900, seed=5,
+                        controller_params={"pocket_queues": pocket_queues})
     sim = Simulation(scenario)
     obs = sim.controller.state.obs
     n_appr = len(sim.network.arrays.appr_int)
+    taper = obs.stop - P
     assert obs.n.shape[0] == 2 * n_appr and not obs.movements  # every line plain: no turn is read
-    seen_left, longer_than_pocket = 0, 0
+    assert obs.taper == (taper if pocket_queues == "coupled" else 0)
+    seen_left, longer_than_pocket, at_taper = 0, 0, 0
     for _ in range(scenario.duration_s):
-        truth = _line_truth(sim)
+        truth = _line_truth(sim, queue=pocket_queues == "apart")
         sim.step(1)
         for r, cells in truth.items():
             n = int(obs.n[r])
@@ -293,7 +312,20 @@ def test_the_agents_read_a_pocket_as_its_left_turns_own_line(detection):
             if r >= n_appr:
                 seen_left += n
                 longer_than_pocket += n > P
+                if pocket_queues == "coupled":
+                    for x in (obs.xlo, obs.xhi):
+                        row = x[r, :n].tolist()
+                        kp = 0   # in the pocket: the front ones on its cells, one per cell
+                        while kp < n and row[kp] >= taper and (kp == 0 or row[kp] < row[kp - 1]):
+                            kp += 1
+                        lane = row[kp:]
+                        assert all(c <= taper for c in lane) and all(b < f for f, b in zip(lane, lane[1:])), row
+                        if lane and lane[0] == taper:  # on the taper only while the pocket's first cell is taken
+                            assert kp > 0 and row[kp - 1] == taper, row
+                            at_taper += 1
     assert seen_left > 2000 and longer_than_pocket > 50
+    if pocket_queues == "coupled":
+        assert at_taper > 0  # left turns seen waiting on the taper beside a full pocket
 
 
 def test_an_agent_sees_the_left_turns_waiting_in_a_pocket():

@@ -1,0 +1,155 @@
+"""The interval model of SOC_2, SOC_M and SOC_2M on approaches with a left-turn pocket, the
+lane and the pocket coupled at the taper (the reading ``pocket_queues = coupled``;
+:mod:`core.interval_pair`, docs/model.md, "Turn pockets").
+
+With pockets every stop line is a row of the observation (``n_approaches + a`` is approach
+``a``'s pocket) and every stage shows a line all its turns or none (the lines are plain,
+:func:`core.pockets.line_stage_tables`). The apart reading (:mod:`core.controllers.interval_model`)
+simulates each line's queue on its own; these kernels simulate each approach's two rows
+together, each line under the action's plan for it (:func:`~core.controllers.interval_model.stream_plan`),
+so that left turns queued back beyond a full pocket hold up the lane in the prediction:
+
+* :func:`pair_costs` — SOC_2 / SOC_2M's C(α) (eqs. 3–6), each row's zeros over its own
+  stream's horizon;
+* :func:`pair_windows` — their T(α) (eq. 13), G_α the coupled clear time;
+* :func:`pair_eq12_costs` — SOC_M's eq. 12 in interval arithmetic, G and N from the coupled
+  model (stepped afresh: a line's red run depends on its neighbour's plan, so the RVD red-run
+  records of :func:`~core.controllers.interval_model.memo_waiting` do not apply).
+
+Where no left turn is on the lane, each gives exactly the apart reading's values (tested).
+"""
+
+from __future__ import annotations
+
+from core import decisions
+from core.controllers.frame import eq13_window, has_window
+from core.controllers.interval_model import plain_line_zeros, set_eq12_interval, stream_plan
+from core.interval import endpoint_clear_time, endpoint_waiting
+from core.interval_pair import pair_clear_time, pair_standing, pair_zeros, pocket_split
+from core.jit import inline_kernel, kernel
+
+_NEVER = 1 << 30  # a line that stays red: its first green step
+
+
+@inline_kernel
+def apart_now(xs, k, nk, taper):
+    """Whether every left turn of the approach (row ``k``) is in its pocket in this endpoint:
+    then nothing couples the two rows (the pocket's vehicles never meet the lane's) and each
+    line's queue is simulated on its own, exactly as coupled (tested), by the closed forms of
+    :mod:`core.interval` where they apply."""
+    return pocket_split(xs, k, nk, taper) == nk
+
+
+@kernel
+def pair_costs(i, current, n_actions, int_lines, line_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi,
+               tau, min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon, taper):
+    """C(α) for every action (:func:`core.controllers.interval_model.interval_costs` with each
+    approach's lane and pocket simulated together)."""
+    m = cost_lo.shape[1]
+    n_appr = obs_n.shape[0] // 2
+    acc[:] = 0.0  # S⁻ of each action, then S⁺ of each action
+    for d in range(int_lines.shape[1]):
+        a = int_lines[i, d]
+        if a < 0 or a >= n_appr:
+            continue  # the approaches; each brings its pocket's row k
+        k = a + n_appr
+        nl, nk = obs_n[a], obs_n[k]
+        if nl + nk == 0:
+            continue
+        if apart_now(xlo, k, nk, taper) and apart_now(xhi, k, nk, taper):
+            for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
+                if obs_n[r] > 0:
+                    plain_line_zeros(r, obs_n[r], current, n_actions, line_serving, xlo, xhi, vlo, vhi, stop,
+                                     vmax_lo, vmax_hi, tau, min_green, sx, sv, acc, m, common_horizon)
+            continue
+        for action in range(n_actions):
+            kept = action == current
+            g_lane, h_lane = stream_plan(line_serving[a, current], line_serving[a, action], kept, tau, min_green,
+                                         common_horizon)
+            g_pocket, h_pocket = stream_plan(line_serving[k, current], line_serving[k, action], kept, tau, min_green,
+                                             common_horizon)
+            acc[action] += pair_zeros(xlo, vlo, a, k, nl, nk, vmax_lo, stop, taper, g_lane, g_pocket, h_lane,
+                                      h_pocket, sx, sv)
+            acc[m + action] += pair_zeros(xhi, vhi, a, k, nl, nk, vmax_hi, stop, taper, g_lane, g_pocket, h_lane,
+                                          h_pocket, sx, sv)
+    for action in range(n_actions):
+        lo, hi = acc[action], acc[m + action]
+        decisions.set_cost(cost_lo, cost_hi, window, i, action, min(lo, hi), max(lo, hi), 0.0)
+
+
+@kernel
+def pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, stop, taper, tau_a, cap, sx, sv):
+    """G^e of one endpoint: green steps until every vehicle on the lines ``action`` opens has
+    crossed (each approach's lane and pocket together, red for ``tau_a`` first), at least one
+    decision step, at most ``cap`` (:func:`core.interval_pair.pair_clear_time`)."""
+    n_appr = obs_n.shape[0] // 2
+    g = 0
+    for d in range(int_lines.shape[1]):
+        a = int_lines[i, d]
+        if a < 0 or a >= n_appr:
+            continue
+        k = a + n_appr
+        if apart_now(xs, k, obs_n[k], taper):
+            for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
+                if line_serving[r, action] and obs_n[r] > 0:
+                    g = max(g, endpoint_clear_time(xs, vs, r, obs_n[r], vmax, stop, tau_a, cap, sx, sv))
+            continue
+        g = max(g, pair_clear_time(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper, line_serving[a, action],
+                                   line_serving[k, action], tau_a, cap, sx, sv))
+    return max(g, 1)
+
+
+@kernel
+def pair_windows(i, current, n_actions, int_lines, act_line, line_green, line_serving, obs_n, turn, xlo, xhi, vlo,
+                 vhi, red_time, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, taper):
+    """T(α) (eq. 13) of SOC_2 and SOC_2M: r_α + τ + G_α with G_α the larger endpoint's coupled
+    clear time, for another action with vehicles to serve, else 0
+    (:func:`core.controllers.interval_model.interval_windows`)."""
+    for action in range(n_actions):
+        t_win = 0.0
+        if has_window(i, action, current, act_line, line_green, obs_n, turn):
+            g_lo = pair_green_needed(i, action, int_lines, line_serving, obs_n, xlo, vlo, vmax_lo, stop, taper, tau,
+                                     cap, sx, sv)
+            g_hi = pair_green_needed(i, action, int_lines, line_serving, obs_n, xhi, vhi, vmax_hi, stop, taper, tau,
+                                     cap, sx, sv)
+            t_win = eq13_window(red_time, i, action, tau, max(g_lo, g_hi))
+        window[i, action] = t_win
+
+
+@kernel
+def pair_eq12_costs(i, current, n_actions, int_lines, act_line, line_green, line_serving, obs_n, turn, xlo, xhi, vlo,
+                    vhi, red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, taper):
+    """SOC_M (§5.1.4) with pockets, coupled: G^e as :func:`pair_green_needed`, N^e the vehicles
+    on the lines α keeps red standing after τ_α + G^e updates, the lines it opens green from
+    τ_α (:func:`core.interval_pair.pair_standing`); then eq. 12 in interval arithmetic as
+    :func:`core.controllers.interval_model.interval_eq12_costs`."""
+    n_appr = obs_n.shape[0] // 2
+    for action in range(n_actions):
+        tau_a = 0 if action == current else tau
+        for e in range(2):
+            xs = xlo if e == 0 else xhi
+            vs = vlo if e == 0 else vhi
+            vmax = vmax_lo if e == 0 else vmax_hi
+            g = pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, stop, taper, tau_a, cap,
+                                  sx, sv)
+            waiting = 0
+            for d in range(int_lines.shape[1]):
+                a = int_lines[i, d]
+                if a < 0 or a >= n_appr:
+                    continue
+                k = a + n_appr
+                open_lane, open_pocket = line_serving[a, action], line_serving[k, action]
+                if (open_lane or obs_n[a] == 0) and (open_pocket or obs_n[k] == 0):
+                    continue  # nobody waits on this approach under α
+                if apart_now(xs, k, obs_n[k], taper):
+                    for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
+                        if not line_serving[r, action]:
+                            waiting += endpoint_waiting(xs, vs, r, obs_n[r], vmax, stop, tau_a + g, sx, sv)
+                    continue
+                waiting += pair_standing(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper,
+                                         tau_a if open_lane else _NEVER, tau_a if open_pocket else _NEVER, tau_a + g,
+                                         not open_lane, not open_pocket, sx, sv)
+            acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
+            acc[2 + e] = waiting
+        set_eq12_interval(i, action, current, act_line, line_green, obs_n, turn, tau, tau_a, acc, red_time, cost_lo,
+                          cost_hi, window)
