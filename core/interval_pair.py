@@ -21,6 +21,10 @@ plant moves them (:mod:`core.ca`, :func:`core.turns.hand_over`):
   pocket's first cell is free, in place by position and with its speed; while the pocket is
   full it waits there and holds up the lane behind it (spill-back).
 
+:func:`pair_zeros`, :func:`pair_clear_time`, :func:`pair_standing` are the agents' S, clear
+time and waiting count of one approach (:mod:`core.controllers.pocket_model`),
+:func:`pair_green_needed` an intersection's G_α, :func:`pair_advance` the RVD estimate's second.
+
 Each endpoint is the deterministic rule of eqs. 1–2 (:func:`core.interval.endpoint_velocity`),
 no randomization, as in :mod:`core.interval`; where no left turn is on the lane, the two rows
 move exactly as :func:`core.interval.endpoint_step` moves them apart (tested).
@@ -28,8 +32,8 @@ move exactly as :func:`core.interval.endpoint_step` moves them apart (tested).
 
 from __future__ import annotations
 
-from core.interval import _FAR, endpoint_velocity
-from core.jit import inline_kernel
+from core.interval import _FAR, endpoint_clear_time, endpoint_velocity
+from core.jit import inline_kernel, kernel
 
 
 @inline_kernel
@@ -198,3 +202,35 @@ def pair_advance(x, v, a, k, nl, nk, vmax, stop, taper):
     """One second of the RVD interval estimate of an approach with a pocket, in place (both
     stop lines held closed, :mod:`core.detection`)."""
     pair_step(x, v, a, nl, k, nk, pocket_split(x, k, nk, taper), vmax, stop, taper, True, True)
+
+
+@inline_kernel
+def apart_now(xs, k, nk, taper):
+    """Whether every left turn of the approach (row ``k``) is in its pocket in this endpoint:
+    then nothing couples the two rows (the pocket's vehicles never meet the lane's) and each
+    line's queue is simulated on its own, exactly as coupled (tested), by the closed forms of
+    :mod:`core.interval` where they apply."""
+    return pocket_split(xs, k, nk, taper) == nk
+
+
+@kernel
+def pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, stop, taper, tau_a, cap, sx, sv):
+    """G^e of one endpoint at intersection ``i`` (the coupled model's G_α of T(α) and of SOC_M's
+    eq. 12): green steps until every vehicle on the lines ``action`` opens that it can serve has
+    crossed (each approach's lane and pocket together, red for ``tau_a`` first; a lane held for
+    good is not served, :func:`pair_clear_time`), at least one decision step, at most ``cap``."""
+    n_appr = obs_n.shape[0] // 2
+    g = 0
+    for d in range(int_lines.shape[1]):
+        a = int_lines[i, d]
+        if a < 0 or a >= n_appr:
+            continue
+        k = a + n_appr
+        if apart_now(xs, k, obs_n[k], taper):
+            for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
+                if line_serving[r, action] and obs_n[r] > 0:
+                    g = max(g, endpoint_clear_time(xs, vs, r, obs_n[r], vmax, stop, tau_a, cap, sx, sv))
+            continue
+        g = max(g, pair_clear_time(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper, line_serving[a, action],
+                                   line_serving[k, action], tau_a, cap, sx, sv))
+    return max(g, 1)

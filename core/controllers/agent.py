@@ -36,7 +36,7 @@ from core.controllers.interval_model import (
     WaitMemo,
     make_wait_memo,
 )
-from core.controllers.pocket_model import pair_costs, pair_eq12_costs, pair_windows
+from core.controllers.pocket_model import pair_costs, pair_eq12_costs
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
@@ -215,12 +215,9 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
         if queue_window:
             queue_windows(i, current, m, act_appr, appr_green, obs_n, turn, xlo, xhi, red_time, window, stop, tau,
                           free_speed, headway)
-        elif taper > 0:
-            pair_windows(i, current, m, int_appr, act_appr, appr_green, appr_serving, obs_n, turn, xlo, xhi, vlo, vhi,
-                         red_time, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, taper)
         else:
             interval_windows(i, current, m, act_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
-                             window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv)
+                             window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, int_appr, appr_serving, taper)
     lo, hi = cost_lo[i, :m], cost_hi[i, :m]
     if leave_finished and is_finished(i, current, m, act_appr, appr_green, obs_n, turn):
         lo, hi = serving_costs(i, m, act_appr, appr_green, obs_n, turn, lo, hi, acc)

@@ -27,6 +27,7 @@ from core.interval import (
     endpoint_zeros_red_or_switch,
     red_updates,
 )
+from core.interval_pair import pair_green_needed
 from core.jit import inline_kernel, kernel
 from core.network import ALL_TURNS
 
@@ -131,18 +132,25 @@ def interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xs, vs, 
 
 @inline_kernel
 def interval_windows(i, current, n_actions, act_appr, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time, window,
-                     stop, vmax_lo, vmax_hi, tau, cap, sx, sv):
+                     stop, vmax_lo, vmax_hi, tau, cap, sx, sv, int_lines, appr_serving, taper):
     """T(α) (eq. 13) of SOC_2 and SOC_2M from their own traffic model, the interval model
     (Algorithm 1 line 7, Tab. 1): r_α + τ + G_α with G_α the larger endpoint's clear time
-    (:func:`interval_green_needed`, as SOC_M's window), for another action with vehicles to
-    serve, else 0."""
+    (:func:`interval_green_needed`, as SOC_M's window; with ``taper`` > 0, lane and pocket
+    coupled: :func:`core.controllers.pocket_model.pair_green_needed`), for another action with
+    vehicles to serve, else 0."""
     for action in range(n_actions):
         t_win = 0.0
         if has_window(i, action, current, act_appr, appr_green, obs_n, turn):
-            g_lo = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xlo, vlo, vmax_lo, stop, tau,
-                                         cap, sx, sv)
-            g_hi = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xhi, vhi, vmax_hi, stop, tau,
-                                         cap, sx, sv)
+            if taper > 0:
+                g_lo = pair_green_needed(i, action, int_lines, appr_serving, obs_n, xlo, vlo, vmax_lo, stop, taper,
+                                         tau, cap, sx, sv)
+                g_hi = pair_green_needed(i, action, int_lines, appr_serving, obs_n, xhi, vhi, vmax_hi, stop, taper,
+                                         tau, cap, sx, sv)
+            else:
+                g_lo = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xlo, vlo, vmax_lo, stop,
+                                             tau, cap, sx, sv)
+                g_hi = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xhi, vhi, vmax_hi, stop,
+                                             tau, cap, sx, sv)
             t_win = eq13_window(red_time, i, action, tau, max(g_lo, g_hi))
         window[i, action] = t_win
 

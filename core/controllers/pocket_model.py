@@ -11,7 +11,8 @@ so that left turns queued back beyond a full pocket hold up the lane in the pred
 
 * :func:`pair_costs` — SOC_2 / SOC_2M's C(α) (eqs. 3–6), each row's zeros over its own
   stream's horizon;
-* :func:`pair_windows` — their T(α) (eq. 13), G_α the coupled clear time;
+* their T(α) (eq. 13): :func:`core.controllers.interval_model.interval_windows` with G_α the
+  coupled clear time (:func:`core.interval_pair.pair_green_needed`);
 * :func:`pair_eq12_costs` — SOC_M's eq. 12 in interval arithmetic, G and N from the coupled
   model (stepped afresh: a line's red run depends on its neighbour's plan, so the RVD red-run
   records of :func:`~core.controllers.interval_model.memo_waiting` do not apply).
@@ -22,22 +23,12 @@ Where no left turn is on the lane, each gives exactly the apart reading's values
 from __future__ import annotations
 
 from core import decisions
-from core.controllers.frame import eq13_window, has_window
 from core.controllers.interval_model import plain_line_zeros, set_eq12_interval, stream_plan
-from core.interval import endpoint_clear_time, endpoint_waiting
-from core.interval_pair import pair_clear_time, pair_standing, pair_zeros, pocket_split
-from core.jit import inline_kernel, kernel
+from core.interval import endpoint_waiting
+from core.interval_pair import apart_now, pair_green_needed, pair_standing, pair_zeros
+from core.jit import kernel
 
 _NEVER = 1 << 30  # a line that stays red: its first green step
-
-
-@inline_kernel
-def apart_now(xs, k, nk, taper):
-    """Whether every left turn of the approach (row ``k``) is in its pocket in this endpoint:
-    then nothing couples the two rows (the pocket's vehicles never meet the lane's) and each
-    line's queue is simulated on its own, exactly as coupled (tested), by the closed forms of
-    :mod:`core.interval` where they apply."""
-    return pocket_split(xs, k, nk, taper) == nk
 
 
 @kernel
@@ -78,48 +69,9 @@ def pair_costs(i, current, n_actions, int_lines, line_serving, obs_n, xlo, xhi, 
 
 
 @kernel
-def pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, stop, taper, tau_a, cap, sx, sv):
-    """G^e of one endpoint: green steps until every vehicle on the lines ``action`` opens has
-    crossed (each approach's lane and pocket together, red for ``tau_a`` first), at least one
-    decision step, at most ``cap`` (:func:`core.interval_pair.pair_clear_time`)."""
-    n_appr = obs_n.shape[0] // 2
-    g = 0
-    for d in range(int_lines.shape[1]):
-        a = int_lines[i, d]
-        if a < 0 or a >= n_appr:
-            continue
-        k = a + n_appr
-        if apart_now(xs, k, obs_n[k], taper):
-            for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
-                if line_serving[r, action] and obs_n[r] > 0:
-                    g = max(g, endpoint_clear_time(xs, vs, r, obs_n[r], vmax, stop, tau_a, cap, sx, sv))
-            continue
-        g = max(g, pair_clear_time(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper, line_serving[a, action],
-                                   line_serving[k, action], tau_a, cap, sx, sv))
-    return max(g, 1)
-
-
-@kernel
-def pair_windows(i, current, n_actions, int_lines, act_line, line_green, line_serving, obs_n, turn, xlo, xhi, vlo,
-                 vhi, red_time, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, taper):
-    """T(α) (eq. 13) of SOC_2 and SOC_2M: r_α + τ + G_α with G_α the larger endpoint's coupled
-    clear time, for another action with vehicles to serve, else 0
-    (:func:`core.controllers.interval_model.interval_windows`)."""
-    for action in range(n_actions):
-        t_win = 0.0
-        if has_window(i, action, current, act_line, line_green, obs_n, turn):
-            g_lo = pair_green_needed(i, action, int_lines, line_serving, obs_n, xlo, vlo, vmax_lo, stop, taper, tau,
-                                     cap, sx, sv)
-            g_hi = pair_green_needed(i, action, int_lines, line_serving, obs_n, xhi, vhi, vmax_hi, stop, taper, tau,
-                                     cap, sx, sv)
-            t_win = eq13_window(red_time, i, action, tau, max(g_lo, g_hi))
-        window[i, action] = t_win
-
-
-@kernel
 def pair_eq12_costs(i, current, n_actions, int_lines, act_line, line_green, line_serving, obs_n, turn, xlo, xhi, vlo,
                     vhi, red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, taper):
-    """SOC_M (§5.1.4) with pockets, coupled: G^e as :func:`pair_green_needed`, N^e the vehicles
+    """SOC_M (§5.1.4) with pockets, coupled: G^e as :func:`core.interval_pair.pair_green_needed`, N^e the vehicles
     on the lines α keeps red standing after τ_α + G^e updates, the lines it opens green from
     τ_α (:func:`core.interval_pair.pair_standing`); then eq. 12 in interval arithmetic as
     :func:`core.controllers.interval_model.interval_eq12_costs`."""
