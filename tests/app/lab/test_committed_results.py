@@ -152,3 +152,25 @@ def test_the_committed_keep_clear_room_runs_are_complete_and_reproduce():
     assert len(picks) == 2
     for row in picks:
         _reproduces(row)
+
+
+def test_the_committed_pocket_queues_coupled_runs_are_complete_and_reproduce():
+    """docs/results/turns-pocket-queues-coupled-runs.jsonl: SOC_2, SOC_M and SOC_2M with the
+    reading ``pocket_queues = coupled`` on the turns design's pocket variant (2 stage sets ×
+    RVD / VSN × 6 q × the first 10 seeds; docs/model.md, "Turn pockets: the reading
+    pocket_queues"), each paired with its default run in turns-runs.jsonl
+    (docs/results/turns-pocket-queues.md); two runs rerun to their stored measures."""
+    from app.lab.paired import pair_rows
+
+    rows = _store("turns-pocket-queues-coupled-runs.jsonl")
+    assert len(rows) == 3 * 2 * 2 * 6 * 10
+    assert all(r["scenario"]["controller_params"]["pocket_queues"] == "coupled" and r["scenario"]["pocket_cells"] == 8
+               for r in rows)
+    assert len(pair_rows(_store("turns-runs.jsonl"), rows, "pocket_queues")) == len(rows)
+    assert "`pocket_queues` = `coupled`" in (RESULTS / "turns-pocket-queues.md").read_text()
+    picks = [r for r in rows if r["seed"] == 1 and (
+        (r["scenario"]["controller"], r["scenario"]["stages"], r["scenario"]["detection"], r["scenario"]["q"])
+        in {("soc2m", "lead-lefts", "rvd", 300.0), ("socm", "protected-lefts", "vsn", 120.0)})]
+    assert len(picks) == 2
+    for row in picks:
+        _reproduces(row)
