@@ -27,12 +27,14 @@ time and waiting count of one approach (:mod:`core.controllers.pocket_model`),
 
 Each endpoint is the deterministic rule of eqs. 1–2 (:func:`core.interval.endpoint_velocity`),
 no randomization, as in :mod:`core.interval`; where no left turn is on the lane, the two rows
-move exactly as :func:`core.interval.endpoint_step` moves them apart (tested).
+move exactly as :func:`core.interval.endpoint_step` moves them apart (tested). :func:`pair_step`
+is a kernel of its own, called by the others (inlined into each it compiled several times over:
+a cold start of SOC_2M took about a minute longer).
 """
 
 from __future__ import annotations
 
-from core.interval import _FAR, endpoint_clear_time, endpoint_velocity
+from core.interval import _FAR, endpoint_velocity
 from core.jit import inline_kernel, kernel
 
 
@@ -48,7 +50,7 @@ def pocket_split(x, row, n, taper):
     return k
 
 
-@inline_kernel
+@kernel
 def pair_step(x, v, rl, nl, rk, nk, kp, vmax, stop, taper, lane_closed, pocket_closed):
     """One update of one endpoint of an approach with a pocket (module docstring): the ``nl``
     vehicles of row ``rl`` (straight and right) and the ``nk`` of row ``rk`` (left turns, the
@@ -204,15 +206,6 @@ def pair_advance(x, v, a, k, nl, nk, vmax, stop, taper):
     pair_step(x, v, a, nl, k, nk, pocket_split(x, k, nk, taper), vmax, stop, taper, True, True)
 
 
-@inline_kernel
-def apart_now(xs, k, nk, taper):
-    """Whether every left turn of the approach (row ``k``) is in its pocket in this endpoint:
-    then nothing couples the two rows (the pocket's vehicles never meet the lane's) and each
-    line's queue is simulated on its own, exactly as coupled (tested), by the closed forms of
-    :mod:`core.interval` where they apply."""
-    return pocket_split(xs, k, nk, taper) == nk
-
-
 @kernel
 def pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, stop, taper, tau_a, cap, sx, sv):
     """G^e of one endpoint at intersection ``i`` (the coupled model's G_α of T(α) and of SOC_M's
@@ -226,11 +219,6 @@ def pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, s
         if a < 0 or a >= n_appr:
             continue
         k = a + n_appr
-        if apart_now(xs, k, obs_n[k], taper):
-            for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
-                if line_serving[r, action] and obs_n[r] > 0:
-                    g = max(g, endpoint_clear_time(xs, vs, r, obs_n[r], vmax, stop, tau_a, cap, sx, sv))
-            continue
         g = max(g, pair_clear_time(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper, line_serving[a, action],
                                    line_serving[k, action], tau_a, cap, sx, sv))
     return max(g, 1)

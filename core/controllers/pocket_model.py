@@ -23,9 +23,8 @@ Where no left turn is on the lane, each gives exactly the apart reading's values
 from __future__ import annotations
 
 from core import decisions
-from core.controllers.interval_model import plain_line_zeros, set_eq12_interval, stream_plan
-from core.interval import endpoint_waiting
-from core.interval_pair import apart_now, pair_green_needed, pair_standing, pair_zeros
+from core.controllers.interval_model import set_eq12_interval, stream_plan
+from core.interval_pair import pair_green_needed, pair_standing, pair_zeros
 from core.jit import kernel
 
 _NEVER = 1 << 30  # a line that stays red: its first green step
@@ -46,12 +45,6 @@ def pair_costs(i, current, n_actions, int_lines, line_serving, obs_n, xlo, xhi, 
         k = a + n_appr
         nl, nk = obs_n[a], obs_n[k]
         if nl + nk == 0:
-            continue
-        if apart_now(xlo, k, nk, taper) and apart_now(xhi, k, nk, taper):
-            for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
-                if obs_n[r] > 0:
-                    plain_line_zeros(r, obs_n[r], current, n_actions, line_serving, xlo, xhi, vlo, vhi, stop,
-                                     vmax_lo, vmax_hi, tau, min_green, sx, sv, acc, m, common_horizon)
             continue
         for action in range(n_actions):
             kept = action == current
@@ -93,11 +86,6 @@ def pair_eq12_costs(i, current, n_actions, int_lines, act_line, line_green, line
                 open_lane, open_pocket = line_serving[a, action], line_serving[k, action]
                 if (open_lane or obs_n[a] == 0) and (open_pocket or obs_n[k] == 0):
                     continue  # nobody waits on this approach under α
-                if apart_now(xs, k, obs_n[k], taper):
-                    for r in range(a, k + 1, n_appr):  # the lane's row, then the pocket's
-                        if not line_serving[r, action]:
-                            waiting += endpoint_waiting(xs, vs, r, obs_n[r], vmax, stop, tau_a + g, sx, sv)
-                    continue
                 waiting += pair_standing(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper,
                                          tau_a if open_lane else _NEVER, tau_a if open_pocket else _NEVER, tau_a + g,
                                          not open_lane, not open_pocket, sx, sv)
