@@ -96,7 +96,12 @@ def main(argv=None) -> int:
     parser.add_argument("--param", required=True, help=f"the reading's parameter: one of {sorted(KEY_NEUTRAL_PARAMS)}")
     parser.add_argument("--out", required=True, help="the table, Markdown")
     args = parser.parse_args(argv)
+    if args.param not in KEY_NEUTRAL_PARAMS:
+        parser.error(f"--param: must be one of {', '.join(sorted(KEY_NEUTRAL_PARAMS))} (got {args.param!r})")
     base, alt = Path(args.base), Path(args.alt)
+    for name, path in (("--base", base), ("--alt", alt)):
+        if not path.is_file():
+            parser.error(f"{name}: no run store at {path}")
     alt_rows = _rows(alt)
     values = {row["scenario"]["controller_params"].get(args.param) for row in alt_rows}
     if len(values) != 1 or None in values:

@@ -57,3 +57,19 @@ def test_the_command_writes_the_table(tmp_path):
     text = out.read_text()
     assert "`pocket_queues` = `coupled` against `apart`" in text
     assert "| 120.0 | 3 | 222 | 214 | -8 | -10 … -6 | 0 | 0 |" in text
+
+
+
+@pytest.mark.parametrize("param, base, message", [
+    ("pocket_cells", "base.jsonl", "--param: must be one of"),
+    ("pocket_queues", "missing.jsonl", "--base: no run store at"),
+])
+def test_bad_arguments_are_refused_by_name_and_nothing_is_written(tmp_path, capsys, param, base, message):
+    rows_base, rows_alt = _stores()
+    for name, rows in (("base.jsonl", rows_base), ("alt.jsonl", rows_alt)):
+        (tmp_path / name).write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    with pytest.raises(SystemExit):
+        main(["--base", str(tmp_path / base), "--alt", str(tmp_path / "alt.jsonl"), "--param", param,
+              "--out", str(tmp_path / "t.md")])
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "t.md").exists()
