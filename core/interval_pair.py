@@ -23,7 +23,8 @@ plant moves them (:mod:`core.ca`, :func:`core.turns.hand_over`):
 
 :func:`pair_zeros`, :func:`pair_clear_time`, :func:`pair_standing` are the agents' S, clear
 time and waiting count of one approach (:mod:`core.controllers.pocket_model`),
-:func:`pair_green_needed` an intersection's G_α, :func:`pair_advance` the RVD estimate's second.
+:func:`pair_green_needed` and :func:`pair_waiting` an intersection's G_α and SOC_M's N_α,
+:func:`pair_advance` the RVD estimate's second.
 
 Each endpoint is the deterministic rule of eqs. 1–2 (:func:`core.interval.endpoint_velocity`),
 no randomization, as in :mod:`core.interval`; where no left turn is on the lane, the two rows
@@ -36,6 +37,8 @@ from __future__ import annotations
 
 from core.interval import _FAR, endpoint_velocity
 from core.jit import inline_kernel, kernel
+
+_NEVER = 1 << 30  # a line that stays red: its first green step
 
 
 @inline_kernel
@@ -222,3 +225,24 @@ def pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, s
         g = max(g, pair_clear_time(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper, line_serving[a, action],
                                    line_serving[k, action], tau_a, cap, sx, sv))
     return max(g, 1)
+
+
+@kernel
+def pair_waiting(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, stop, taper, green_from, steps, sx, sv):
+    """N^e of SOC_M at intersection ``i``, coupled: the vehicles of one endpoint on the lines
+    ``action`` keeps red standing after ``steps`` updates, the lines it opens green from
+    ``green_from`` (each approach's lane and pocket together, :func:`pair_standing`)."""
+    n_appr = obs_n.shape[0] // 2
+    waiting = 0
+    for d in range(int_lines.shape[1]):
+        a = int_lines[i, d]
+        if a < 0 or a >= n_appr:
+            continue
+        k = a + n_appr
+        open_lane, open_pocket = line_serving[a, action], line_serving[k, action]
+        if (open_lane or obs_n[a] == 0) and (open_pocket or obs_n[k] == 0):
+            continue  # nobody waits on this approach under the action
+        waiting += pair_standing(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper,
+                                 green_from if open_lane else _NEVER, green_from if open_pocket else _NEVER, steps,
+                                 not open_lane, not open_pocket, sx, sv)
+    return waiting

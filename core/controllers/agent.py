@@ -36,7 +36,7 @@ from core.controllers.interval_model import (
     WaitMemo,
     make_wait_memo,
 )
-from core.controllers.pocket_model import pair_costs, pair_eq12_costs
+from core.controllers.pocket_model import pair_costs
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
@@ -197,13 +197,10 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
     if cost_kind == COST_QUEUE_EQ12:
         queue_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi,
                          window, stop, tau, free_speed, headway)
-    elif cost_kind == COST_INTERVAL_EQ12 and taper > 0:
-        pair_eq12_costs(i, current, m, int_appr, act_appr, appr_green, appr_serving, obs_n, turn, xlo, xhi, vlo, vhi,
-                        red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, taper)
     elif cost_kind == COST_INTERVAL_EQ12:
         interval_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
                             cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo,
-                            use_memo)
+                            use_memo, int_appr, appr_serving, taper)
     else:
         if taper > 0:
             pair_costs(i, current, m, int_appr, appr_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,

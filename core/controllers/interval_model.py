@@ -27,7 +27,7 @@ from core.interval import (
     endpoint_zeros_red_or_switch,
     red_updates,
 )
-from core.interval_pair import pair_green_needed
+from core.interval_pair import pair_green_needed, pair_waiting
 from core.jit import inline_kernel, kernel
 from core.network import ALL_TURNS
 
@@ -158,7 +158,7 @@ def interval_windows(i, current, n_actions, act_appr, appr_green, obs_n, turn, x
 @kernel
 def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, obs_n, turn, xlo, xhi, vlo, vhi,
                         red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch,
-                        memo, use_memo):
+                        memo, use_memo, int_lines, appr_serving, taper):
     """SOC_M (§5.1.4): eq. 12 in interval arithmetic, G_α and N_α from the interval model.
 
     Per endpoint e (v_max⁻, v_max⁺): G^e = green until every vehicle of the served streams
@@ -168,7 +168,11 @@ def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, o
     G = [min G^e, max G^e], N likewise, and with all terms ≥ 0,
     C = [N_min (τ_α + G_min) + Δw, N_max (τ_α + G_max) + Δw]. T(α) uses G_max.
     With ``use_memo`` (the RVD estimate), the stepped waiting counts come from
-    :func:`memo_waiting`.
+    :func:`memo_waiting`. With ``taper`` > 0 (pockets, ``pocket_queues = coupled``) each
+    approach's lane and pocket are stepped together: G^e from
+    :func:`core.interval_pair.pair_green_needed`, N^e the vehicles on the lines α keeps red
+    standing after τ_α + G^e updates, the lines it opens green from τ_α
+    (:func:`core.interval_pair.pair_waiting`; recorded red runs do not apply).
     """
     for action in range(n_actions):
         tau_a = 0 if action == current else tau
@@ -176,31 +180,46 @@ def interval_eq12_costs(i, current, n_actions, act_appr, act_wait, appr_green, o
             xs = xlo if e == 0 else xhi
             vs = vlo if e == 0 else vhi
             vmax = vmax_lo if e == 0 else vmax_hi
-            g = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, cap,
-                                      sx, sv)
-            waiting = 0
-            for k in range(act_appr.shape[2]):   # approaches α serves in part: its plan, by the turns
-                a = act_appr[i, action, k]
-                if a < 0:
-                    break
-                green = appr_green[a, action]
-                if green != ALL_TURNS and obs_n[a] > 0:
-                    waiting += endpoint_standing(xs, vs, a, obs_n[a], vmax, stop, tau_a, tau_a + g, sx, sv, turn,
-                                                 green)
-            for k in range(act_wait.shape[2]):   # approaches α keeps red
-                a = act_wait[i, action, k]
-                if a < 0:
-                    break
-                if obs_n[a] > 0:
-                    if use_memo and vmax > 1:
-                        waiting += memo_waiting(xs, vs, a, e, obs_n[a], vmax, stop, tau_a + g, t, epoch, memo, sx,
-                                                sv)
-                    else:
-                        waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, tau_a + g, sx, sv)
+            if taper > 0:  # lane and pocket coupled (core.interval_pair)
+                g = pair_green_needed(i, action, int_lines, appr_serving, obs_n, xs, vs, vmax, stop, taper, tau_a,
+                                      cap, sx, sv)
+                waiting = pair_waiting(i, action, int_lines, appr_serving, obs_n, xs, vs, vmax, stop, taper, tau_a,
+                                       tau_a + g, sx, sv)
+            else:
+                g = interval_green_needed(i, action, act_appr, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a,
+                                          cap, sx, sv)
+                waiting = interval_waiting(i, action, e, act_appr, act_wait, appr_green, obs_n, turn, xs, vs, vmax,
+                                           stop, tau_a, tau_a + g, t, epoch, memo, use_memo, sx, sv)
             acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
             acc[2 + e] = waiting
         set_eq12_interval(i, action, current, act_appr, appr_green, obs_n, turn, tau, tau_a, acc, red_time, cost_lo,
                           cost_hi, window)
+
+
+@inline_kernel
+def interval_waiting(i, action, e, act_appr, act_wait, appr_green, obs_n, turn, xs, vs, vmax, stop, tau_a, steps, t,
+                     epoch, memo, use_memo, sx, sv):
+    """N^e of SOC_M: the vehicles of endpoint ``e`` standing after ``steps`` = τ_α + G^e updates
+    on the approaches α keeps red (recorded red runs with ``use_memo``, :func:`memo_waiting`)
+    and, on those it serves in part, under its plan (red for τ_α, then its turns)."""
+    waiting = 0
+    for k in range(act_appr.shape[2]):   # approaches α serves in part: its plan, by the turns
+        a = act_appr[i, action, k]
+        if a < 0:
+            break
+        green = appr_green[a, action]
+        if green != ALL_TURNS and obs_n[a] > 0:
+            waiting += endpoint_standing(xs, vs, a, obs_n[a], vmax, stop, tau_a, steps, sx, sv, turn, green)
+    for k in range(act_wait.shape[2]):   # approaches α keeps red
+        a = act_wait[i, action, k]
+        if a < 0:
+            break
+        if obs_n[a] > 0:
+            if use_memo and vmax > 1:
+                waiting += memo_waiting(xs, vs, a, e, obs_n[a], vmax, stop, steps, t, epoch, memo, sx, sv)
+            else:
+                waiting += endpoint_waiting(xs, vs, a, obs_n[a], vmax, stop, steps, sx, sv)
+    return waiting
 
 
 @inline_kernel

@@ -13,9 +13,11 @@ so that left turns queued back beyond a full pocket hold up the lane in the pred
   stream's horizon;
 * their T(α) (eq. 13): :func:`core.controllers.interval_model.interval_windows` with G_α the
   coupled clear time (:func:`core.interval_pair.pair_green_needed`);
-* :func:`pair_eq12_costs` — SOC_M's eq. 12 in interval arithmetic, G and N from the coupled
-  model (stepped afresh: a line's red run depends on its neighbour's plan, so the RVD red-run
-  records of :func:`~core.controllers.interval_model.memo_waiting` do not apply).
+* SOC_M's eq. 12: :func:`core.controllers.interval_model.interval_eq12_costs` with G and N
+  from the coupled model (:func:`core.interval_pair.pair_green_needed`,
+  :func:`core.interval_pair.pair_waiting`; stepped afresh: a line's red run depends on its
+  neighbour's plan, so the RVD red-run records of
+  :func:`~core.controllers.interval_model.memo_waiting` do not apply).
 
 Where no left turn is on the lane, each gives exactly the apart reading's values (tested).
 """
@@ -23,12 +25,9 @@ Where no left turn is on the lane, each gives exactly the apart reading's values
 from __future__ import annotations
 
 from core import decisions
-from core.controllers.interval_model import set_eq12_interval, stream_plan
-from core.interval_pair import pair_green_needed, pair_standing, pair_zeros
+from core.controllers.interval_model import stream_plan
+from core.interval_pair import pair_zeros
 from core.jit import kernel
-
-_NEVER = 1 << 30  # a line that stays red: its first green step
-
 
 @kernel
 def pair_costs(i, current, n_actions, int_lines, line_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi,
@@ -59,37 +58,3 @@ def pair_costs(i, current, n_actions, int_lines, line_serving, obs_n, xlo, xhi, 
     for action in range(n_actions):
         lo, hi = acc[action], acc[m + action]
         decisions.set_cost(cost_lo, cost_hi, window, i, action, min(lo, hi), max(lo, hi), 0.0)
-
-
-@kernel
-def pair_eq12_costs(i, current, n_actions, int_lines, act_line, line_green, line_serving, obs_n, turn, xlo, xhi, vlo,
-                    vhi, red_time, cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, taper):
-    """SOC_M (§5.1.4) with pockets, coupled: G^e as :func:`core.interval_pair.pair_green_needed`, N^e the vehicles
-    on the lines α keeps red standing after τ_α + G^e updates, the lines it opens green from
-    τ_α (:func:`core.interval_pair.pair_standing`); then eq. 12 in interval arithmetic as
-    :func:`core.controllers.interval_model.interval_eq12_costs`."""
-    n_appr = obs_n.shape[0] // 2
-    for action in range(n_actions):
-        tau_a = 0 if action == current else tau
-        for e in range(2):
-            xs = xlo if e == 0 else xhi
-            vs = vlo if e == 0 else vhi
-            vmax = vmax_lo if e == 0 else vmax_hi
-            g = pair_green_needed(i, action, int_lines, line_serving, obs_n, xs, vs, vmax, stop, taper, tau_a, cap,
-                                  sx, sv)
-            waiting = 0
-            for d in range(int_lines.shape[1]):
-                a = int_lines[i, d]
-                if a < 0 or a >= n_appr:
-                    continue
-                k = a + n_appr
-                open_lane, open_pocket = line_serving[a, action], line_serving[k, action]
-                if (open_lane or obs_n[a] == 0) and (open_pocket or obs_n[k] == 0):
-                    continue  # nobody waits on this approach under α
-                waiting += pair_standing(xs, vs, a, k, obs_n[a], obs_n[k], vmax, stop, taper,
-                                         tau_a if open_lane else _NEVER, tau_a if open_pocket else _NEVER, tau_a + g,
-                                         not open_lane, not open_pocket, sx, sv)
-            acc[e] = g        # green needed per endpoint, then vehicles waiting per endpoint
-            acc[2 + e] = waiting
-        set_eq12_interval(i, action, current, act_line, line_green, obs_n, turn, tau, tau_a, acc, red_time, cost_lo,
-                          cost_hi, window)
