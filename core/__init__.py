@@ -1,18 +1,19 @@
 """socsim core: the road-network simulator, its signals and controllers.
 
 The model and one run of it: this package imports numpy and numba only (and the standard
-library); experiments, the web service and the UI layers live in ``app/``, and nothing here
-imports them (tests/test_layout.py).
+library, and platformdirs for the user's cache folder); experiments, the web service and the UI
+layers live in ``app/``, and nothing here imports them (tests/test_layout.py).
 
-Compiled kernels are cached on disk (``cache=True``). Numba invalidates a cached kernel
-only when *its own* source file changes, not when a function it calls in another file
-does, so the cache folder is keyed by a hash of the source files of this package: any
-edit to ``core/`` starts a fresh cache instead of silently running stale machine code. One
-run's orchestration and the statistics (``run.py``, ``stats.py``, the deprecated
-``experiments.py``) hold no kernels and no kernel module imports them, so editing them keeps
-the cache.
-The folder is ``.numba_cache/`` in the checkout (git-ignored) unless ``NUMBA_CACHE_DIR``
-is set by the user.
+Compiled kernels are cached on disk (``cache=True``), once per machine: in the user's cache
+folder (``~/.cache/socsim/kernels`` on Linux), keyed by a hash of the source files of this
+package, numba's version and the CPU, and located by content, so every checkout, virtual
+environment and installed wheel of the same code shares them (:mod:`core.kernel_cache`; the
+keying matters because numba invalidates a cached kernel only when *its own* source file
+changes, not when a function it calls in another file does, so any edit to ``core/`` starts a
+fresh folder instead of silently running stale machine code). One run's orchestration and the
+statistics (``run.py``, ``stats.py``, the deprecated ``experiments.py``) hold no kernels and no
+kernel module imports them, so editing them keeps the cache. ``SOCSIM_KERNEL_CACHE`` moves the
+root folder; ``NUMBA_CACHE_DIR``, set by the user, is used as it is.
 
 LLVM's loop vectorizer is told not to interleave (``-force-vector-interleave=1``, set here
 before any kernel compiles). By default it unrolls each vectorised loop fourfold, so a loop
@@ -26,7 +27,6 @@ option is global to the process's LLVM, which compiles nothing but numba kernels
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
 __version__ = "0.2.0"
@@ -50,17 +50,9 @@ def _source_hash() -> str:
 
 
 def _configure_numba_cache() -> None:
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    cache_dir = _PACKAGE_DIR.parent / ".numba_cache" / _source_hash()
-    try:
-        cache_dir.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return  # read-only install: numba falls back to its own default location
-    os.environ["NUMBA_CACHE_DIR"] = str(cache_dir)
-    import numba  # noqa: E402  (after the environment is set)
+    from core import kernel_cache
 
-    numba.config.CACHE_DIR = str(cache_dir)
+    kernel_cache.configure(_source_hash())
 
 
 def _configure_llvm() -> None:
