@@ -11,7 +11,6 @@ before any body is read).
 from __future__ import annotations
 
 import gc
-from pathlib import Path
 import logging
 from contextlib import asynccontextmanager
 from typing import Callable, Optional
@@ -26,12 +25,13 @@ from app.errors import HANDLERS
 from app.guard import RequestGuard
 from app.jobs import JobManager
 from app.live import LiveManager
+from app.resources import require_static_dir
 from app.routes import controllers, health, jobs, live
 from app.services.events import StreamSlots
 from app.settings import Settings, get_settings
 
 log = logging.getLogger("socsim")
-STATIC = Path(__file__).resolve().parent.parent / "static"
+STATIC = require_static_dir()   # static/ in a checkout, app/static in an installed wheel (app/resources.py)
 
 DESCRIPTION = """Run simulations of self-organizing traffic signal control (Płaczek's interval-model
 agents) as jobs: one scenario, or a sweep over any scenario fields with replications, executed by

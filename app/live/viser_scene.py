@@ -4,16 +4,14 @@ bar values (as static/js/glyphs.js draws them), the signal heads per movement an
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 
+from app.resources import FALLBACK, LIVE_DEFAULTS, live_defaults  # noqa: F401  (checkout or wheel: app/resources.py)
 from app.settings import Settings
 from core.config import Scenario
 
-LIVE_DEFAULTS = Path(__file__).resolve().parents[2] / "static" / "live-defaults.json"
 FOV = math.radians(40.0)
 ELEVATION = math.radians(60.0)    # the camera's angle above the ground
 ASPECT, FREE_X = 1.2, (-0.92, 0.92)  # the scene's part of a 1400 × 900 screen beside the docked panel; x range used
@@ -31,19 +29,6 @@ FAMILY_TEXT = {
 # right of travel; and each turn's place from the road outwards (τ 0 straight, 1 left, 2 right)
 OUTWARD = np.array([[-1, 0], [1, 0], [0, 1], [0, -1]], np.float64)
 HEAD_RANK = (1, 0, 2)
-
-
-# the file's scenario, for an installation without static/ (a wheel, the Docker image); a test keeps them equal
-FALLBACK = {"grid": [4, 4], "q": 300, "slow_fraction": 0.2, "controller": "soc2m", "detection": "rvd",
-            "duration_s": 10800}
-
-
-def live_defaults() -> dict:
-    """The default live scenario the dashboard also starts with (static/live-defaults.json)."""
-    try:
-        return json.loads(LIVE_DEFAULTS.read_text())
-    except (OSError, ValueError):
-        return {"scenario": dict(FALLBACK)}
 
 
 def default_scenario(settings: Settings) -> Scenario:
