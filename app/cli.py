@@ -4,7 +4,7 @@
     socsim sweep --vary q=36,72 --vary controller=soc,soc2 --runs 10 --out results.jsonl
     socsim reproduce --figure 5|6|7|8|all|turns [--runs N] [--hours H] [--out DIR]
     socsim controllers
-    socsim serve        # the web service (app/main.py), settings from SOCSIM_* variables
+    socsim serve [--host H] [--port P] [--workers N]   # the web service (app/main.py; cli_serve.py)
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from app.cli_lab import cmd_reproduce, executor_for
+from app.cli_serve import add_serve_parser, cmd_serve
 from core.config import DEMANDS, DETECTIONS, ENTRIES, STAGES, ConfigError, Scenario
 from core.controllers import registry
 from core.decisions import decision_columns
@@ -93,8 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("controllers", help="list controllers and their parameters")
 
-    sub.add_parser("serve", help="start the web service (uvicorn on SOCSIM_HOST:SOCSIM_PORT, default "
-                                 "127.0.0.1:8000; every setting from SOCSIM_* variables)")
+    add_serve_parser(sub)
     return parser
 
 
@@ -329,21 +329,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         ci = "" if d["ci_lo"] is None else f"  [{d['ci_lo']:+.2f}, {d['ci_hi']:+.2f}]"
         print(f"{_fmt_values(d['group']) if d['group'] else '':30s} {d['a']} − {d['b']}: {d['mean']:+.2f}{ci} "
               f"(paired, n={d['n']})")
-    return 0
-
-
-def cmd_serve(_args: argparse.Namespace) -> int:
-    """The web service, configured by :class:`app.settings.Settings` (one process; its job
-    manager holds the leases of the jobs it runs). A WebSocket message is read only up to
-    what a command may be (app.live.connection.MAX_MESSAGE_CHARS, in UTF-8 bytes)."""
-    import uvicorn
-
-    from app.live.connection import MAX_MESSAGE_CHARS
-    from app.settings import get_settings
-
-    settings = get_settings()
-    uvicorn.run("app.main:app", host=settings.host, port=settings.port, workers=1,
-                ws_max_size=4 * MAX_MESSAGE_CHARS)
     return 0
 
 
