@@ -4,6 +4,7 @@
     socsim sweep --vary q=36,72 --vary controller=soc,soc2 --runs 10 --out results.jsonl
     socsim reproduce --figure 5|6|7|8|all|turns [--runs N] [--hours H] [--out DIR]
     socsim controllers
+    socsim warm [--controller C ...] [--all] [--threads] [--force] [--json]   # compile ahead (cli_warm.py)
     socsim serve [--host H] [--port P] [--workers N]   # the web service (app/main.py; cli_serve.py)
 """
 
@@ -21,6 +22,7 @@ import numpy as np
 
 from app.cli_lab import cmd_reproduce, executor_for
 from app.cli_serve import add_serve_parser, cmd_serve
+from app.cli_warm import add_warm_parser, cmd_warm, ensure_warm, mark_ran
 from core.config import DEMANDS, DETECTIONS, ENTRIES, STAGES, ConfigError, Scenario
 from core.controllers import registry
 from core.decisions import decision_columns
@@ -94,6 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("controllers", help="list controllers and their parameters")
 
+    add_warm_parser(sub)
     add_serve_parser(sub)
     return parser
 
@@ -257,6 +260,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     if args.threads < 1:
         raise ConfigError("threads", f"must be >= 1 (got {args.threads})")
+    steps = ensure_warm([(scenario.controller, scenario.detection)], parallel=args.threads > 1)
     sim = Simulation(scenario, threads=args.threads)
     bar, update = _progress_bar(scenario.duration_s)
     start = time.perf_counter()
@@ -265,6 +269,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     wall = time.perf_counter() - start
+    mark_ran(steps, wall)
     out = result.to_dict(timeseries=args.timeseries)
     if args.decisions:
         rows = write_decisions(sim, args.decisions)
@@ -306,11 +311,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     store = JsonlStore(args.out, header={"command": args.command_line, "runs_per_point": args.runs,
                                          "hours_per_run": args.hours, "vary": vary,
                                          "base": base.to_dict()})
-    done_before = len(store.done_keys() & {s.key for s in specs})
+    done = store.done_keys()
+    done_before = len(done & {s.key for s in specs})
     print(f"{len(specs) // args.runs} points × {args.runs} runs = {len(specs)} runs "
           f"({done_before} already in {args.out})", file=sys.stderr)
+    # the pending runs' kernels compiled here, once, before any worker process starts
+    steps = ensure_warm({(s.scenario["controller"], s.scenario["detection"]) for s in specs if s.key not in done},
+                        progress=not args.no_progress)
+    start = time.perf_counter()
     with executor_for(args.workers) as executor:
         rows = run_sweep(specs, store, executor, progress=not args.no_progress)
+    mark_ran(steps, time.perf_counter() - start)
     points = summarize_points(rows, measure=args.measure)
     diffs = paired_differences(rows, by="controller", measure=args.measure) if "controller" in vary else []
     if args.json:
@@ -340,7 +351,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     args.command_line = shlex.join(["socsim", *argv])
     commands = {"run": cmd_run, "sweep": cmd_sweep, "reproduce": cmd_reproduce, "controllers": cmd_controllers,
-                "serve": cmd_serve}
+                "warm": cmd_warm, "serve": cmd_serve}
     try:
         return commands[args.command](args)
     except ConfigError as err:

@@ -9,6 +9,7 @@ import sys
 from contextlib import contextmanager
 from typing import Iterator, Optional
 
+from app.cli_warm import ensure_warm
 from core.config import ConfigError, Scenario
 
 
@@ -46,10 +47,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.ablation == (args.figure is not None):
         raise ConfigError("figure", "give either --figure 5|6|7|8|all|turns or --ablation")
     grid = Scenario(grid=args.grid).grid  # validated by Scenario's own rule
+    if args.reading and not args.ablation:
+        raise ConfigError("reading", "only with --ablation")
+    # every controller the design runs compiled here, once, before any worker process starts
+    ensure_warm(design_pairs(args, grid), progress=not args.no_progress)
     if args.ablation:
         return _ablation(args, grid)
-    if args.reading:
-        raise ConfigError("reading", "only with --ablation")
     if args.figure == "turns":
         return _turns(args, grid)
     figures = [5, 6, 7, 8] if args.figure == "all" else [int(args.figure)]
@@ -64,6 +67,25 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     for claim in result["claims"]:
         print(f"  claim {claim.number}: {claim.verdict} — {claim.text}")
     return 0
+
+
+def design_pairs(args: argparse.Namespace, grid) -> set:
+    """The (controller, detection) pairs of the design ``args`` name (one replication planned)."""
+    if args.ablation:
+        from app.lab.ablation import READING_NAMES, plan_ablation
+
+        plans = plan_ablation(1, grid=grid, readings=args.reading or list(READING_NAMES))
+        specs = [s for figures in plans.values() for runs in figures.values() for s in runs]
+    elif args.figure == "turns":
+        from app.lab.turns import plan_turns
+
+        specs = plan_turns(1, grid=grid)
+    else:
+        from app.lab.designs import PAPER_FIGURES
+
+        numbers = [5, 6, 7, 8] if args.figure == "all" else [int(args.figure)]
+        specs = [s for n in numbers for s in PAPER_FIGURES[n].plan(1, grid=grid)]
+    return {(s.scenario["controller"], s.scenario["detection"]) for s in specs}
 
 
 def _turns(args: argparse.Namespace, grid) -> int:
