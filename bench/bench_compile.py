@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this checkout's core, not an installed one
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
 
 DEFAULT_ORDER = "soc2m,socm,soc2,soc,sotl,maxpressure,fixed"
@@ -46,14 +47,14 @@ def _child(order: list[str], threads: bool) -> dict:
             disp = ev.data["dispatcher"]
             fn = disp.py_func
             stack.append({"kernel": f"{fn.__module__}.{fn.__qualname__}",
-                          "args": str(ev.data["args"])[:200], "t0": time.perf_counter(), "children_s": 0.0})
+                          "args": str(ev.data["args"])[:200], "t0": time.process_time(), "children_s": 0.0})
 
         def on_end(self, ev):
             rec = stack.pop()
-            rec["wall_s"] = time.perf_counter() - rec.pop("t0")
-            rec["own_s"] = rec["wall_s"] - rec.pop("children_s")
+            rec["total_s"] = time.process_time() - rec.pop("t0")  # CPU seconds: compiling is serial
+            rec["own_s"] = rec["total_s"] - rec.pop("children_s")
             if stack:
-                stack[-1]["children_s"] += rec["wall_s"]
+                stack[-1]["children_s"] += rec["total_s"]
             rec["owner"] = current[0]
             records.append(rec)
 
@@ -67,13 +68,13 @@ def _child(order: list[str], threads: bool) -> dict:
         for name in order:
             cls = registry.get(name)
             detections = ["rvd", "vsn"] if cls.uses_detection else ["rvd"]
-            start = time.perf_counter()
+            start = time.process_time()
             for det in detections:
                 for th in ([1, 2] if threads else [1]):
                     current[0] = name
                     sc = Scenario(controller=name, q=300, detection=det, duration_s=1, seed=1)
                     Simulation(sc, threads=th).run()
-            per_controller[name] = time.perf_counter() - start
+            per_controller[name] = time.process_time() - start
     return {"records": records, "per_controller_wall_s": per_controller}
 
 
@@ -129,14 +130,14 @@ def main(argv=None) -> int:
     print(f"cold process, every controller in the order {args.order}: {total:.1f} s wall"
           + (f" ({total / r_ref:.2f} R; R = SUMO 3 h 4x4 = {r_ref:.1f} s)" if r_ref else ""))
     print(f"{len(table)} kernels compiled, {sum(k['specialisations'] for k in table)} specialisations")
-    print("controller   first-run wall (s)   compile own (s)")
+    print("controller   first-run CPU (s)   compile own CPU (s)")
     for name in order:
         print(f"  {name:11s} {data['per_controller_wall_s'][name]:10.1f} {by_owner.get(name, 0.0):16.1f}")
     print(f"top {args.top} kernels by own compile time:")
     for k in table[:args.top]:
         print(f"  {k['own_s']:7.1f} s  x{k['specialisations']}  {k['kernel']}  (first for {k['owner']})")
     write_report("compile", {"order": order, "threads": args.threads, "total_wall_s": total, "sumo_R_s": r_ref,
-                             "per_controller_wall_s": data["per_controller_wall_s"], "per_controller_compile_s": by_owner,
+                             "per_controller_cpu_s": data["per_controller_wall_s"], "per_controller_compile_cpu_s": by_owner,
                              "kernels": table})
     return 0
 

@@ -371,15 +371,14 @@ def advance_lane(t, lane, length, wrap, head, n, tr, env, net):
 
 
 @kernel
-def advance_vehicles(t, tr, met, env, net):
+def advance_vehicles(t, tr, met, env, net, threads):
     """The vehicle update of one step on every lane; returns (velocity sum, halted count).
-    Each lane moves by :func:`lane_step`; with ``env.threads`` > 1 the lanes move side by side
-    first (:func:`move_lanes_parallel`: lanes share no vehicle and no cell a vehicle may enter
+    Each lane moves by :func:`lane_step`; with ``threads`` :data:`core.jit.ON` the lanes move side
+    by side first (:func:`move_lanes_parallel`: lanes share no vehicle and no cell a vehicle may enter
     this step, see the module docstring). Exits are recorded, and turning vehicles handed over
     (:func:`core.turns.hand_over`), in lane order either way, so the result is the serial loop's, bit for
     bit."""
-    parallel = env.threads[0] > 1
-    if parallel:
+    if threads is not None:  # compiled only where ON (core.jit.OFF prunes it)
         move_lanes_parallel(t, tr, env, net)
     speed_sum = 0
     halted = 0
@@ -387,7 +386,7 @@ def advance_vehicles(t, tr, met, env, net):
     lane_len = net.lane_len
     merging = 0
     for lane in range(lane_len.shape[0]):
-        if not parallel:
+        if threads is None:
             lane_step(t, lane, tr, env, net)
         speed_sum += lane_exit[lane, 4]
         halted += lane_exit[lane, 5]

@@ -113,18 +113,18 @@ def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed
 
 
 @kernel
-def observe(net, tr, obs, vsn, interval, parallel=False):
+def observe(net, tr, obs, vsn, interval, threads):
     """Refresh the view of every incoming link for this step: VSN (``vsn``) the truth; RVD
     the estimate advanced by the last second and corrected by its detector events (the
-    interval estimate with ``interval``, else the point estimate). With ``parallel``, RVD's
-    approaches are updated side by side (:func:`rvd_parallel`; each reads and writes only
+    interval estimate with ``interval``, else the point estimate). With ``threads``
+    :data:`core.jit.ON`, RVD's approaches are updated side by side (:func:`rvd_parallel`; each reads and writes only
     its own rows), with the same result."""
     if vsn and obs.pocket_link.shape[0] > 0:
         vsn_observe_lines(net.lane_appr, net.appr_first, net.lane_len, tr.lane_head, tr.lane_count, tr.lv_pos,
                           tr.lv_vel, tr.lv_mv, obs)
     elif vsn:
         vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, obs)
-    elif parallel and obs.pocket_link.shape[0] == 0:
+    elif threads is not None and obs.pocket_link.shape[0] == 0:  # compiled only where ON
         count_links(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
                     tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs)
         rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n, obs.last_in,

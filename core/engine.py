@@ -4,10 +4,10 @@ A step ``t`` (one second) is::
 
     begin_step(w)        arrivals join the entry queues; who may decide (not in setup time)
     <controller>(w, s)   each deciding agent writes a request and a decision record
-    end_step(w)          signals apply the requests (safety rules), stop lines, entry,
+    end_step(w, threads) signals apply the requests (safety rules), stop lines, entry,
                          velocities, movement, timers, measures; the clock advances
 
-Each controller module provides ``run_chunk(w, s, t_end)``, a loop over exactly these three
+Each controller module provides ``run_chunk(w, s, t_end, threads)``, a loop over exactly these three
 calls with its own ``decide`` in the middle (:func:`core.controllers.base` explains why the
 loop is spelled out per controller: numba cannot cache a kernel that takes a function as an
 argument). ``w`` is a :data:`World` of plain-array namedtuples.
@@ -34,8 +34,9 @@ def begin_step(w):
 
 
 @inline_kernel
-def end_step(w):
-    """Stage 3: execute the decisions and advance the traffic by one second."""
+def end_step(w, threads):
+    """Stage 3: execute the decisions and advance the traffic by one second (``threads``:
+    :data:`core.jit.ON` to move the lanes side by side, :data:`core.jit.OFF` serial)."""
     t = w.tr.clock[0]
     net, tr, env, sig, dec, met = w.net, w.tr, w.env, w.sig, w.dec, w.met
     decisions.archive(dec.history, t, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain,
@@ -54,7 +55,7 @@ def end_step(w):
         ca.drop_blocked_arrivals(tr, met, net.lane_cell)
     ca.insert_from_queues(t, tr, env, net)
     n_updated = tr.n_veh[0]
-    speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net)
+    speed_sum, halted = ca.advance_vehicles(t, tr, met, env, net, threads)
     if env.turns[0] and net.appr_pocket.shape[0] > 0 and net.appr_pocket[0] >= 0:
         turns.retry_tapers(tr, net)
     signals.advance_timers(sig.action, sig.setup_left, sig.green_time, sig.red_time, sig.setup_steps)

@@ -7,7 +7,9 @@ and one index cast.
   threads (``parallel=True``); used only where the iterations are independent and the result
   is the serial loop's, bit for bit (tests/core/test_threads.py);
 * :data:`nonneg` — an index known to be ≥ 0, as an unsigned integer;
-* :data:`prange_index` — a ``prange`` index as the serial loop's integer type.
+* :data:`prange_index` — a ``prange`` index as the serial loop's integer type;
+* :data:`ON` / :data:`OFF` — compile-time switches: code behind an ``OFF`` switch is never
+  compiled.
 
 Why ``_nrt=False``: no kernel allocates; every array is made in Python and passed in, and
 every kernel returns numbers. Numba's runtime (NRT) would still count references to each
@@ -33,8 +35,8 @@ def kernel(fn):
 
 
 def inline_kernel(fn):
-    """:func:`kernel`, inlined into its callers by numba."""
-    return njit(cache=True, _nrt=False, inline="always")(fn)
+    """:func:`kernel`, inlined into its callers by LLVM (``forceinline``: LLVM's ``alwaysinline``)."""
+    return njit(cache=True, _nrt=False, forceinline=True)(fn)
 
 
 def parallel_kernel(fn):
@@ -62,6 +64,21 @@ unsigned integer where a serial loop's is ``int64``, so a kernel called with the
 compiles a second time for the other type (``decide_one``: ~55 s of a cold start, and the
 parallel path's copy was the one not shared with the serial path). Cast, the body calls the
 serial path's compiled kernel.
+"""
+
+ON = True
+OFF = None
+"""Compile-time switches: ``kernel(…, flag)`` with ``flag`` either ``ON`` or ``OFF``.
+
+An ``OFF`` argument is ``None``, typed as numba's none type, and numba's dead-branch pruning
+removes every ``if flag is None`` / ``if flag is not None`` on it before type inference (in the
+kernel that takes it as an argument, and in the inline kernels it is passed to unchanged), so the
+code behind it is never typed, lowered or optimised. ``ON`` is ``True``: the test stays and is
+always taken. A kernel so switched has one specialisation per combination it is called with, and
+a process compiles only the combinations its runs use. Used where a path costs compile time that
+most runs never take: the threaded variants (``threads``: ON only with ``Simulation(threads > 1)``),
+the predictive agents' traffic models (:mod:`core.controllers.agent`). The test must name the
+argument itself (``if threads is not None``), not a value computed from it.
 """
 
 nonneg = np.uint64

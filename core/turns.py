@@ -249,6 +249,6 @@ def retry_tapers(tr, net):
     leader is skipped by the vehicle update, which so does not count it as merging, yet may be
     waiting only for its pocket to free."""
     for a in range(net.appr_pocket.shape[0]):
-        lane = net.appr_lane[a]
+        lane = np.int64(net.appr_lane[a])  # as the vehicle update's lane index: one compiled hand_over
         if tr.occ[net.lane_cell[lane, net.mv_merge[a, LEFT]]] == lane:
             hand_over(lane, tr, net)

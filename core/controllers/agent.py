@@ -40,7 +40,7 @@ from core.controllers.pocket_model import pair_costs
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
-from core.jit import inline_kernel, kernel, numba_threads, parallel_kernel, prange_index
+from core.jit import OFF, ON, inline_kernel, kernel, numba_threads, parallel_kernel, prange_index
 from core.network import STAGE_SETS
 from core.params import Choice, ConfigError, Param
 
@@ -176,8 +176,16 @@ COST_QUEUE_EQ12, COST_INTERVAL_SIM, COST_INTERVAL_EQ12 = 0, 1, 2
 SELECT_MIN, SELECT_MIN_CENTRE, SELECT_ALGORITHM2 = 0, 1, 2
 
 
+def cost_flags(cost_kind: int) -> tuple:
+    """The compile-time switches (:data:`core.jit.ON` / :data:`core.jit.OFF`) of an agent's traffic
+    model: ``(queue_eq12, interval_eq12, interval_sim)``, exactly one ON, so that a process running
+    one agent compiles its model only (SOC_M's eq. 12 on the interval model alone was a quarter of
+    a cold SOC_2M start when every model was compiled for every agent)."""
+    return tuple(ON if cost_kind == kind else OFF for kind in (COST_QUEUE_EQ12, COST_INTERVAL_EQ12, COST_INTERVAL_SIM))
+
+
 @kernel
-def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act_wait, appr_serving, appr_green,
+def decide_one(i, queue_eq12, interval_eq12, interval_sim, select_kind, current, m, t, int_appr, act_appr, act_wait, appr_serving, appr_green,
                appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo,
                red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
                min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, leave_finished, taper, sx,
@@ -186,7 +194,10 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
     costs and windows, the critical-window rule, the selection rule, and the decision record.
     It reads the shared observation and writes only intersection ``i``'s rows (and SOC_M's
     records of ``i``'s approaches), so intersections may decide side by side
-    (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch. With ``taper``
+    (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch. The traffic model
+    is the one of the three switches ``queue_eq12`` (SOC), ``interval_eq12`` (SOC_M),
+    ``interval_sim`` (SOC_2, SOC_2M) that is ON (:func:`cost_flags`): the others' code is not
+    compiled into this specialisation. With ``taper``
     > 0 (pockets, ``pocket_queues = coupled``) the interval model couples each approach's lane
     and pocket (:mod:`core.controllers.pocket_model`).
 
@@ -194,14 +205,14 @@ def decide_one(i, cost_kind, select_kind, current, m, t, int_appr, act_appr, act
     with all of them inlined this kernel took ~50 s to compile cold (about 15 s less split so;
     same machine code per path), and splitting the interval model's two as well cost SOC_2 /
     SOC_2M 1–2 % of a run."""
-    if cost_kind == COST_QUEUE_EQ12:
+    if queue_eq12 is not None:
         queue_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi,
                          window, stop, tau, free_speed, headway)
-    elif cost_kind == COST_INTERVAL_EQ12:
+    if interval_eq12 is not None:
         interval_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xlo, xhi, vlo, vhi, red_time,
                             cost_lo, cost_hi, window, stop, vmax_lo, vmax_hi, tau, cap, sx, sv, acc, t, epoch, memo,
                             use_memo, int_appr, appr_serving, taper)
-    else:
+    if interval_sim is not None:
         if taper > 0:
             pair_costs(i, current, m, int_appr, appr_serving, obs_n, xlo, xhi, vlo, vhi, stop, vmax_lo, vmax_hi, tau,
                        min_green, cost_lo, cost_hi, window, sx, sv, acc, common_horizon, taper)
@@ -243,18 +254,18 @@ def deciding_now(deciding, green_time, timing, i, skip_min_green):
 
 
 @inline_kernel
-def decide_frame(w, s, cost_kind, select_kind):
-    """Algorithm 1 for every deciding intersection, with the agent's traffic model
-    (``cost_kind``) and selection rule (``select_kind``); each decision is recorded (certain
-    if forced by T_crit or if the chosen cost is certainly lowest). With ``s.par_x`` sized
-    for more than one thread, the intersections decide in parallel (:func:`decide_parallel`)."""
+def decide_frame(w, s, queue_eq12, interval_eq12, interval_sim, select_kind, threads):
+    """Algorithm 1 for every deciding intersection, with the agent's traffic model (the switch
+    of :func:`cost_flags` that is ON) and selection rule (``select_kind``); each decision is
+    recorded (certain if forced by T_crit or if the chosen cost is certainly lowest). With
+    ``threads`` ON, the intersections decide in parallel (:func:`decide_parallel`)."""
     c, obs = s.config, s.obs
-    observe(w.net, w.tr, obs, c.vsn, c.interval_estimate, s.par_x.shape[0] > 1)
+    observe(w.net, w.tr, obs, c.vsn, c.interval_estimate, threads)
     net, sig, dec = w.net, w.sig, w.dec
     t = w.tr.clock[0]
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
-    if s.par_x.shape[0] > 1:
-        decide_parallel(cost_kind, select_kind, t, sig.action, sig.deciding, sig.green_time, sig.timing,
+    if threads is not None:  # compiled only where ON
+        decide_parallel(queue_eq12, interval_eq12, interval_sim, select_kind, t, sig.action, sig.deciding, sig.green_time, sig.timing,
                         c.skip_min_green, sig.request, net.int_n_actions, net.int_lines, net.act_line,
                         net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n, obs.turn, obs.xlo,
                         obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch,
@@ -267,7 +278,7 @@ def decide_frame(w, s, cost_kind, select_kind):
         if not deciding_now(sig.deciding, sig.green_time, sig.timing, i, c.skip_min_green):
             continue
         sig.request[i] = decide_one(
-            i, cost_kind, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_lines, net.act_line,
+            i, queue_eq12, interval_eq12, interval_sim, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_lines, net.act_line,
             net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n, obs.turn, obs.xlo, obs.xhi,
             obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time,
             dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
@@ -276,7 +287,7 @@ def decide_frame(w, s, cost_kind, select_kind):
 
 
 @parallel_kernel
-def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, timing, skip_min_green, request,
+def decide_parallel(queue_eq12, interval_eq12, interval_sim, select_kind, t, action, deciding, green_time, timing, skip_min_green, request,
                     int_n_actions, int_appr, act_appr, act_wait, appr_serving, appr_green, appr_plain, obs_n, turn,
                     xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0, memo_length,
                     memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided,
@@ -290,7 +301,7 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, tim
             tid = get_thread_id()
             memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
             request[i] = decide_one(
-                prange_index(i), cost_kind, select_kind, action[i], int_n_actions[i], t, int_appr, act_appr, act_wait,
+                prange_index(i), queue_eq12, interval_eq12, interval_sim, select_kind, action[i], int_n_actions[i], t, int_appr, act_appr, act_wait,
                 appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi,
                 epoch, memo, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided,
                 n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window,
@@ -299,13 +310,14 @@ def decide_parallel(cost_kind, select_kind, t, action, deciding, green_time, tim
 
 
 @kernel
-def run_chunk(w, s, t_end, cost_kind, select_kind):
-    """The step loop of every predictive agent (see core.controllers.base); the agent's model
-    and rule are run-time arguments, so the four agents share one cached kernel."""
+def run_chunk(w, s, t_end, queue_eq12, interval_eq12, interval_sim, select_kind, threads):
+    """The step loop of every predictive agent (see core.controllers.base): one kernel, specialised
+    by the agent's traffic model (:func:`cost_flags`: SOC_2 and SOC_2M share one specialisation)
+    and by ``threads``; the selection rule is a run-time argument."""
     while w.tr.clock[0] < t_end:
         engine.begin_step(w)
-        decide_frame(w, s, cost_kind, select_kind)
-        engine.end_step(w)
+        decide_frame(w, s, queue_eq12, interval_eq12, interval_sim, select_kind, threads)
+        engine.end_step(w, threads)
 
 
 class PredictiveAgent(Controller):
@@ -320,7 +332,7 @@ class PredictiveAgent(Controller):
     select_kind: int          # SELECT_* above
 
     def advance(self, world, t_end: int) -> None:
-        run_chunk(world, self.state, t_end, self.cost_kind, self.select_kind)
+        run_chunk(world, self.state, t_end, *cost_flags(self.cost_kind), self.select_kind, self.threads_flag)
 
     @classmethod
     def check_params(cls, values, scenario):

@@ -8,18 +8,21 @@ plus, in its own module, two jitted functions over plain arrays:
   decision record (:mod:`core.decisions`: candidate costs, T(α), chosen action, certainty).
   It never touches the signal state itself: :mod:`core.signals` alone applies requests and
   enforces setup time, minimum green and the decision cadence.
-* ``run_chunk(w, s, t_end)`` — the step loop, identical in every controller module::
+* ``run_chunk(w, s, t_end, threads)`` — the step loop, identical in every controller module::
 
       while w.tr.clock[0] < t_end:
           engine.begin_step(w)
           decide(w, s)
-          engine.end_step(w)
+          engine.end_step(w, threads)
+
+  ``threads`` is :data:`core.jit.ON` where the run has more than one thread, else
+  :data:`core.jit.OFF`, so a serial run never compiles the threaded variants.
 
   It is written out in each module rather than shared with ``decide`` passed as an argument
   because numba cannot cache a kernel that takes another kernel as an argument (it would be
   recompiled in every process); three lines per controller buy cached, fully jitted runs.
-  (The four predictive agents share one loop, :func:`core.controllers.agent.run_chunk`, their
-  model and rule being run-time arguments.) ``decide`` is ``inline="always"``: it is called
+  (The four predictive agents share one loop, :func:`core.controllers.agent.run_chunk`,
+  specialised by their traffic model, their rule a run-time argument.) ``decide`` is ``inline="always"``: it is called
   every step with the whole world.
 
 ``s`` is the controller's own state: a namedtuple of arrays built by :meth:`make_state`.
@@ -33,6 +36,7 @@ from typing import Any, Callable, ClassVar, Mapping
 
 import numpy as np
 
+from core.jit import OFF, ON
 from core.params import ConfigError, Param
 
 
@@ -70,8 +74,13 @@ class Controller:
         """Cross-field checks beyond each parameter's own range; raise ConfigError."""
 
     # -- shared --------------------------------------------------------------------------
+    @property
+    def threads_flag(self):
+        """:data:`core.jit.ON` where this run's steps use threads, else :data:`core.jit.OFF`."""
+        return ON if self.threads > 1 else OFF
+
     def advance(self, world, t_end: int) -> None:
-        self.run_chunk(world, self.state, t_end)
+        self.run_chunk(world, self.state, t_end, self.threads_flag)
 
     @classmethod
     def validate_params(cls, values: Mapping[str, Any], scenario) -> dict:

@@ -44,11 +44,11 @@ def decide(w, s):
 
 
 @kernel
-def run_chunk(w, s, t_end):
+def run_chunk(w, s, t_end, threads):
     while w.tr.clock[0] < t_end:
         engine.begin_step(w)
         decide(w, s)
-        engine.end_step(w)
+        engine.end_step(w, threads)
 
 
 @register

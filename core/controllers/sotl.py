@@ -27,7 +27,7 @@ from core.controllers.agent import make_observation_for
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.detection import observe
-from core.jit import inline_kernel, kernel
+from core.jit import OFF, inline_kernel, kernel
 from core.network import ALL_TURNS, STAGE_SETS
 from core.params import Choice, Param
 
@@ -45,8 +45,8 @@ SotlConfig = namedtuple(
         "platoon_cells",  # distance of the platoon rule, cells
         "phi_min",        # minimum green φ_min, s
         "moving_only",    # the platoon rule counts approaching (moving) vehicles only
-        "interval",       # False: under RVD, the point estimate (a value, not a literal, like "parallel":
-        "parallel",       # False: RVD serial; SOTL then calls the agents' compiled observe, not a second one)
+        "interval",       # False: under RVD, the point estimate (a value, not a literal: SOTL then calls
+                          # the agents' compiled observe, not a second one)
     ],
 )
 
@@ -94,7 +94,7 @@ def next_due(counters, i, green, m, theta):
 @inline_kernel
 def decide(w, s):
     c, obs = s.config, s.obs
-    observe(w.net, w.tr, obs, c.vsn, c.interval, c.parallel)
+    observe(w.net, w.tr, obs, c.vsn, c.interval, OFF)  # RVD serial (the agents' specialisation)
     act_appr, appr_green, int_n_actions = w.net.act_line, w.net.line_green, w.net.int_n_actions  # per stop line
     obs_n, turn, xp, vp, stop = obs.n, obs.turn, obs.xp, obs.vp, obs.stop
     counters, prev_action = s.counters, s.prev_action
@@ -127,11 +127,11 @@ def decide(w, s):
 
 
 @kernel
-def run_chunk(w, s, t_end):
+def run_chunk(w, s, t_end, threads):
     while w.tr.clock[0] < t_end:
         engine.begin_step(w)
         decide(w, s)
-        engine.end_step(w)
+        engine.end_step(w, threads)
 
 
 @register
@@ -156,8 +156,7 @@ class Sotl(Controller):
         v, net = self.values, self.network
         config = SotlConfig(vsn=self.scenario.detection == "vsn", theta=float(v["theta"]), mu=int(v["mu"]),
                             count_cells=int(v["count_cells"]), platoon_cells=int(v["platoon_cells"]),
-                            phi_min=int(v["phi_min_s"]), moving_only=v["platoon_count"] == "moving", interval=False,
-                            parallel=False)
+                            phi_min=int(v["phi_min_s"]), moving_only=v["platoon_count"] == "moving", interval=False)
         return SotlState(obs=make_observation_for(self, interval_estimate=False), config=config,
                          counters=np.zeros((net.n_intersections, net.max_actions)),
                          prev_action=self.initial_actions().astype(np.int64))
