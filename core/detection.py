@@ -52,7 +52,7 @@ from numba import prange
 from core.geometry import LEFT
 from core.interval import endpoint_step
 from core.interval_pair import pair_advance, pocket_split
-from core.jit import inline_kernel, kernel, parallel_kernel, prange_index
+from core.jit import inline_kernel, kernel, parallel_kernel, prange_index, stage_kernel
 
 Observation = namedtuple(
     "Observation",
@@ -112,7 +112,7 @@ def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed
     )
 
 
-@kernel
+@stage_kernel
 def observe(net, tr, obs, vsn, interval, threads):
     """Refresh the view of every incoming link for this step: VSN (``vsn``) the truth; RVD
     the estimate advanced by the last second and corrected by its detector events (the

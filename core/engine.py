@@ -18,12 +18,12 @@ from __future__ import annotations
 from collections import namedtuple
 
 from core import ca, decisions, demand, metrics, signals, turns
-from core.jit import inline_kernel
+from core.jit import stage_kernel
 
 World = namedtuple("World", ["net", "tr", "env", "sig", "dec", "met"])
 
 
-@inline_kernel
+@stage_kernel
 def begin_step(w):
     """Stage 1: demand for this second, and the decision cadence (Algorithm 1, line 4)."""
     t = w.tr.clock[0]
@@ -33,7 +33,7 @@ def begin_step(w):
     decisions.clear(w.dec.decided)
 
 
-@inline_kernel
+@stage_kernel
 def end_step(w, threads):
     """Stage 3: execute the decisions and advance the traffic by one second (``threads``:
     :data:`core.jit.ON` to move the lanes side by side, :data:`core.jit.OFF` serial)."""

@@ -2,7 +2,9 @@
 and one index cast.
 
 * :func:`kernel` — ``numba.njit(cache=True, _nrt=False)``;
-* :func:`inline_kernel` — the same, inlined into its callers by numba (``inline="always"``);
+* :func:`inline_kernel` — the same, inlined into its callers by LLVM (``forceinline``);
+* :func:`stage_kernel` — a stage of the step loop, spliced into its one caller by numba
+  (``inline="always"``);
 * :func:`parallel_kernel` — :func:`kernel` with ``prange`` loops shared among numba's
   threads (``parallel=True``); used only where the iterations are independent and the result
   is the serial loop's, bit for bit (tests/core/test_threads.py);
@@ -35,8 +37,26 @@ def kernel(fn):
 
 
 def inline_kernel(fn):
-    """:func:`kernel`, inlined into its callers by LLVM (``forceinline``: LLVM's ``alwaysinline``)."""
+    """:func:`kernel`, inlined into its callers by LLVM (``forceinline``: LLVM's ``alwaysinline``).
+
+    Compiled once per argument types, as a kernel of its own, and copied into each caller's machine
+    code by LLVM, which then optimises it in place as it would its own code. Numba's own inlining
+    (``inline="always"``) copies the callee's *numba IR* at every call site instead, and its copy
+    deep-copies every variable's scope once per block: quadratic in the size of the callee with
+    everything it inlines in turn, and redone at each site. That copying was half of a cold SOC_2M
+    compile (bench/bench_compile.py, bench/results/); the run time is the same within the noise
+    (the A/B in the README's performance table)."""
     return njit(cache=True, _nrt=False, forceinline=True)(fn)
+
+
+def stage_kernel(fn):
+    """A stage of the step loop (``engine.begin_step`` / ``end_step``, a controller's ``decide``,
+    the observation): spliced into its one caller, the controller's ``run_chunk``, by numba
+    (``inline="always"``). Each has one call site, so nothing is copied twice, and its body calls
+    kernels and :func:`inline_kernel` functions, so the copy is short. As a kernel of its own (or
+    LLVM-inlined) it would add a level of LLVM modules: numba links every callee's module into its
+    caller's and optimises the result again, so each level re-optimises all the code below it."""
+    return njit(cache=True, _nrt=False, inline="always")(fn)
 
 
 def parallel_kernel(fn):

@@ -40,7 +40,7 @@ from core.controllers.pocket_model import pair_costs
 from core.controllers.queue_model import queue_eq12_costs, queue_windows
 from core.detection import make_observation, observe
 from core.interval import VMAX_INTERVAL, algorithm2, choice_is_certain
-from core.jit import OFF, ON, inline_kernel, kernel, numba_threads, parallel_kernel, prange_index
+from core.jit import OFF, ON, inline_kernel, kernel, numba_threads, parallel_kernel, prange_index, stage_kernel
 from core.network import STAGE_SETS
 from core.params import Choice, ConfigError, Param
 
@@ -253,7 +253,7 @@ def deciding_now(deciding, green_time, timing, i, skip_min_green):
     return deciding[i] and (not skip_min_green or signals.may_switch(green_time, timing, i))
 
 
-@inline_kernel
+@stage_kernel
 def decide_frame(w, s, queue_eq12, interval_eq12, interval_sim, select_kind, threads):
     """Algorithm 1 for every deciding intersection, with the agent's traffic model (the switch
     of :func:`cost_flags` that is ON) and selection rule (``select_kind``); each decision is

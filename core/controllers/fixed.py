@@ -18,7 +18,7 @@ from core import decisions, engine
 from core.params import ConfigError, Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
-from core.jit import inline_kernel, kernel
+from core.jit import inline_kernel, kernel, stage_kernel
 from core.network import STAGE_SETS
 
 FixedState = namedtuple("FixedState", ["cycle", "offset"])
@@ -31,7 +31,7 @@ def plan_action(t, cycle, offset, m):
     return min(((t - offset) % cycle) // (cycle // m), m - 1)
 
 
-@inline_kernel
+@stage_kernel
 def decide(w, s):
     t = w.tr.clock[0]
     dec = w.dec

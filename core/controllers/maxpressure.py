@@ -27,7 +27,7 @@ from core.params import Choice, Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.demand import vehicle_serial
-from core.jit import inline_kernel, kernel
+from core.jit import inline_kernel, kernel, stage_kernel
 from core.network import LEFT, STAGE_SETS
 from core.turns import plan_turn
 
@@ -71,7 +71,7 @@ def _count_pockets(net, tr, run):
             r = r + 1 if r + 1 < cap else 0
 
 
-@inline_kernel
+@stage_kernel
 def upstream_runs(w, run, broken, front_run):
     """Per approach and set of turns (mask), the vehicles making those turns on the incoming
     link and the entry queue of a network entry link (with ``front_run``: from the front up
@@ -129,7 +129,7 @@ def stage_pressure(i, act, net, link_count, run, exists):
     return p
 
 
-@inline_kernel
+@stage_kernel
 def decide(w, s):
     t = w.tr.clock[0]
     int_n_actions = w.net.int_n_actions

@@ -27,7 +27,7 @@ from core.controllers.agent import make_observation_for
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.detection import observe
-from core.jit import OFF, inline_kernel, kernel
+from core.jit import OFF, inline_kernel, kernel, stage_kernel
 from core.network import ALL_TURNS, STAGE_SETS
 from core.params import Choice, Param
 
@@ -91,7 +91,7 @@ def next_due(counters, i, green, m, theta):
     return -1
 
 
-@inline_kernel
+@stage_kernel
 def decide(w, s):
     c, obs = s.config, s.obs
     observe(w.net, w.tr, obs, c.vsn, c.interval, OFF)  # RVD serial (the agents' specialisation)
