@@ -4,6 +4,9 @@
 :class:`~app.settings.Settings`; at start-up the database is migrated to the latest Alembic
 revision, jobs whose server is gone go back to the queue, and the job manager starts. Several
 servers may share a database: a running job's lease (:mod:`app.jobs.lease`) keeps it on one.
+The kernels are compiled ahead in a process of their own (:mod:`app.kernels`, ``SOCSIM_WARMUP``),
+started first: live sessions and jobs that need kernels it is still compiling wait for them and
+say so, ``/api/health`` reports its progress.
 Every HTTP request passes :class:`~app.guard.RequestGuard` first (the token and the body size,
 before any body is read).
 """
@@ -25,6 +28,7 @@ from app.db import make_engine, migrate
 from app.errors import HANDLERS
 from app.guard import RequestGuard
 from app.jobs import JobManager
+from app.kernels import KernelWarmup
 from app.live import LiveManager
 from app.routes import controllers, health, jobs, live
 from app.services.events import StreamSlots
@@ -54,18 +58,22 @@ def _configure_logging() -> None:
 
 
 def create_app(settings: Optional[Settings] = None, make_executor: Optional[Callable] = None,
-               run_jobs: bool = True) -> FastAPI:
+               run_jobs: bool = True, kernels: Optional[KernelWarmup] = None) -> FastAPI:
     """The FastAPI app. ``make_executor(n_runs)`` replaces the local pool / Dask (tests);
-    ``run_jobs=False`` leaves jobs queued (a read-only replica, schema tests)."""
+    ``run_jobs=False`` leaves jobs queued (a read-only replica, schema tests); ``kernels``
+    replaces the warm-up the settings describe (tests)."""
     settings = settings or get_settings()
     _configure_logging()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        # first: the compile it starts takes minutes on a fresh machine, in a process of its own
+        warmup = kernels or KernelWarmup(settings.warmup, warm_fn=settings.warmup_function)
+        app.state.kernels = warmup.start()
         engine = make_engine(settings.database_url)
         migrate(engine)
         app.state.engine = engine
-        manager = JobManager(engine, settings, make_executor) if run_jobs else None
+        manager = JobManager(engine, settings, make_executor, kernels=warmup) if run_jobs else None
         app.state.manager = manager
         if manager is not None:
             recovered = manager.recover()
@@ -73,7 +81,8 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
                 log.info("%d interrupted job(s) back in the queue", recovered)
             manager.start()
         app.state.live = LiveManager(settings.max_live_sessions, idle_s=settings.live_idle_s,
-                                     connect_grace_s=settings.live_connect_grace_s, fps=settings.live_fps)
+                                     connect_grace_s=settings.live_connect_grace_s, fps=settings.live_fps,
+                                     kernels=warmup)
         viser_view = None
         if settings.viser_port:
             from app.live.viser_view import start_viser
@@ -92,13 +101,14 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
             app.state.live.stop()
             if manager is not None:
                 manager.stop()
+            warmup.stop()
             engine.dispose()
 
     app = FastAPI(title="socsim", version=core.__version__, description=DESCRIPTION, lifespan=lifespan,
                   openapi_tags=[{"name": "jobs", "description": "simulation jobs and their results"},
                                 {"name": "controllers", "description": "the signal controllers"},
                                 {"name": "live", "description": "live sessions streamed over WebSocket"},
-                                {"name": "health", "description": "liveness"}])
+                                {"name": "health", "description": "liveness and the kernels' warm-up"}])
     app.state.settings = settings
     app.state.streams = StreamSlots(settings.max_event_streams)
     for exc, handler in HANDLERS.items():

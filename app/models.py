@@ -184,6 +184,8 @@ class JobPublic(JobBase):
     progress: float = Field(description="done_runs / total_runs, 0 … 1")
     cancel_requested: bool
     error: Optional[str]
+    detail: Optional[str] = Field(None, description="what the job waits for now, when it waits (not stored: "
+                                                    "e.g. the kernels its runs need, still compiling)")
     created_at: datetime
     started_at: Optional[datetime]
     finished_at: Optional[datetime]
@@ -192,13 +194,19 @@ class JobPublic(JobBase):
     model_config = ConfigDict(json_schema_extra={"examples": [{
         "id": 1, "status": "running", "scenario": SCENARIO_EXAMPLE, "vary": {"q": [180, 540]}, "runs": 3,
         "points": 2, "total_runs": 6, "done_runs": 2, "progress": 0.333, "cancel_requested": False, "error": None,
+        "detail": None, "created_at": "2026-01-01T12:00:00Z", "started_at": "2026-01-01T12:00:01Z",
+        "finished_at": None, "updated_at": "2026-01-01T12:00:03Z"}, {
+        "id": 2, "status": "running", "scenario": SCENARIO_EXAMPLE, "vary": None, "runs": 1, "points": 1,
+        "total_runs": 1, "done_runs": 0, "progress": 0.0, "cancel_requested": False, "error": None,
+        "detail": "waiting for compilation: the kernels of soc2m are compiling, about 40 s left",
         "created_at": "2026-01-01T12:00:00Z", "started_at": "2026-01-01T12:00:01Z", "finished_at": None,
-        "updated_at": "2026-01-01T12:00:03Z"}]})
+        "updated_at": "2026-01-01T12:00:01Z"}]})
 
     @classmethod
-    def of(cls, job: Job) -> "JobPublic":
-        data = {name: getattr(job, name) for name in cls.model_fields if name != "progress"}
+    def of(cls, job: Job, detail: Optional[str] = None) -> "JobPublic":
+        data = {name: getattr(job, name) for name in cls.model_fields if name not in ("progress", "detail")}
         data["progress"] = round(job.done_runs / job.total_runs, 6) if job.total_runs else 0.0
+        data["detail"] = detail
         return cls.model_validate(data)
 
     @field_serializer("created_at", "started_at", "finished_at", "updated_at")
@@ -233,9 +241,49 @@ class Run(SQLModel, table=True):
 
 
 # -- other responses -------------------------------------------------------------------------
+class PendingKernels(SQLModel):
+    """A controller the warm-up has still to compile."""
+
+    detections: list[str] = Field(default_factory=list, description="its detections still to compile")
+    eta_s: Optional[float] = Field(None, description="seconds until it is ready, estimated on this machine")
+    done: Optional[float] = Field(None, ge=0, le=1, description="share of the wait for it done, 0 … 1")
+
+
+KERNELS_EXAMPLES = [
+    {"state": "compiling", "controller": "soc2m", "detection": "rvd", "done": 0.31, "eta_s": 212, "reason": None,
+     "ready": [], "pending": {"soc2m": {"detections": ["rvd", "vsn"], "eta_s": 58, "done": 0.45},
+                              "fixed": {"detections": ["rvd"], "eta_s": 212, "done": 0.31}}},
+    {"state": "ready", "controller": None, "detection": None, "done": 1.0, "eta_s": 0, "reason": None,
+     "ready": ["soc2m", "fixed", "maxpressure", "sotl", "soc", "soc2", "socm"], "pending": {}},
+    {"state": "failed", "controller": None, "detection": None, "done": None, "eta_s": None,
+     "reason": "the warm-up process ended unexpectedly (killed by signal 9)", "ready": ["soc2m"], "pending": {}},
+]
+
+
+class KernelsHealth(SQLModel):
+    """The compiled kernels: compiled ahead at start-up by the warm-up process (``SOCSIM_WARMUP``)."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": KERNELS_EXAMPLES})
+
+    state: Literal["ready", "compiling", "failed", "off"] = Field(
+        description="compiling: the warm-up runs; ready: all it was asked for is compiled; failed: it raised or "
+                    "its process died (reason); off: no warm-up (SOCSIM_WARMUP=off)")
+    controller: Optional[str] = Field(None, description="the controller compiled now")
+    detection: Optional[str] = Field(None, description="the detection compiled now")
+    done: Optional[float] = Field(None, ge=0, le=1, description="share of the warm-up done, 0 … 1")
+    eta_s: Optional[float] = Field(None, description="seconds until the whole warm-up is done, estimated")
+    reason: Optional[str] = Field(None, description="why it failed")
+    ready: list[str] = Field(default_factory=list, description="controllers whose kernels are compiled")
+    pending: dict[str, PendingKernels] = Field(default_factory=dict,
+                                               description="controllers still to compile, each with its own wait")
+
+
 class Health(SQLModel):
     status: str = Field(schema_extra={"examples": ["ok"]})
     version: str = Field(schema_extra={"examples": ["0.2.0"]})
+    kernels: KernelsHealth = Field(description="the compiled kernels: a first run waits while its controller "
+                                               "is compiling (pending)",
+                                   schema_extra={"examples": KERNELS_EXAMPLES[:1]})
 
 
 class ParamPublic(SQLModel):

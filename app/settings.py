@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from functools import lru_cache
-from typing import Annotated, Optional
+from typing import Annotated, Literal, Optional
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -51,6 +51,13 @@ class Settings(BaseSettings):
     lease_s: float = Field(30.0, ge=1, le=3600, description="a running job's lease: renewed by its server, taken "
                                                             "over by another server once it has run out")
     run_retries: int = Field(2, ge=0, le=10, description="times a run lost with its worker process is run again")
+    # -- kernels: compiled ahead, at start-up (app.kernels) ----------------------------------
+    warmup: Literal["all", "default", "off"] = Field(
+        "all", description="compile the kernels in a background process at start-up: every controller (the "
+                           "dashboard's default first), the default one only, or none (off)")
+    warmup_function: Optional[str] = Field(
+        None, description="module:function the warm-up process runs instead of app.warmup.warm, with its "
+                          "arguments (tests and demos: a fake warm-up that compiles nothing)")
 
     @field_validator("cors_origins", "live_origins", mode="before")
     @classmethod
@@ -59,7 +66,12 @@ class Settings(BaseSettings):
             return [o.strip() for o in value.split(",") if o.strip()]
         return value
 
-    @field_validator("api_token", "dask_scheduler", mode="before")
+    @field_validator("warmup", mode="before")
+    @classmethod
+    def _lower(cls, value):
+        return value.strip().lower() if isinstance(value, str) else value
+
+    @field_validator("api_token", "dask_scheduler", "warmup_function", mode="before")
     @classmethod
     def _empty_is_unset(cls, value):
         return None if value == "" else value

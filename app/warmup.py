@@ -9,10 +9,11 @@ tells, from a marker file the warm-up (or any finished run, :func:`mark_warm`) l
 keyed cache folder, whether a step's kernels are already on this machine, so the CLI says
 "compiling" only when it will.
 
-The share done counts numba's compile events: each step's expected kernels and their compile
-times (:data:`EXPECTED_COMPILE_S`, measured by ``bench/bench_compile.py``) weigh the progress,
-and the time left is extrapolated from the time spent so far over the share done, so the
-estimate is this machine's, not the machine the table was measured on.
+The progress is time-weighted: each step's expected compile seconds (:data:`EXPECTED_COMPILE_S`,
+measured by ``bench/bench_compile.py``) are scaled by how long this machine took for the steps
+already done, so the time left is this machine's estimate, not the machine the table was
+measured on (:class:`Progress`). The web service runs :func:`warm` in a process of its own at
+start-up and reports its state in ``/api/health`` (:mod:`app.kernels`).
 
 It lives in ``app`` (it runs a progress thread; ``core`` stays single-threaded Python around its kernels).
 """
@@ -37,6 +38,10 @@ EXPECTED_COMPILE_S = {
 DEFAULT_COMPILE_S = 30.0
 SHARED_COMPILE_S = 30.0
 """The engine's and the network's kernels, compiled by whichever controller comes first."""
+
+SCALE_RANGE = (0.2, 5.0)
+"""How far this machine's measured pace may scale the table: a step that only loaded kernels
+another process had cached says little about the next one's compile."""
 
 DEFAULT_FIRST = "soc2m"
 """The dashboard's default controller (static/live-defaults.json): the warm-up compiles it first."""
@@ -117,13 +122,17 @@ def expected_s(step: Step, first: bool) -> float:
 class Progress:
     """The state of a warm-up, as reported to the callback (and by ``/api/health``).
 
-    The share done and the time left come from the table's seconds per step (:func:`expected_s`),
-    scaled by how much slower or faster this machine compiled the steps already done."""
+    Times are predicted from the table's seconds per step (:func:`expected_s`), scaled by how
+    much slower or faster this machine compiled the steps already done; the share done is the
+    time spent over the time spent plus the time left, so that it never runs ahead of the
+    estimate. ``pending`` says, per controller not compiled yet, how long until all of its
+    steps are (``eta_s``), which of its detections are still to do, and the share of that wait
+    done: what a user waiting for one controller wants to see, however many come before it."""
 
-    def __init__(self, todo: list[Step]):
+    def __init__(self, todo: list[Step], names: Iterable[str] = ()):
         self.todo = todo
+        self.names = list(dict.fromkeys([*names, *(s.controller for s in todo)]))
         self.weights = [expected_s(s, i == 0) for i, s in enumerate(todo)]
-        self.total = sum(self.weights) or 1.0
         self.step = 0
         self.actual_done = 0.0
         self.start = time.perf_counter()
@@ -135,22 +144,42 @@ class Progress:
         self.step = i
         self.step_start = time.perf_counter()
 
+    def ready(self, upto: Optional[int] = None) -> list[str]:
+        """The controllers none of whose steps from ``upto`` (default: the current one) on is to do."""
+        left = {s.controller for s in self.todo[self.step if upto is None else upto:]}
+        return [n for n in self.names if n not in left]
+
     def state(self) -> dict:
         now = time.perf_counter()
+        elapsed = now - self.start
         if not self.todo:
-            return {"state": "compiling", "controller": None, "detection": None, "done": 1.0, "elapsed_s": 0.0,
-                    "eta_s": 0.0, "steps_done": 0, "steps": 0}
+            return {"state": "compiling", "controller": None, "detection": None, "done": 1.0,
+                    "elapsed_s": round(elapsed, 1), "eta_s": 0, "steps_done": 0, "steps": 0,
+                    "ready": self.ready(), "pending": {}}
         done_expected = sum(self.weights[:self.step])
         scale = self.actual_done / done_expected if done_expected > 0 and self.actual_done > 0 else 1.0
-        weight = self.weights[self.step]
+        scale = min(max(scale, SCALE_RANGE[0]), SCALE_RANGE[1])
+        weight = self.weights[self.step] * scale
         in_step = now - self.step_start
-        within = min(0.95, in_step / (weight * scale))
-        left = max(weight * scale - in_step, 0.05 * weight * scale) + sum(self.weights[self.step + 1:]) * scale
+        left_now = max(weight - in_step, 0.05 * weight)   # an overrunning step: never "0 s left"
+        pending: dict[str, dict] = {}
+        left = left_now
+        for j in range(self.step, len(self.todo)):
+            if j > self.step:
+                left += self.weights[j] * scale
+            step = self.todo[j]
+            entry = pending.setdefault(step.controller, {"detections": []})
+            entry["detections"].append(step.detection)
+            entry["eta_s"] = round(left)
+            entry["done"] = _share(elapsed, left)
         step = self.todo[self.step]
         return {"state": "compiling", "controller": step.controller, "detection": step.detection,
-                "done": round(min(0.99, (done_expected + within * weight) / self.total), 3),
-                "elapsed_s": round(now - self.start, 1), "eta_s": round(left), "steps_done": self.step,
-                "steps": len(self.todo)}
+                "done": _share(elapsed, left), "elapsed_s": round(elapsed, 1), "eta_s": round(left),
+                "steps_done": self.step, "steps": len(self.todo), "ready": self.ready(), "pending": pending}
+
+
+def _share(spent: float, left: float) -> float:
+    return round(min(0.99, spent / (spent + left)) if spent + left > 0 else 0.0, 3)
 
 
 def _run_step(step: Step) -> None:
@@ -172,7 +201,7 @@ def warm(controllers: Optional[Iterable[str]] = None, parallel: bool = False,
     ``on_progress``. An error propagates (the caller reports it as ``failed``)."""
     names = list(controllers) if controllers is not None else all_controllers()
     todo = [s for s in steps_for(names, parallel) if force or not is_warm(s)]
-    progress = Progress(todo)
+    progress = Progress(todo, names)
     stop = threading.Event()
 
     def tick():
@@ -196,7 +225,8 @@ def warm(controllers: Optional[Iterable[str]] = None, parallel: bool = False,
         stop.set()
         if ticker.is_alive():
             ticker.join()
-    final = {"state": "ready", "compiled": compiled, "seconds": round(time.perf_counter() - progress.start, 2)}
+    final = {"state": "ready", "compiled": compiled, "seconds": round(time.perf_counter() - progress.start, 2),
+             "done": 1.0, "eta_s": 0, "ready": progress.ready(len(todo)), "pending": {}}
     if on_progress is not None:
         on_progress(final)
     return final

@@ -33,7 +33,7 @@ def service(env: dict, prefix: str = "socsim-bench-") -> Iterator[tuple[subproce
     url = f"http://127.0.0.1:{port}"
     with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
         full = {**os.environ, "SOCSIM_DATABASE_URL": f"sqlite:///{tmp}/bench.db", "SOCSIM_PORT": str(port),
-                "SOCSIM_HOST": "127.0.0.1", **env}
+                "SOCSIM_HOST": "127.0.0.1", "SOCSIM_WARMUP": "off", **env}   # the benchmarks load the kernels themselves
         with open(Path(tmp) / "server.log", "wb") as log:
             server = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1",
                                        "--port", str(port), "--log-level", "warning"],

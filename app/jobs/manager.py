@@ -10,6 +10,9 @@ between results and by the runs between chunks) and closes its executor with
 gone (a crash; its lease stale, :mod:`app.jobs.lease`) go back to the queue and resume, at
 start-up and while the server runs: runs already stored are skipped. A job this manager runs
 holds its lease, renewed as it runs, so a second server on the same database leaves it alone.
+A job whose kernels the service's warm-up (:mod:`app.kernels`) is still compiling waits for them
+before its workers start (they would compile the same kernels beside it); meanwhile its public
+status carries a ``detail`` saying so (:meth:`JobManager.detail`, computed when read, not stored).
 """
 
 from __future__ import annotations
@@ -53,8 +56,10 @@ class JobManager:
     """Pulls queued jobs, runs up to ``max_concurrent_jobs`` at once, records the outcome."""
 
     def __init__(self, engine: Engine, settings: Settings,
-                 make_executor: Optional[Callable[[int], Executor]] = None):
+                 make_executor: Optional[Callable[[int], Executor]] = None, kernels=None):
         self.engine = engine
+        self.kernels = kernels     # app.kernels.KernelWarmup: jobs wait for the kernels it compiles
+        self._waiting: dict[int, list] = {}   # job id → the (controller, detection) pairs it waits for
         self.settings = settings
         self.make_executor = make_executor or executor_factory(settings)
         self._active: dict[int, _Active] = {}
@@ -99,6 +104,35 @@ class JobManager:
     def running_ids(self) -> list[int]:
         with self._lock:
             return list(self._active)
+
+    def detail(self, job_id: int) -> Optional[str]:
+        """What job ``job_id`` waits for now, if it waits for its kernels (None otherwise)."""
+        with self._lock:
+            pairs = self._waiting.get(job_id)
+        waiting = self.kernels.waiting_for(pairs) if pairs and self.kernels is not None else None
+        if waiting is None:
+            return None
+        left = f", about {round(waiting['eta_s'])} s left" if isinstance(waiting.get("eta_s"), (int, float)) else ""
+        now = waiting.get("compiling")
+        what = waiting["controller"] if now in (None, waiting["controller"]) else f"{now}, then {waiting['controller']}"
+        return f"waiting for compilation: the kernels of {what} are compiling{left}"
+
+    def _await_kernels(self, act: _Active, specs) -> None:
+        """Wait (the job stays ``running``, its lease renewed) while the warm-up still compiles
+        kernels of the job's runs, so that its workers load them instead of compiling them too."""
+        if self.kernels is None:
+            return
+        pairs = sorted({(s.scenario["controller"], s.scenario["detection"]) for s in specs})
+        if self.kernels.waiting_for(pairs) is None:
+            return
+        log.info("job %s: waits for the kernels of %s", act.job_id, ", ".join(sorted({c for c, _ in pairs})))
+        with self._lock:
+            self._waiting[act.job_id] = pairs
+        try:
+            self.kernels.wait(pairs, stop=lambda: act.stop.is_set() or self._shutdown.is_set())
+        finally:
+            with self._lock:
+                self._waiting.pop(act.job_id, None)
 
     # -- cancel ----------------------------------------------------------------------------
     def cancel(self, job_id: int) -> None:
@@ -213,6 +247,8 @@ class JobManager:
                          len(specs) - left, len(specs), left)
             else:
                 log.info("job %s: starting %d runs", job_id, len(specs))
+            if left > 0:
+                self._await_kernels(act, specs)
             if left > 0 and not act.stop.is_set():
                 executor = self.make_executor(left)
                 with act.lock:

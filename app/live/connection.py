@@ -131,10 +131,12 @@ async def authorized(websocket: WebSocket, settings, token_matches) -> bool:
 
 
 class _Item:
-    __slots__ = ("frame", "text", "size", "reply", "end")
+    __slots__ = ("frame", "text", "size", "reply", "end", "status")
 
-    def __init__(self, frame: Optional[Frame] = None, text: str = "", reply: bool = False, end: bool = False):
+    def __init__(self, frame: Optional[Frame] = None, text: str = "", reply: bool = False, end: bool = False,
+                 status: bool = False):
         self.frame, self.text, self.size, self.reply, self.end = frame, text, len(text), reply, end
+        self.status = status
 
 
 class Connection:
@@ -167,8 +169,14 @@ class Connection:
             self.outbox.append(_Item(frame=item))
             self.frames += 1
         else:
+            status = item.get("type") == "status"
+            if status:   # only the newest status waits: one a second while the kernels compile
+                for old in [x for x in self.outbox if x.status]:
+                    self.outbox.remove(old)
+                    self.replies -= 1
+                    self.bytes -= old.size
             entry = _Item(text=json.dumps(item, separators=(",", ":")), reply=item.get("type") != "hello",
-                          end=item.get("type") == "end")
+                          end=item.get("type") == "end", status=status)
             self.outbox.append(entry)
             if entry.reply:
                 self.replies += 1

@@ -20,8 +20,10 @@ class SessionLimit(Exception):
 class LiveManager:
     """The service's live sessions, at most ``max_sessions`` at once."""
 
-    def __init__(self, max_sessions: int, idle_s: float = 5.0, connect_grace_s: float = 30.0, fps: float = 20.0):
+    def __init__(self, max_sessions: int, idle_s: float = 5.0, connect_grace_s: float = 30.0, fps: float = 20.0,
+                 kernels=None):
         self.max_sessions = max_sessions
+        self.kernels = kernels        # app.kernels.KernelWarmup: sessions wait for the kernels it compiles
         self.idle_s = idle_s
         self.connect_grace_s = connect_grace_s
         self.fps = fps
@@ -34,7 +36,7 @@ class LiveManager:
             if len(self._sessions) >= self.max_sessions:
                 raise SessionLimit(len(self._sessions), self.max_sessions)
             session = LiveSession(scenarios, speed=speed, paused=paused, fps=self.fps, idle_s=self.idle_s,
-                                  connect_grace_s=self.connect_grace_s, on_end=self._ended)
+                                  connect_grace_s=self.connect_grace_s, on_end=self._ended, kernels=self.kernels)
             self._sessions[session.id] = session
         return session.start()
 

@@ -11,6 +11,13 @@ resume, step, speed, what-if changes, history requests; parsed by
 viser view is another. A session with no subscriber for ``idle_s`` seconds (or never
 connected within ``connect_grace_s``) ends: its thread returns and the
 :class:`~app.live.manager.LiveManager` drops it, so its simulations are freed.
+
+Kernels first: while the service's warm-up (:mod:`app.kernels`, passed in as ``kernels``) still
+compiles a kernel the session's simulations need, the session steps and publishes nothing and
+tells its clients, about once a second, ``{"type": "status", "state": "compiling", "controller",
+"compiling", "done", "eta_s", "message"}``; once the kernels are there it says ``{"type":
+"status", "state": "running"}`` and the frames start. A controller no warm-up compiles and this
+machine has not compiled yet is announced the same way before the session compiles it itself.
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ log = logging.getLogger("socsim.live")
 
 BUDGET = 0.8          # of a frame period: the most a tick steps, so that commands never wait longer
 MAX_RATE = 1e6        # steps a second: the cap of the step-rate estimate
+STATUS_PERIOD_S = 1.0  # how often a session waiting for its kernels tells its clients
 
 
 class LiveSession:
@@ -41,7 +49,7 @@ class LiveSession:
 
     def __init__(self, scenarios: list[Scenario], session_id: Optional[str] = None, speed: Optional[float] = 10.0,
                  paused: bool = False, fps: float = 20.0, idle_s: float = 5.0, connect_grace_s: float = 30.0,
-                 on_end: Optional[Callable[["LiveSession"], None]] = None):
+                 on_end: Optional[Callable[["LiveSession"], None]] = None, kernels=None):
         if not 1 <= len(scenarios) <= 2:
             raise ValueError("a live session runs one scenario, or two in compare mode")
         self.id = session_id or secrets.token_urlsafe(9)
@@ -52,6 +60,12 @@ class LiveSession:
         self.idle_s = idle_s
         self.connect_grace_s = connect_grace_s
         self.on_end = on_end
+        self.kernels = kernels                  # app.kernels.KernelWarmup, or None: nothing to wait for
+        self.status: Optional[dict] = None      # the status message while the kernels are not there yet
+        self._status_at = 0.0
+        self._kernels_ok: frozenset = frozenset()   # (controller, detection) pairs with nothing to wait for
+        self._compiling: list = []              # pairs this session compiles itself, at its first step
+        self._advanced = False
         self.seq = 0
         self.created = time.monotonic()
         self._rate: Optional[float] = None   # steps per wall second (all runs), measured
@@ -102,6 +116,9 @@ class LiveSession:
             self._subs[token] = callback
             self._ever_connected = True
         callback(self.hello())
+        status = self.status
+        if status is not None:
+            callback(status)
         self._commands.put(Command("frame", {}))   # a first frame without waiting for the next tick
         return token
 
@@ -147,6 +164,13 @@ class LiveSession:
         next_frame = last
         last_publish = 0.0
         while not self._stop.is_set():
+            if self._await_kernels():
+                if self._idle(time.monotonic()):
+                    log.info("live session %s: no client, ending", self.id)
+                    return "no client"
+                self._stop.wait(0.25)
+                last = next_frame = time.monotonic()
+                continue
             timeout = max(0.0, next_frame - time.monotonic())
             want_frame = self._take_commands(timeout)
             if self._stop.is_set():
@@ -174,6 +198,8 @@ class LiveSession:
             if stepped or want_frame or now - last_publish >= 1.0:
                 self._publish()
                 last_publish = now
+                if self._compiling and self._advanced:
+                    self._compiled()
             next_frame = now + period
         return "stopped"
 
@@ -199,7 +225,47 @@ class LiveSession:
             rate = min(stepped / elapsed, MAX_RATE) if elapsed > 0 else MAX_RATE
             self._rate = rate if self._rate is None else 0.5 * (self._rate + rate)
             done += stepped
+            self._advanced = True
         return done
+
+    # -- kernels ---------------------------------------------------------------------------
+    def _await_kernels(self) -> bool:
+        """True while the warm-up still compiles a kernel of this session's simulations (the
+        caller then steps and publishes nothing); tells the clients about once a second."""
+        if self.kernels is None:
+            return False
+        pairs = frozenset((run.sim.scenario.controller, run.sim.scenario.detection) for run in self.runs)
+        if pairs <= self._kernels_ok:
+            return False
+        waiting = self.kernels.waiting_for(sorted(pairs))
+        if waiting is not None:
+            if self.status is None or time.monotonic() - self._status_at >= STATUS_PERIOD_S:
+                self._tell({"type": "status", **waiting})
+            return True
+        self._kernels_ok |= pairs
+        own = self.kernels.compiles_first(sorted(pairs))   # no warm-up compiles them: this session will
+        if own is not None:
+            self._compiling = sorted(p for p in pairs if p[0] in own["controllers"])
+            self._advanced = False
+            self._tell({"type": "status", **own})
+        elif self.status is not None:
+            self._tell({"type": "status", "state": "running"})
+        return False
+
+    def _compiled(self) -> None:
+        """The session's own compile is over (its first step): the kernels it stepped are marked
+        warm on this machine (:func:`app.warmup.mark_warm`), the clients told."""
+        from app.warmup import Step, mark_warm
+
+        for controller, detection in self._compiling:
+            mark_warm(Step(controller, detection), time.monotonic() - self._status_at)
+        self._compiling = []
+        self._tell({"type": "status", "state": "running"})
+
+    def _tell(self, message: dict) -> None:
+        self.status = message if message.get("state") != "running" else None
+        self._status_at = time.monotonic()
+        self._broadcast(message)
 
     def _take_commands(self, timeout: float) -> bool:
         """Apply the queued commands (waiting up to ``timeout`` for the first); True if a frame is due at once."""
@@ -210,6 +276,8 @@ class LiveSession:
             return False
         while True:
             want_frame |= self._apply(cmd)
+            if cmd.op == "set" and {"controller", "detection"} & set(cmd.args["changes"]):
+                return True   # the rest after a look at the new controller's kernels (_await_kernels)
             try:
                 cmd = self._commands.get_nowait()
             except queue.Empty:

@@ -259,6 +259,8 @@ class ViserView:
             if message.get("type") == "end":
                 with self._lock:
                     self.session, self.token = None, None
+            elif message.get("type") == "status":   # the session waits for its kernels (app.live.session)
+                self.gui_error.value = message.get("message", "") if message.get("state") == "compiling" else ""
             return
         if isinstance(message, Frame):
             now = time.monotonic()

@@ -35,18 +35,18 @@ def create_job(body: JobCreate, session: SessionDep, settings: SettingsDep, mana
 
 
 @router.get("", response_model=JobsPublic, summary="Jobs, newest first, paged", responses=_responses(422))
-def list_jobs(session: SessionDep, offset: Annotated[int, Query(ge=0, le=2**62)] = 0,
+def list_jobs(session: SessionDep, manager: ManagerDep, offset: Annotated[int, Query(ge=0, le=2**62)] = 0,
               limit: Annotated[int, Query(ge=1, le=200)] = 50,
               status_: Annotated[Optional[JobStatus], Query(alias="status")] = None) -> JobsPublic:
-    return jobs.list_jobs(session, offset, limit, status_)
+    return jobs.list_jobs(session, offset, limit, status_, manager)
 
 
 @router.get("/{job_id}", response_model=JobPublic, summary="One job: status, progress, timestamps, error",
             responses=_responses(404, 422))
-async def get_job(job_id: JobId, engine: EngineDep) -> JobPublic:
+async def get_job(job_id: JobId, engine: EngineDep, manager: ManagerDep) -> JobPublic:
     # The route clients poll: one hop to a worker thread (a SessionDep would cost two more,
     # to open and to close the session), the query and its serialization done there.
-    return await anyio.to_thread.run_sync(jobs.read_job, engine, job_id)
+    return await anyio.to_thread.run_sync(jobs.read_job, engine, job_id, manager)
 
 
 @router.delete("/{job_id}", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic,
@@ -70,14 +70,14 @@ def resume_job(job_id: JobId, session: SessionDep, settings: SettingsDep, manage
                                                         '"running", "done_runs": 2, "total_runs": 6, ...}\n\n'}},
                       "description": "an event whenever the job changes; the stream ends with `end`"},
                 **_responses(404, 422, 429)})
-async def job_events(job_id: JobId, request: Request, engine: EngineDep) -> StreamingResponse:
+async def job_events(job_id: JobId, request: Request, engine: EngineDep, manager: ManagerDep) -> StreamingResponse:
     await anyio.to_thread.run_sync(events.get_job_exists, engine, job_id)
     slots: events.StreamSlots = request.app.state.streams
     if not slots.acquire():
         raise FieldError(["path", "job_id"], f"{slots.open} event streams are open, the limit max_event_streams = "
                                              f"{slots.limit} (SOCSIM_MAX_EVENT_STREAMS); poll GET /api/jobs/{job_id} "
                                              "or try again later", 429, "limit_exceeded")
-    return _SlotStream(events.job_events(engine, job_id, request.is_disconnected, slots=slots), slots.release,
+    return _SlotStream(events.job_events(engine, job_id, request.is_disconnected, slots=slots, manager=manager), slots.release,
                        media_type="text/event-stream",
                        headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 

@@ -9,8 +9,14 @@ from core.controllers import registry
 from core.run import json_plain
 
 
-def health() -> dict:
-    return {"status": "ok", "version": core.__version__}
+OFF = {"state": "off", "controller": None, "detection": None, "done": None, "eta_s": None, "reason": None,
+       "ready": [], "pending": {}}
+
+
+def health(kernels=None) -> dict:
+    """Status, version and the kernels' state (:meth:`app.kernels.KernelWarmup.state`; ``off``
+    when the app has no warm-up)."""
+    return {"status": "ok", "version": core.__version__, "kernels": kernels.state() if kernels is not None else OFF}
 
 
 def controllers() -> list[dict]:

@@ -16,16 +16,16 @@ import anyio
 from sqlalchemy.engine import Engine
 from sqlmodel import Session
 
-from app.services.jobs import job_row
-from app.models import FINISHED, Job, JobPublic
+from app.services.jobs import job_row, public
+from app.models import FINISHED, Job
 
 
 
 # -- progress stream -------------------------------------------------------------------------
-def _snapshot(engine: Engine, job_id: int) -> Optional[dict]:
+def _snapshot(engine: Engine, job_id: int, manager=None) -> Optional[dict]:
     with Session(engine) as session:
         job = session.get(Job, job_id)
-        return None if job is None else JobPublic.of(job).model_dump(mode="json")
+        return None if job is None else public(job, manager).model_dump(mode="json")
 
 
 class StreamSlots:
@@ -50,7 +50,7 @@ class StreamSlots:
             self._snaps.clear()
             self._locks.clear()
 
-    async def snapshot(self, engine: Engine, job_id: int, max_age: float) -> Optional[dict]:
+    async def snapshot(self, engine: Engine, job_id: int, max_age: float, manager=None) -> Optional[dict]:
         """The job as JSON, read at most once per ``max_age`` seconds for all its streams."""
         hit = self._snaps.get(job_id)
         if hit is not None and time.monotonic() - hit[0] < max_age:
@@ -60,7 +60,7 @@ class StreamSlots:
             hit = self._snaps.get(job_id)
             if hit is not None and time.monotonic() - hit[0] < max_age:
                 return hit[1]
-            snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id)
+            snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id, manager)
             if len(self._snaps) > 2 * self.limit + 16:
                 self._snaps.clear()
             self._snaps[job_id] = (time.monotonic(), snap)
@@ -68,20 +68,21 @@ class StreamSlots:
 
 
 async def job_events(engine: Engine, job_id: int, is_disconnected, poll_s: float = 0.5,
-                     heartbeat_s: float = 15.0, slots: Optional[StreamSlots] = None) -> AsyncIterator[str]:
+                     heartbeat_s: float = 15.0, slots: Optional[StreamSlots] = None,
+                     manager=None) -> AsyncIterator[str]:
     """Server-Sent Events: ``progress`` whenever the job changes, ``end`` once it has finished."""
     last = None
     quiet = 0.0
     n = 0
     while True:
         if slots is not None:
-            snap = await slots.snapshot(engine, job_id, poll_s / 2)
+            snap = await slots.snapshot(engine, job_id, poll_s / 2, manager)
         else:
-            snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id)
+            snap = await anyio.to_thread.run_sync(_snapshot, engine, job_id, manager)
         if snap is None:
             yield "event: error\ndata: {\"detail\": \"job not found\"}\n\n"
             return
-        key = (snap["status"], snap["done_runs"], snap["cancel_requested"], snap["error"])
+        key = (snap["status"], snap["done_runs"], snap["cancel_requested"], snap["error"], snap["detail"])
         if key != last:
             last, quiet, n = key, 0.0, n + 1
             finished = snap["status"] in {s.value for s in FINISHED}

@@ -21,6 +21,11 @@ from core.config import ConfigError
 from core.run import json_plain
 
 
+def public(job: Job, manager: Optional[JobManager] = None) -> JobPublic:
+    """The job's public view; ``detail`` from the manager that runs it (what it waits for)."""
+    return JobPublic.of(job, manager.detail(job.id) if manager is not None and job.id is not None else None)
+
+
 # -- submission ------------------------------------------------------------------------------
 def _limit_loc(field: str, vary: Optional[dict]) -> list:
     return ["body", "vary", field] if vary and field in vary else ["body", "scenario", field]
@@ -99,7 +104,7 @@ def create_job(session: Session, body: JobCreate, settings: Settings, manager: O
     session.refresh(job)
     if manager is not None:
         manager.wake()
-    return JobPublic.of(job)
+    return public(job, manager)
 
 
 def resume_job(session: Session, job_id: int, settings: Settings, manager: Optional[JobManager]) -> JobPublic:
@@ -120,7 +125,7 @@ def resume_job(session: Session, job_id: int, settings: Settings, manager: Optio
     if manager is not None:
         manager.wake()
     session.refresh(job)
-    return JobPublic.of(job)
+    return public(job, manager)
 
 
 # -- reading ---------------------------------------------------------------------------------
@@ -131,24 +136,25 @@ def job_row(session: Session, job_id: int) -> Job:
     return job
 
 
-def get_job(session: Session, job_id: int) -> JobPublic:
-    return JobPublic.of(job_row(session, job_id))
+def get_job(session: Session, job_id: int, manager: Optional[JobManager] = None) -> JobPublic:
+    return public(job_row(session, job_id), manager)
 
 
-def read_job(engine: Engine, job_id: int) -> JobPublic:
+def read_job(engine: Engine, job_id: int, manager: Optional[JobManager] = None) -> JobPublic:
     """:func:`get_job` with its own short session (the polled route)."""
     with Session(engine) as session:
-        return get_job(session, job_id)
+        return get_job(session, job_id, manager)
 
 
-def list_jobs(session: Session, offset: int, limit: int, status: Optional[JobStatus] = None) -> JobsPublic:
+def list_jobs(session: Session, offset: int, limit: int, status: Optional[JobStatus] = None,
+              manager: Optional[JobManager] = None) -> JobsPublic:
     query = select(Job)
     count = select(sa.func.count()).select_from(Job)
     if status is not None:
         query = query.where(Job.status == status)
         count = count.where(Job.status == status)
     jobs = session.exec(query.order_by(Job.id.desc()).offset(offset).limit(limit)).all()
-    return JobsPublic(data=[JobPublic.of(j) for j in jobs], count=session.exec(count).one(),
+    return JobsPublic(data=[public(j, manager) for j in jobs], count=session.exec(count).one(),
                       offset=offset, limit=limit)
 
 
@@ -168,4 +174,4 @@ def cancel_job(session: Session, job_id: int, manager: Optional[JobManager]) -> 
     if manager is not None:
         manager.cancel(job_id)
     session.refresh(job)
-    return JobPublic.of(job)
+    return public(job, manager)

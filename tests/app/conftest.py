@@ -21,7 +21,7 @@ def make_settings(tmp_path, **overrides):
 
     values = dict(database_url=f"sqlite:///{tmp_path / 'socsim.db'}", workers=1, max_concurrent_jobs=2,
                   max_runs_per_job=50, max_grid=4, max_duration_s=3600, poll_s=0.05, api_token=None,
-                  dask_scheduler=None, cors_origins=[], viser_port=0)
+                  dask_scheduler=None, cors_origins=[], viser_port=0, warmup="off", warmup_function=None)
     values.update(overrides)
     return Settings(**values)
 
@@ -65,13 +65,15 @@ def free_port() -> int:
 
 
 class LiveServer:
-    """``uvicorn app.main:app`` in its own process group, configured through SOCSIM_*."""
+    """``uvicorn app.main:app`` in its own process group, configured through SOCSIM_* (the kernels'
+    warm-up off unless ``SOCSIM_WARMUP`` is given: the test session has compiled them already)."""
 
     def __init__(self, tmp_path, **env):
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = {**os.environ, "SOCSIM_DATABASE_URL": f"sqlite:///{tmp_path / 'live.db'}",
-                    "SOCSIM_PORT": str(self.port), "SOCSIM_POLL_S": "0.1", "SOCSIM_VISER_PORT": "0", **{k: str(v) for k, v in env.items()}}
+                    "SOCSIM_PORT": str(self.port), "SOCSIM_POLL_S": "0.1", "SOCSIM_VISER_PORT": "0", "SOCSIM_WARMUP": "off",
+                    "SOCSIM_WARMUP_FUNCTION": "", **{k: str(v) for k, v in env.items()}}
         if "SOCSIM_API_TOKEN" not in env:
             self.env.pop("SOCSIM_API_TOKEN", None)
         self.log = open(tmp_path / f"server-{self.port}.log", "ab")

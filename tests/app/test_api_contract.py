@@ -20,11 +20,21 @@ def submit(client, body, **kw):
     return client.post("/api/jobs", json=body, **kw)
 
 
-def test_health_reports_status_and_version(client):
+def test_health_reports_status_version_and_the_kernels(client):
     import core
+    from core.controllers import registry
 
     r = client.get("/api/health")
-    assert r.status_code == 200 and r.json() == {"status": "ok", "version": core.__version__}
+    assert r.status_code == 200
+    body = r.json()
+    assert body["status"] == "ok" and body["version"] == core.__version__
+    kernels = body["kernels"]   # the test settings turn the warm-up off (SOCSIM_WARMUP=off)
+    assert set(kernels) == {"state", "controller", "detection", "done", "eta_s", "reason", "ready", "pending"}
+    assert kernels["state"] == "off" and kernels["pending"] == {} and set(kernels["ready"]) <= set(registry.names())
+    schema = client.get("/openapi.json").json()["components"]["schemas"]
+    assert schema["KernelsHealth"]["properties"]["state"]["enum"] == ["ready", "compiling", "failed", "off"]
+    assert [e["state"] for e in schema["KernelsHealth"]["examples"]] == ["compiling", "ready", "failed"]
+    assert "kernels" in schema["Health"]["required"] and "detail" in schema["JobPublic"]["properties"]
 
 
 def test_controllers_list_names_descriptions_and_parameter_defaults(client):
