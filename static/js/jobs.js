@@ -150,7 +150,8 @@ export class JobsPage {
   status(box, data) {
     box.querySelector('progress').value = data.progress || 0;
     box.querySelector('.job-pct').textContent = `${Math.round(100 * (data.progress || 0))} %`;
-    box.querySelector('.job-status').textContent = data.status + (data.error ? `: ${data.error}` : '');
+    box.querySelector('.job-status').textContent = data.status + (data.error ? `: ${data.error}` : '') +
+      (data.detail ? ` (${data.detail})` : '');
     box.dataset.status = data.status;
     box.querySelector('.job-cancel').hidden = !RUNNING.has(data.status);
     box.querySelector('.job-remove').hidden = RUNNING.has(data.status);

@@ -6,6 +6,7 @@ import { family, maxAbs, Scales } from './glyphs.js';
 import { Charts, LiveClient, LiveView } from './live.js';
 import { colourLegend, historyHtml, legendsHtml, measuresHtml, QueueWatch, queueNote, summaryHtml } from './panel.js';
 import { JobsPage } from './jobs.js';
+import { Preparing } from './prepare.js';
 import { Teaching } from './teaching.js';
 
 const $ = (id) => document.getElementById(id);
@@ -104,7 +105,10 @@ function connect(session) {
   const n = session.scenarios.length;
   state.sides = session.scenarios.map((s) => ({ controller: s.controller, detection: s.detection, q: s.q,
     slow_fraction: s.slow_fraction, since: 0, params: s.controller_params || {} }));
+  state.prepare?.hide();
   $('views').innerHTML = '';
+  // while the session waits for its kernels (its status message): "Preparing the simulator…" over the views
+  state.prepare = new Preparing($('views'));
   $('notes').innerHTML = '';
   $('history').innerHTML = '<p class="hint">Click an intersection (its box or its glyph) for its decisions, live.</p>';
   $('live-empty').hidden = true;
@@ -125,7 +129,8 @@ function connect(session) {
   state.charts.build();
   updateLabels();
   client.addEventListener('hello', (ev) => { for (const v of state.views) v.setup(ev.detail); layout(); });
-  client.addEventListener('frame', (ev) => onFrame(ev.detail));
+  client.addEventListener('frame', (ev) => { if (state.prepare.visible) state.prepare.hide(); onFrame(ev.detail); });
+  client.addEventListener('status', (ev) => { if (state.client === client) { state.prepare.onStatus(ev.detail); layout(); } });
   client.addEventListener('history', (ev) => {
     Object.assign(state, { lastHistory: ev.detail, historyPending: false, historyAsOf: state.lastT });
     renderHistory();
@@ -133,6 +138,7 @@ function connect(session) {
   client.addEventListener('error', (ev) => { $('live-error').textContent = ev.detail.msg; });
   client.addEventListener('ack', () => { $('live-error').textContent = ''; });
   client.addEventListener('end', (ev) => {
+    state.prepare.hide();
     $('status').textContent = `session ended (${ev.detail.reason})`;
     for (const id of ['btn-pause', 'btn-step']) $(id).disabled = true;
   });
