@@ -43,6 +43,12 @@ SCALE_RANGE = (0.2, 5.0)
 """How far this machine's measured pace may scale the table: a step that only loaded kernels
 another process had cached says little about the next one's compile."""
 
+OVERRUN_LEFT = 0.15
+"""A step past its estimate is given this share of its time so far still to go."""
+
+CREEP_S = 120.0
+"""While a step runs past its estimate, the share shown creeps on: a still bar looks dead."""
+
 DEFAULT_FIRST = "soc2m"
 """The dashboard's default controller (static/live-defaults.json): the warm-up compiles it first."""
 
@@ -123,9 +129,11 @@ class Progress:
     """The state of a warm-up, as reported to the callback (and by ``/api/health``).
 
     Times are predicted from the table's seconds per step (:func:`expected_s`), scaled by how
-    much slower or faster this machine compiled the steps already done; the share done is the
-    time spent over the time spent plus the time left, so that it never runs ahead of the
-    estimate. ``pending`` says, per controller not compiled yet, how long until all of its
+    much slower or faster this machine compiled the steps already done (and by the step running
+    now, once it runs past its estimate: :data:`OVERRUN_LEFT` of its time is then still to go, and
+    the next steps are as much slower than the table); the share done is the
+    time spent over the time spent plus the time left, never less than it was (a bar that goes
+    back looks broken; one that stands still looks dead: :meth:`_forward`). ``pending`` says, per controller not compiled yet, how long until all of its
     steps are (``eta_s``), which of its detections are still to do, and the share of that wait
     done: what a user waiting for one controller wants to see, however many come before it."""
 
@@ -135,6 +143,7 @@ class Progress:
         self.weights = [expected_s(s, i == 0) for i, s in enumerate(todo)]
         self.step = 0
         self.actual_done = 0.0
+        self._shown: dict = {}   # the shares reported so far: a progress bar never goes back
         self.start = time.perf_counter()
         self.step_start = self.start
 
@@ -158,10 +167,12 @@ class Progress:
                     "ready": self.ready(), "pending": {}}
         done_expected = sum(self.weights[:self.step])
         scale = self.actual_done / done_expected if done_expected > 0 and self.actual_done > 0 else 1.0
-        scale = min(max(scale, SCALE_RANGE[0]), SCALE_RANGE[1])
-        weight = self.weights[self.step] * scale
+        raw = self.weights[self.step]
         in_step = now - self.step_start
-        left_now = max(weight - in_step, 0.05 * weight)   # an overrunning step: never "0 s left"
+        # a step running past its estimate says this machine is slower still: so are the next ones
+        scale = min(max(scale, in_step / raw, SCALE_RANGE[0]), SCALE_RANGE[1])
+        weight = raw * scale
+        left_now = max(weight - in_step, OVERRUN_LEFT * in_step)   # overrunning: never "0 s left"
         pending: dict[str, dict] = {}
         left = left_now
         for j in range(self.step, len(self.todo)):
@@ -171,11 +182,24 @@ class Progress:
             entry = pending.setdefault(step.controller, {"detections": []})
             entry["detections"].append(step.detection)
             entry["eta_s"] = round(left)
-            entry["done"] = _share(elapsed, left)
+            entry["done"] = _share(elapsed, left)   # until its last step is done
+        for controller, entry in pending.items():
+            entry["done"] = self._forward(controller, entry["done"])
         step = self.todo[self.step]
         return {"state": "compiling", "controller": step.controller, "detection": step.detection,
-                "done": _share(elapsed, left), "elapsed_s": round(elapsed, 1), "eta_s": round(left),
-                "steps_done": self.step, "steps": len(self.todo), "ready": self.ready(), "pending": pending}
+                "done": self._forward(None, _share(elapsed, left)), "elapsed_s": round(elapsed, 1),
+                "eta_s": round(left), "steps_done": self.step, "steps": len(self.todo), "ready": self.ready(),
+                "pending": pending}
+
+    def _forward(self, key, share: float) -> float:
+        """``share`` as shown: never less than before; while the estimate falls behind (a step
+        running long), the bar creeps on towards 0.99 (its gap shrinks by 1/CREEP_S a second)."""
+        now = time.perf_counter()
+        shown, at = self._shown.get(key, (0.0, now))
+        if share <= shown:
+            share = shown + (0.99 - shown) * min(1.0, (now - at) / CREEP_S)
+        self._shown[key] = (share, now)
+        return round(share, 3)
 
 
 def _share(spent: float, left: float) -> float:

@@ -158,8 +158,12 @@ def test_progress_scales_the_table_by_this_machines_pace(monkeypatch):
     state = p.state()
     assert state["ready"] == ["fixed"] and state["pending"]["sotl"]["eta_s"] == round(2 * second)
     assert state["done"] == round(2 * first / (2 * first + 2 * second), 3)
-    clock[0] += 10 * second            # overrunning: never "0 s left", never done
-    assert p.state()["eta_s"] > 0 and p.state()["done"] <= 0.99
+    clock[0] += 4 * second             # overrunning (2x the table's pace already): never "0 s left", never done
+    late = p.state()
+    assert late["eta_s"] == round(0.15 * 4 * second) and late["done"] <= 0.99
+    clock[0] += 4 * second             # later still: the estimate grows with it instead of standing still
+    later = p.state()
+    assert later["eta_s"] > late["eta_s"] and late["done"] < later["done"] < 0.99, "the bar creeps on, never back"
 
 
 def test_message_names_what_compiles_first():
