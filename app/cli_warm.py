@@ -131,15 +131,16 @@ def needed_steps(pairs: Iterable[tuple[str, str]], parallel: bool = False) -> li
 
 def ensure_warm(pairs: Iterable[tuple[str, str]], parallel: bool = False, progress: bool = True) -> list:
     """Before runs of these (controller, detection) pairs: if any of their steps is not warm, one
-    notice line and a progress bar on stderr while :func:`app.warmup.warm` compiles the controllers
-    concerned (in this process, so that worker processes then load them from the cache). Returns
+    notice line and a progress bar on stderr while :func:`app.warmup.warm` compiles the steps
+    missing, each run's detection only (in this process, so that worker processes then load them from the cache). Returns
     the runs' steps (for :func:`mark_ran`)."""
     steps = needed_steps(pairs, parallel)
-    cold = list(dict.fromkeys(s.controller for s in steps if not warmup.is_warm(s)))
+    todo = [s for s in steps if not warmup.is_warm(s)]
+    cold = list(dict.fromkeys(s.controller for s in todo))
     if cold:
         bar = WarmBar(notice_text(cold, parallel), progress=progress)
         try:
-            warmup.warm(cold, parallel=parallel, on_progress=bar)
+            warmup.warm(cold, parallel=parallel, on_progress=bar, steps=todo)
         finally:
             bar.close()
     return steps

@@ -32,11 +32,12 @@ WARM_SECONDS = 2
 
 EXPECTED_COMPILE_S = {
     # own compile seconds a controller adds to a cold process that compiled the ones above it,
-    # RVD and VSN, serial (bench/results/latest-compile.json); a missing name weighs DEFAULT_COMPILE_S
-    "soc2m": 60.0, "socm": 15.0, "soc2": 1.0, "soc": 1.0, "sotl": 20.0, "maxpressure": 20.0, "fixed": 15.0,
+    # RVD and VSN, serial (bench/bench_compile.py, bench/results/latest-compile.json, on a quiet
+    # 2-core machine; SOC_2 shares SOC_2M's kernels); a missing name weighs DEFAULT_COMPILE_S
+    "soc2m": 35.0, "socm": 20.0, "soc2": 1.0, "soc": 12.0, "sotl": 10.0, "maxpressure": 10.0, "fixed": 4.0,
 }
-DEFAULT_COMPILE_S = 30.0
-SHARED_COMPILE_S = 30.0
+DEFAULT_COMPILE_S = 20.0
+SHARED_COMPILE_S = 25.0
 """The engine's and the network's kernels, compiled by whichever controller comes first."""
 
 SCALE_RANGE = (0.2, 5.0)
@@ -216,15 +217,22 @@ def _run_step(step: Step) -> None:
 
 
 def warm(controllers: Optional[Iterable[str]] = None, parallel: bool = False,
-         on_progress: Optional[Callable[[dict], None]] = None, force: bool = False, interval_s: float = 0.5) -> dict:
+         on_progress: Optional[Callable[[dict], None]] = None, force: bool = False, interval_s: float = 0.5,
+         steps: Optional[Iterable[Step]] = None) -> dict:
     """Compile the kernels of ``controllers`` (default: every one, the dashboard's first) into this
     machine's cache; steps already warm are skipped (``force``: run them anyway). ``on_progress``
     gets a state dict (:meth:`Progress.state`) every ``interval_s`` seconds and at each step (from
     a thread of its own: a kernel's compile can take a minute without returning); returns the
     final state ``{"state": "ready", "compiled": [...], "seconds": ...}``, also passed to
-    ``on_progress``. An error propagates (the caller reports it as ``failed``)."""
-    names = list(controllers) if controllers is not None else all_controllers()
-    todo = [s for s in steps_for(names, parallel) if force or not is_warm(s)]
+    ``on_progress``. An error propagates (the caller reports it as ``failed``). ``steps``: exactly
+    these steps instead of every step of ``controllers`` (a run compiles its own detection only)."""
+    if steps is not None:
+        steps = list(steps)
+        names = list(dict.fromkeys(s.controller for s in steps))
+    else:
+        names = list(controllers) if controllers is not None else all_controllers()
+        steps = steps_for(names, parallel)
+    todo = [s for s in steps if force or not is_warm(s)]
     progress = Progress(todo, names)
     stop = threading.Event()
 

@@ -67,8 +67,9 @@ def recorder(monkeypatch):
 
     calls, marked = Calls(), []
 
-    def warm(controllers=None, parallel=False, on_progress=None, force=False):
-        calls.append({"controllers": list(controllers), "parallel": parallel, "force": force})
+    def warm(controllers=None, parallel=False, on_progress=None, force=False, steps=None):
+        calls.append({"controllers": list(controllers), "parallel": parallel, "force": force,
+                      "steps": None if steps is None else [s.tag for s in steps]})
         state = {"state": "compiling", "controller": calls[-1]["controllers"][0], "detection": "rvd",
                  "done": 0.0, "eta_s": 42, "steps_done": 0, "steps": 1}
         if on_progress is not None:
@@ -92,7 +93,8 @@ def test_run_compiles_first_with_one_notice_then_marks_its_step(recorder, capsys
     assert json.loads(out)["scenario"]["controller"] == "soc2m"
     assert err.count("compiling soc2m's kernels for first use on this machine (about 42 s; once per machine, "
                      "or run 'socsim warm' ahead)") == 1, err
-    assert recorder == [{"controllers": ["soc2m"], "parallel": False, "force": False}]
+    assert recorder == [{"controllers": ["soc2m"], "parallel": False, "force": False,
+                         "steps": ["soc2m-vsn-serial"]}], "its own detection's step only"
     assert recorder.marked == [Step("soc2m", "vsn", False)], "the run's own step"
 
 
@@ -124,7 +126,8 @@ def test_sweep_compiles_its_pending_controllers_in_the_parent_before_any_run(rec
     captured = capsys.readouterr()
     assert len(json.loads(captured.out)["points"]) == 2
     assert captured.err.count("compiling the kernels of fixed and sotl for first use") == 1, captured.err
-    assert recorder == [{"controllers": ["fixed", "sotl"], "parallel": False, "force": False}]
+    assert recorder == [{"controllers": ["fixed", "sotl"], "parallel": False, "force": False,
+                         "steps": ["fixed-rvd-serial", "sotl-rvd-serial"]}]
     assert rows_at_warm == [0], "compiled before the first run"
 
     assert main(argv) == 0   # resumed: nothing pending, nothing to compile
@@ -145,10 +148,10 @@ def test_reproduce_compiles_the_designs_controllers():
 
 def test_warm_defaults_to_the_dashboards_controller_and_takes_the_flags(recorder, capsys):
     assert main(["warm", "--no-progress"]) == 0
-    assert recorder[-1] == {"controllers": ["soc2m"], "parallel": False, "force": False}
+    assert recorder[-1] == {"controllers": ["soc2m"], "parallel": False, "force": False, "steps": None}
     assert capsys.readouterr().out.startswith("warm: 1 step warmed in 1.0 s (soc2m-rvd-serial 1.0 s)")
     assert main(["warm", "--all", "--threads", "--force", "--json"]) == 0
-    assert recorder[-1] == {"controllers": warmup.all_controllers(), "parallel": True, "force": True}
+    assert recorder[-1] == {"controllers": warmup.all_controllers(), "parallel": True, "force": True, "steps": None}
     state = json.loads(capsys.readouterr().out)
     assert state["controllers"][0] == "soc2m" and state["threads"] is True
     assert main(["warm", "--controller", "fixed", "--controller", "sotl", "--controller", "fixed"]) == 0
@@ -159,3 +162,13 @@ def test_warm_refuses_an_unknown_controller_naming_the_flag(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["warm", "--controller", "soc3"])
     assert exit_.value.code == 2 and "argument --controller: invalid choice: 'soc3'" in capsys.readouterr().err
+
+
+def test_warm_with_steps_compiles_exactly_those(monkeypatch):
+    ran, marked = [], []
+    monkeypatch.setattr(warmup, "is_warm", lambda step: step.detection == "vsn" and step.controller == "socm")
+    monkeypatch.setattr(warmup, "_run_step", ran.append)
+    monkeypatch.setattr(warmup, "mark_warm", lambda step, seconds: marked.append(step))
+    final = warmup.warm(steps=[Step("soc2m", "rvd"), Step("socm", "vsn")])
+    assert ran == [Step("soc2m", "rvd")] == marked, "the warm one skipped, no VSN step added"
+    assert [c["step"] for c in final["compiled"]] == ["soc2m-rvd-serial"]
