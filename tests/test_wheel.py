@@ -94,6 +94,7 @@ def test_the_installed_wheel_serves_the_dashboard_and_live_frames_outside_the_ch
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "SOCSIM_DATABASE_URL", "SOCSIM_API_TOKEN")}
     env["SOCSIM_VISER_PORT"] = "0"
+    env["SOCSIM_WARMUP"] = "off"  # the live frame's fixed compiles (or loads) in its session; no background warm-up
     where = subprocess.run([str(env_dir / "bin" / "python"), "-c", "import app, core; print(app.__file__); "
                             "print(core.__file__)"], cwd=work, env=env, check=True, capture_output=True,
                            text=True).stdout.split()

@@ -92,7 +92,7 @@ class Served:
     """``python -m app serve ARGS`` from ``cwd`` (outside the checkout), in its own process group."""
 
     def __init__(self, args, cwd, **env):
-        self.env = {**os.environ, "PYTHONPATH": str(REPO), "SOCSIM_VISER_PORT": "0",
+        self.env = {**os.environ, "PYTHONPATH": str(REPO), "SOCSIM_VISER_PORT": "0", "SOCSIM_WARMUP": "off",
                     **{k: str(v) for k, v in env.items()}}
         for name in ("SOCSIM_HOST", "SOCSIM_PORT", "SOCSIM_DATABASE_URL", "SOCSIM_API_TOKEN"):
             if name not in env:
@@ -135,7 +135,8 @@ def test_the_server_answers_on_the_port_of_the_flag_not_the_environment(tmp_path
     port, other = free_port(), free_port()
     server = Served(["--host", "127.0.0.1", "--port", str(port)], tmp_path, SOCSIM_PORT=other)
     try:
-        assert server.wait(f"http://127.0.0.1:{port}") == {"status": "ok", "version": "0.2.0"}
+        health = server.wait(f"http://127.0.0.1:{port}")
+        assert (health["status"], health["version"]) == ("ok", "0.2.0")
         with pytest.raises(httpx.HTTPError):
             httpx.get(f"http://127.0.0.1:{other}/api/health", timeout=1.0)
     finally:
