@@ -86,6 +86,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--reading", action="append", default=None, metavar="NAME",
                      help="with --ablation: only this reading (repeatable; default every one: window, entry, "
                           "t_crit, horizon, sotl_count, demand)")
+    rep.add_argument("--readings", choices=("paper", "physical"), default=None,
+                     help="with --figure turns: the paper's readings set (paper, default: the committed design, "
+                          "DIR/turns-*) or the defaults rule's beyond the paper's network (physical: keep_clear = "
+                          "room, empty_stage = leave, pocket_queues = coupled, max-pressure variant = capacity; "
+                          "DIR/turns-physical-*)")
     rep.add_argument("--runs", type=int, default=None,
                      help="runs per point (default 100 as in the paper; 20 with --ablation; 30 for turns)")
     rep.add_argument("--hours", type=float, default=3.0, help="simulated hours per run (default 3)")
@@ -123,9 +128,10 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
                    help="gap rule: a turn yields to a priority vehicle this close to its stop line (default 8)")
     p.add_argument("--pocket-cells", type=int, default=0,
                    help="a left-turn pocket of this many cells before every stop line (default 0: one shared lane)")
-    p.add_argument("--keep-clear", choices=("cell", "room"), default="cell",
-                   help="don't block the box: a stop line opens if the first cell after the box is free (cell, "
-                        "default, SPEC) or if there is room for the vehicles of its movement already in the box too")
+    p.add_argument("--keep-clear", choices=("cell", "room"), default=None,
+                   help="don't block the box: a stop line opens if the first cell after the box is free (cell, SPEC) "
+                        "or if there is room for the vehicles of its movement already in the box too (room); default: "
+                        "cell on the paper's network, room beyond it (turns, stages, pockets: core/readings.py)")
     p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="controller parameter, repeatable (see `socsim controllers`); in a sweep that varies "
                         "the controller it is set for every controller, each of which must declare it")
@@ -286,7 +292,8 @@ def cmd_controllers(_args: argparse.Namespace) -> int:
         print(f"{spec['name']}: {spec['description']}")
         for p in spec["params"]:
             if "choices" in p:   # a named option (core.params.Choice)
-                print(f"    {p['name']} = {p['default']}  {{{', '.join(p['choices'])}}}  {p['description']}")
+                beyond = f"  (beyond the paper's network: {p['physical']})" if p.get("physical") else ""
+                print(f"    {p['name']} = {p['default']}  {{{', '.join(p['choices'])}}}{beyond}  {p['description']}")
                 continue
             unit = f" {p['unit']}" if p["unit"] else ""
             print(f"    {p['name']} = {p['default']:g}{unit}  [{p['minimum']:g} … {p['maximum']:g}]  {p['description']}")

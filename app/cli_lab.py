@@ -49,6 +49,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     grid = Scenario(grid=args.grid).grid  # validated by Scenario's own rule
     if args.reading and not args.ablation:
         raise ConfigError("reading", "only with --ablation")
+    if getattr(args, "readings", None) is not None and args.figure != "turns":
+        raise ConfigError("readings", "only with --figure turns")
     # every controller the design runs compiled here, once, before any worker process starts
     ensure_warm(design_pairs(args, grid), progress=not args.no_progress)
     if args.ablation:
@@ -79,7 +81,7 @@ def design_pairs(args: argparse.Namespace, grid) -> set:
     elif args.figure == "turns":
         from app.lab.turns import plan_turns
 
-        specs = plan_turns(1, grid=grid)
+        specs = plan_turns(1, grid=grid, readings=args.readings or "paper")
     else:
         from app.lab.designs import PAPER_FIGURES
 
@@ -94,7 +96,8 @@ def _turns(args: argparse.Namespace, grid) -> int:
     with executor_for(args.workers) as executor:
         paths = reproduce_turns(TURNS_RUNS if args.runs is None else args.runs, args.hours, args.out, grid=grid,
                                 seed=args.seed, progress=not args.no_progress, command=args.command_line,
-                                executor=executor, workers=args.workers, log=_log)
+                                executor=executor, workers=args.workers, log=_log,
+                                readings=args.readings or "paper")
     print(f"turns: {paths['csv']}, {paths['png']}, {paths['summary']}")
     return 0
 

@@ -24,6 +24,7 @@ from sqlmodel import Field, SQLModel
 
 from app.safety import GRID_PATTERN
 from core.config import CHOICES, LIMITS, Scenario
+from core.readings import FIELD_DEFAULTS
 from core.run import json_plain
 
 
@@ -55,6 +56,8 @@ FIELD_NOTES = {
     "controller": "a controller of GET /api/controllers",
     "controller_params": "the controller's parameters (GET /api/controllers); omitted ones take their defaults",
     "record_decisions": "refused by the service: record decisions with the command line",
+    "keep_clear": "omitted or null: by the defaults rule (cell on the paper's network, room beyond it: turns, stages "
+                  "other than two-phase, pockets; core/readings.py)",
 }
 
 
@@ -70,8 +73,8 @@ def _scenario_field_type(name: str, hint: Any) -> Any:
                      Annotated[str, PydanticField(pattern=GRID_PATTERN)]]
     if hint in (int, float) and limits:
         return Annotated[hint, PydanticField(ge=limits[0], le=limits[1])]
-    if name in CHOICES:
-        return Literal[tuple(CHOICES[name])]
+    if name in CHOICES:   # a reading the defaults rule decides may be null: the rule's value (core/readings.py)
+        return Optional[Literal[tuple(CHOICES[name])]] if name in FIELD_DEFAULTS else Literal[tuple(CHOICES[name])]
     if name == "controller":
         return Literal[tuple(registry.names())]
     if typing.get_origin(hint) in (dict, collections.abc.Mapping):
@@ -249,6 +252,8 @@ class ParamPublic(SQLModel):
     integer: bool = False
     unit: str = ""
     choices: Optional[list[str]] = None
+    physical: Optional[str] = Field(default=None, description="a named option's default beyond the paper's network "
+                                    "(turns, stages other than two-phase, pockets; core/readings.py), where it differs")
 
 
 class ControllerPublic(SQLModel):

@@ -10,13 +10,15 @@ from __future__ import annotations
 import dataclasses
 import re
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Mapping, Optional
 
 from core.controllers import registry
 from core.params import Choice, ConfigError, Param, check_choice, check_number
+from core.readings import FIELD_DEFAULTS, field_default, physical_defaults
 
 __all__ = ["Scenario", "LIMITS", "KEY_NEUTRAL", "KEY_NEUTRAL_PARAMS", "CHOICES", "ConfigError", "Param", "Choice",
-           "check_choice", "DETECTIONS", "ENTRIES", "DEMANDS", "STAGES", "KEEP_CLEAR", "MAX_DECISION_HISTORY"]
+           "check_choice", "DETECTIONS", "ENTRIES", "DEMANDS", "STAGES", "KEEP_CLEAR", "MAX_DECISION_HISTORY",
+           "physical_defaults", "paper_readings"]
 
 DETECTIONS = ("rvd", "vsn")
 ENTRIES = ("queue", "drop")          # a vehicle arriving at a blocked entry: waits in the entry queue / is not generated
@@ -50,7 +52,8 @@ LIMITS: dict[str, tuple[float, float, str]] = {
 KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8, "stages": "two-phase",
                                "pocket_cells": 0, "keep_clear": "cell"}
 # Controller parameters added the same way (in ``controller_params``): at these values the run key leaves them out.
-KEY_NEUTRAL_PARAMS: dict[str, Any] = {"empty_stage": "hold", "in_min_green": "decide", "pocket_queues": "apart"}
+KEY_NEUTRAL_PARAMS: dict[str, Any] = {"empty_stage": "hold", "in_min_green": "decide", "pocket_queues": "apart",
+                                      "variant": "varaiya"}
 
 # Fields with named values: one table, used by validation and by the docs/API.
 CHOICES: dict[str, tuple[str, ...]] = {
@@ -67,7 +70,11 @@ class Scenario:
     """Everything that defines one simulation run. Immutable; validated on construction.
 
     Defaults are the paper's experiment (SPEC §1–§2): a 4 × 4 grid, 40-cell links, q = 540
-    veh/h at every entry, 20 % slow vehicles, 3 h.
+    veh/h at every entry, 20 % slow vehicles, 3 h. The readings (``keep_clear`` and the
+    controllers' reading options) left unset take their default by the defaults rule
+    (:mod:`core.readings`: the paper's on the paper's network, the physical ones beyond it);
+    the built scenario holds the values used, and :meth:`replace` decides them again for a
+    changed network unless they were set.
     """
 
     grid: tuple[int, int] = (4, 4)          # (rows of west–east streets, columns of north–south streets)
@@ -92,7 +99,8 @@ class Scenario:
     turn_gap_cells: int = 8                  # gap rule: a turn yields to a priority vehicle this close to its line
     stages: str = "two-phase"                # the intersections' control actions: a stage set (core.network.STAGE_SETS)
     pocket_cells: int = 0                    # left-turn pocket before every stop line, cells (0: one shared lane)
-    keep_clear: str = "cell"                 # don't block the box: "cell" (SPEC §1) or "room" (core.turns.exit_has_room)
+    keep_clear: Optional[str] = None         # don't block the box: "cell" (SPEC §1) or "room" (core.turns.exit_has_room);
+                                             # None: by the defaults rule (core.readings: cell on the paper's network)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -102,6 +110,9 @@ class Scenario:
             set_(self, name, _check_number(name, getattr(self, name), integer=True))
         for name in ("q", "slow_fraction", "p_fast", "p_slow", "turn_left", "turn_right"):
             set_(self, name, _check_number(name, getattr(self, name), integer=False))
+        defaulted = [name for name in FIELD_DEFAULTS if getattr(self, name) is None]
+        for name in defaulted:   # the defaults rule reads turn_left, turn_right, pocket_cells (checked) and stages
+            set_(self, name, field_default(name, self))
         for name, allowed in CHOICES.items():
             check_choice(name, getattr(self, name), allowed)
         for name in ("p_fast", "p_slow"):
@@ -118,9 +129,11 @@ class Scenario:
             raise ConfigError("pocket_cells", f"must leave 2 cells of the link before the pocket: at most "
                                               f"link_cells − 2 = {self.link_cells - 2} (got {self.pocket_cells!r})")
         if self.keep_clear == "room" and self.link_cells < 4:
+            default = (" ('room' is the default beyond the paper's network; set keep_clear = 'cell' for shorter "
+                       "links)") if "keep_clear" in defaulted else ""
             raise ConfigError("keep_clear", f"'room' needs links of at least 4 cells (the exit cell and one for "
                                             f"each of up to three vehicles in the box; got link_cells = "
-                                            f"{self.link_cells})")
+                                            f"{self.link_cells}){default}")
         if not isinstance(self.record_decisions, bool):
             raise ConfigError("record_decisions", f"must be true or false (got {self.record_decisions!r})")
         if self.record_decisions and self.duration_s * self.n_intersections > MAX_DECISION_HISTORY:
@@ -138,7 +151,11 @@ class Scenario:
             raise ConfigError("pocket_cells", f"controller '{self.controller}' cannot see turn pockets yet (its "
                                               f"observation of a pocket is not built); {runs} run them "
                                               f"(got {self.pocket_cells!r})")
+        given = set(self.controller_params) if isinstance(self.controller_params, Mapping) else set()
         set_(self, "controller_params", _FrozenParams(spec.validate_params(self.controller_params, self)))
+        # what the defaults rule decided (not part of the value: equality, hashing and to_dict ignore it)
+        set_(self, "_defaulted", frozenset(defaulted))
+        set_(self, "_defaulted_params", frozenset(set(self.controller_params) - given))
 
     # ----------------------------------------------------------------------------------
     @property
@@ -165,8 +182,13 @@ class Scenario:
         return per_entry / 3600.0
 
     def replace(self, **changes: Any) -> "Scenario":
-        """A new validated scenario with some fields changed."""
+        """A new validated scenario with some fields changed. A reading that the defaults rule
+        decided here (not set) is decided again for the new scenario; a reading set stays."""
         data = self.to_dict()
+        for name in self._defaulted:
+            del data[name]
+        data["controller_params"] = {k: v for k, v in data["controller_params"].items()
+                                     if k not in self._defaulted_params}
         data.update(changes)
         if "controller" in changes and "controller_params" not in changes:
             data["controller_params"] = {}
@@ -188,6 +210,36 @@ class Scenario:
             if key not in known:
                 raise ConfigError(str(key), f"unknown field; known fields: {', '.join(sorted(known))}")
         return cls(**dict(data))
+
+    @classmethod
+    def from_stored(cls, data: Mapping[str, Any]) -> "Scenario":
+        """The scenario of a stored run (``RunSpec.scenario``, a row's ``scenario``): a field or
+        reading parameter it lacks was stored before it existed, so it takes the value it had
+        then (:data:`KEY_NEUTRAL`, :data:`KEY_NEUTRAL_PARAMS`: the run that the row's key names),
+        not the defaults rule's. Everything else as :meth:`from_dict`."""
+        if not isinstance(data, Mapping):
+            return cls.from_dict(data)
+        data = dict(data)
+        for name, value in KEY_NEUTRAL.items():
+            data.setdefault(name, value)
+        spec = registry.get(data.get("controller", "fixed"))
+        params = data.get("controller_params", {})
+        if isinstance(params, Mapping):
+            declared = {p.name for p in spec.params}
+            data["controller_params"] = {**{k: v for k, v in KEY_NEUTRAL_PARAMS.items() if k in declared}, **params}
+        return cls.from_dict(data)
+
+
+def paper_readings(scenario: Scenario) -> Scenario:
+    """``scenario`` with every reading that the defaults rule decides (:mod:`core.readings`) set
+    to the paper's value: ``keep_clear = cell`` and each reading option of its controller at its
+    paper default (``empty_stage = hold``, ``pocket_queues = apart``, max-pressure's ``variant =
+    varaiya``). On the paper's network it is ``scenario`` itself; beyond it, the design as it was
+    run before issue 28 (the committed turns stores; their run keys)."""
+    spec = registry.get(scenario.controller)
+    params = {**scenario.controller_params,
+              **{p.name: p.default for p in spec.params if getattr(p, "physical", None) is not None}}
+    return scenario.replace(controller_params=params, **{name: paper for name, (paper, _) in FIELD_DEFAULTS.items()})
 
 
 class _FrozenParams(dict):

@@ -12,7 +12,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Optional
+
+from core.readings import physical_defaults
 
 
 class ConfigError(ValueError):
@@ -75,6 +77,10 @@ class Param:
     def validate(self, value: Any, prefix: str = "controller_params") -> float:
         return check_number(f"{prefix}.{self.name}", value, self.minimum, self.maximum, self.unit, self.integer)
 
+    def default_for(self, scenario: Any) -> float:
+        """The default (a number's does not depend on the network)."""
+        return self.default
+
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
@@ -82,15 +88,32 @@ class Param:
 @dataclass(frozen=True)
 class Choice:
     """One named-option parameter of a controller (a reading the paper leaves open): name,
-    default, the allowed values, meaning. Kernels get the option's index (:meth:`index`)."""
+    default, the allowed values, meaning. Kernels get the option's index (:meth:`index`).
+
+    ``physical``: the default beyond the paper's network (:func:`core.readings.physical_defaults`:
+    turns, a stage set other than two-phase, pockets), where it differs from ``default``, the
+    paper's reading; None where one default holds everywhere."""
 
     name: str
     default: str
     choices: tuple
     description: str
+    physical: Optional[str] = None
+
+    def __post_init__(self) -> None:
+        for value in (self.default, self.physical):
+            if value is not None and value not in self.choices:
+                raise ValueError(f"{self.name}: default {value!r} is not one of {self.choices}")
 
     def validate(self, value: Any, prefix: str = "controller_params") -> str:
         return check_choice(f"{prefix}.{self.name}", value, self.choices)
+
+    def default_for(self, scenario: Any) -> str:
+        """The default for ``scenario``: ``physical`` where the defaults rule
+        (:func:`core.readings.physical_defaults`) says so, else the paper's ``default``."""
+        if self.physical is not None and physical_defaults(scenario):
+            return self.physical
+        return self.default
 
     def index(self, value: str) -> int:
         return self.choices.index(value)
@@ -98,4 +121,6 @@ class Choice:
     def to_dict(self) -> dict:
         out = dataclasses.asdict(self)
         out["choices"] = list(self.choices)
+        if self.physical is None:
+            del out["physical"]
         return out

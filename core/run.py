@@ -34,7 +34,10 @@ def scenario_key(scenario: Mapping, version: str = core.__version__) -> str:
     """Stable id of a run: sha256 hex of the canonical JSON of ``scenario`` and ``version``.
     Fields at their :data:`core.config.KEY_NEUTRAL` value, and controller parameters at their
     :data:`core.config.KEY_NEUTRAL_PARAMS` value, are left out (the run is the one stored before
-    they existed, under the same key)."""
+    they existed, under the same key). ``scenario`` is a built scenario's ``to_dict()``, which
+    holds every value used, the defaults rule's included (:mod:`core.readings`), so a key names
+    its readings; a stored dict that lacks a field is run with the field's neutral value
+    (:meth:`core.config.Scenario.from_stored`), the run its key names."""
     scenario = {k: v for k, v in scenario.items() if not (k in KEY_NEUTRAL and v == KEY_NEUTRAL[k])}
     params = scenario.get("controller_params")
     if params and any(k in KEY_NEUTRAL_PARAMS and v == KEY_NEUTRAL_PARAMS[k] for k, v in params.items()):
@@ -95,7 +98,7 @@ def run_one(spec: RunSpec, should_stop: Optional[Callable[[], bool]] = None, chu
 
     if isinstance(chunk_s, bool) or not isinstance(chunk_s, int) or chunk_s < 1:
         raise ConfigError("chunk_s", f"must be an integer >= 1 s (got {chunk_s!r})")
-    scenario = Scenario.from_dict(spec.scenario)
+    scenario = Scenario.from_stored(spec.scenario)  # a field the dict lacks: the value its key names
     start = time.perf_counter()
     sim = Simulation(scenario)
     while not sim.finished:

@@ -56,7 +56,7 @@ def job_specs(scenario: dict, vary: dict | None, runs: int, plan: dict | None) -
     if plan is None:
         from app.lab.sweep import plan_runs
 
-        return plan_runs(Scenario.from_dict(scenario), vary, runs)
+        return plan_runs(Scenario.from_stored(scenario), vary, runs)  # a row stored before the defaults rule
     seed = int(scenario["seed"])
     specs = []
     for p, point in enumerate(plan["points"]):

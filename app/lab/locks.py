@@ -44,7 +44,7 @@ def lock_state(row: Mapping) -> dict:
     from core.locks import held_at_lines, lock_cycles, wait_for
     from core.simulation import Simulation
 
-    sim = Simulation(Scenario.from_dict(row["scenario"]))
+    sim = Simulation(Scenario.from_stored(row["scenario"]))
     sim.step(int(row["measures"]["gridlock_s"]) + 1)
     before = sim.vehicles()
     cycles = lock_cycles(sim)

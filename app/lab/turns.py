@@ -9,6 +9,14 @@ controller that runs pockets (all of them), under the same detections.
 The runs go to ``<out>/turns-runs.jsonl`` (resumable), the points to ``turns.csv`` (mean, sd,
 95 % Student-t interval, and how many runs locked the grid), the plot to ``turns.png`` (one
 panel per stage set and detection) and the tables to ``turns-summary.md``.
+
+``readings`` (issue 28): ``paper`` runs every point with the paper's readings set
+(:func:`core.config.paper_readings`: ``keep_clear = cell``, ``empty_stage = hold``,
+``pocket_queues = apart``, max-pressure's ``variant = varaiya``), the design as it was committed
+on 2026-12-18 (the same run keys); ``physical`` leaves them to the defaults rule
+(:mod:`core.readings`: beyond the paper's network, ``room``, ``leave``, ``coupled``,
+``capacity``) and writes its own files, ``turns-physical-runs.jsonl``, ``turns-physical.csv``,
+``.png`` and ``turns-physical-summary.md``, so that the two designs' stores never mix.
 """
 
 from __future__ import annotations
@@ -22,9 +30,9 @@ from app.lab.figures import STYLE
 from app.lab.reproduce import Provenance, csv_start, seed_text
 from app.lab.store import JsonlStore
 from app.lab.sweep import plan_runs, progress_bar, run_sweep
-from core.config import ConfigError, Scenario
+from core.config import ConfigError, Scenario, paper_readings
 from core.controllers import registry
-from core.run import RunSpec
+from core.run import RunSpec, scenario_key
 from core.stats import summarize_points
 
 TURNS_Q = (60.0, 120.0, 180.0, 240.0, 300.0, 360.0)
@@ -36,6 +44,7 @@ TITLE = "Average delay vs. flow volume with turning traffic (20 % left, 10 % rig
 CSV_COLUMNS = ["stages", "detection", "controller", "pocket_cells", "q_veh_h", "n", "mean_delay_s", "sd_delay_s",
                "ci95_lo_s", "ci95_hi_s", "runs_locked", "mean_completed_share", "switches_per_intersection_h", "seeds"]
 TURN_STYLE = {**STYLE, "fixed": ("fixed", "x", "-", "#17becf"), "maxpressure": ("max-pressure", "P", "--", "#9467bd")}
+READINGS = ("paper", "physical")   # the design's readings: set to the paper's, or left to the defaults rule
 
 
 def detections(controller: str) -> tuple:
@@ -48,10 +57,14 @@ def pocket_controllers() -> list[str]:
     return [c for c in registry.names() if registry.get(c).pockets]
 
 
-def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1) -> list[RunSpec]:
+def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1, readings: str = "paper") -> list[RunSpec]:
     """Every run of the design: stage set × detection × q × controller, ``runs`` seeds each
     (the same seeds for every point: common random numbers); and, per stage set, the
-    controllers that run pockets with a ``POCKET_CELLS`` pocket on every approach."""
+    controllers that run pockets with a ``POCKET_CELLS`` pocket on every approach. With
+    ``readings = "paper"`` every run's readings are set to the paper's (the committed design),
+    with ``"physical"`` they are the defaults rule's (module docstring)."""
+    if readings not in READINGS:
+        raise ConfigError("readings", f"must be one of {', '.join(READINGS)} (got {readings!r})")
     specs: list[RunSpec] = []
 
     def add(base, vary):
@@ -74,7 +87,20 @@ def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1) -
                         detection="vsn", pocket_cells=POCKET_CELLS, **TURN_SHARES)
         add(base, {"stages": [stages], "detection": ["vsn"], "pocket_cells": [POCKET_CELLS], "q": list(TURNS_Q),
                    "controller": [c for c in pocket_controllers() if "vsn" in detections(c)]})
-    return specs
+    return [with_paper_readings(s) for s in specs] if readings == "paper" else specs
+
+
+def with_paper_readings(spec: RunSpec) -> RunSpec:
+    """``spec`` with its readings set to the paper's (:func:`core.config.paper_readings`) and
+    its key recomputed (the key of the run stored before the defaults rule: the paper's values
+    are the key-neutral ones)."""
+    scenario = paper_readings(Scenario.from_dict(spec.scenario)).to_dict()
+    return dataclasses.replace(spec, scenario=scenario, key=scenario_key(scenario))
+
+
+def file_prefix(readings: str) -> str:
+    """The design's file names: ``turns`` (paper readings, committed) or ``turns-physical``."""
+    return "turns" if readings == "paper" else "turns-physical"
 
 
 def variants() -> list[tuple[str, int]]:
@@ -88,17 +114,19 @@ def variant_label(controller: str, pockets: int) -> str:
 
 def reproduce_turns(runs: int, hours: float, out: str | Path, *, grid=(4, 4), seed: int = 1,
                     workers: Optional[int] = None, progress: bool = True, command: str = "",
-                    executor: Optional[Executor] = None, log: Callable[[str], None] = lambda text: None) -> dict:
-    """Run the design (resuming what ``<out>/turns-runs.jsonl`` holds), write the CSV, PNG and
-    summary; return their paths."""
+                    executor: Optional[Executor] = None, log: Callable[[str], None] = lambda text: None,
+                    readings: str = "paper") -> dict:
+    """Run the design (resuming what ``<out>/<prefix>-runs.jsonl`` holds; :func:`file_prefix`),
+    write the CSV, PNG and summary; return their paths."""
     if not (isinstance(hours, (int, float)) and hours > 0):
         raise ConfigError("hours", f"must be > 0 (got {hours!r})")
     duration_s = max(1, round(hours * 3600))
     prov = Provenance(command=command, runs=runs, hours=hours, grid=tuple(grid), seed=seed)
-    specs = plan_turns(runs, grid=grid, duration_s=duration_s, seed=seed)
+    specs = plan_turns(runs, grid=grid, duration_s=duration_s, seed=seed, readings=readings)
+    prefix = file_prefix(readings)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    store = JsonlStore(out / "turns-runs.jsonl", header=prov.header())
+    store = JsonlStore(out / f"{prefix}-runs.jsonl", header=prov.header())
     left = len(specs) - len(store.done_keys() & {s.key for s in specs})
     log(f"turns: {len({s.point for s in specs})} points × {runs} runs = {len(specs)} runs, {left} to go")
     own = executor is None
@@ -110,11 +138,11 @@ def reproduce_turns(runs: int, hours: float, out: str | Path, *, grid=(4, 4), se
         if own:
             executor.close()
     points = point_table(rows)
-    paths = {"runs": out / "turns-runs.jsonl", "csv": out / "turns.csv", "png": out / "turns.png",
-             "summary": out / "turns-summary.md"}
+    paths = {"runs": out / f"{prefix}-runs.jsonl", "csv": out / f"{prefix}.csv", "png": out / f"{prefix}.png",
+             "summary": out / f"{prefix}-summary.md"}
     paths["csv"].write_text(turns_csv(points, prov))
     plot_turns(points, paths["png"], caption="  ·  ".join(prov.lines()))
-    paths["summary"].write_text(turns_markdown(points, prov))
+    paths["summary"].write_text(turns_markdown(points, prov, readings))
     return {k: str(v) for k, v in paths.items()}
 
 
@@ -192,12 +220,13 @@ def plot_turns(points: Sequence[Mapping], path: str | Path, caption: str) -> Pat
     return path
 
 
-def turns_markdown(points: Sequence[Mapping], prov: Provenance) -> str:
+def turns_markdown(points: Sequence[Mapping], prov: Provenance, readings: str = "paper") -> str:
     """Per stage set and detection, two tables: mean delay [95 % interval] per controller and q,
     with the runs that locked the grid, and the controllers' switches per intersection-hour;
     then the lowest mean delay at each q."""
     out = [f"# {TITLE}", ""]
     out += [f"- {line}" for line in prov.lines()]
+    out += [READINGS_LINE[readings]]
     out += ["- cell: mean delay in s [95 % interval]; ⊘k: k runs locked the grid (no vehicle moved for 300 s); "
             "fixed time and max-pressure read no detection (the same runs in both tables)",
             "- what these numbers show and why (SOC / SOC_M holding empty stages, max-pressure locking, "
@@ -240,5 +269,14 @@ def turns_markdown(points: Sequence[Mapping], prov: Provenance) -> str:
     return "\n".join(out)
 
 
+READINGS_LINE = {
+    "paper": "- readings: the paper's, set (keep_clear = cell, empty_stage = hold, pocket_queues = apart, max-pressure "
+             "variant = varaiya); the design under the defaults rule of issue 28 is `--readings physical` "
+             "(turns-physical-summary.md); the must-show check of issue 28: turns-check.md",
+    "physical": "- readings: the defaults rule's (core/readings.py; here keep_clear = room, empty_stage = leave, "
+                "pocket_queues = coupled, max-pressure variant = capacity); the design with the paper's readings "
+                "set: turns-summary.md",
+}
+
 __all__ = ["TURNS_Q", "TURNS_STAGES", "TURN_SHARES", "TURNS_RUNS", "POCKET_CELLS", "plan_turns", "reproduce_turns",
-           "point_table"]
+           "point_table", "READINGS", "file_prefix"]

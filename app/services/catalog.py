@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import core
 from core.config import CHOICES, LIMITS, Scenario
+from core.readings import FIELD_DEFAULTS
 from core.controllers import registry
 from core.run import json_plain
 
@@ -18,8 +19,9 @@ def controllers() -> list[dict]:
 
 
 def scenario_schema(settings=None) -> dict:
-    """Every scenario field with its default and, for numbers, its inclusive range; with
-    ``settings``, the service's own tighter limits under ``service``."""
+    """Every scenario field with its default (the paper's network's) and, for numbers, its
+    inclusive range, for a reading the defaults rule decides its default beyond the paper's
+    network (``physical``); with ``settings``, the service's own tighter limits under ``service``."""
     defaults = Scenario().to_dict()
     fields = []
     for name, default in defaults.items():
@@ -29,6 +31,8 @@ def scenario_schema(settings=None) -> dict:
             entry.update(minimum=lo, maximum=hi, unit=unit)
         if name in CHOICES:
             entry["choices"] = list(CHOICES[name])
+        if name in FIELD_DEFAULTS:   # the default beyond the paper's network (core/readings.py)
+            entry["physical"] = FIELD_DEFAULTS[name][1]
         if name == "controller":
             entry["choices"] = registry.names()
         fields.append(entry)

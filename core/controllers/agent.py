@@ -88,7 +88,7 @@ WINDOW = Choice("window", "interval", ("interval", "queue"),
 EMPTY_STAGE = Choice("empty_stage", "hold", ("hold", "leave"),
                      "SOC / SOC_M on a current action with no vehicle to serve: eq. 12 as written (its cost is "
                      "N × 1 s, so it may be held until T_crit) or leave it: choose among the actions with vehicles "
-                     "to serve")
+                     "to serve (the default beyond the paper's network: core.readings)", physical="leave")
 IN_MIN_GREEN = Choice("in_min_green", "decide", ("decide", "skip"),
                       "the agents' decisions while the signal refuses any switch (its green has not lasted the "
                       "minimum green): taken and recorded at every step but setup time (Algorithm 1 as written), or "
@@ -98,7 +98,9 @@ POCKET_QUEUES = Choice("pocket_queues", "apart", ("apart", "coupled"),
                        "the interval model of an approach with a left-turn pocket (SOC_2, SOC_M, SOC_2M; the RVD "
                        "interval estimate too): each stop line's queue on its own, or the lane and the pocket "
                        "stepped together, so that left turns queued back beyond a full pocket hold up the lane "
-                       "(spill-back) and a lane held for good is not served")
+                       "(spill-back) and a lane held for good is not served (the default beyond the paper's network, "
+                       "core.readings; without pockets the two are the same)",
+                       physical="coupled")
 HORIZON = Choice("horizon", "stream", ("stream", "common"),
                  "prediction horizon of the cost intervals (§4.2): per stream (green now: min green; red now: "
                  "setup + min green) or one common horizon τ + min green for every stream")

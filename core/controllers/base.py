@@ -92,7 +92,9 @@ class Controller:
                 allowed = ", ".join(sorted(known)) or "none"
                 raise ConfigError(f"controller_params.{key}",
                                   f"unknown parameter of controller '{cls.name}' (parameters: {allowed})")
-        out = {p.name: p.validate(values.get(p.name, p.default)) for p in cls.params}
+        # an omitted parameter takes its default for this scenario (core.readings: the paper's reading on the
+        # paper's network, the physical one beyond it)
+        out = {p.name: p.validate(values[p.name] if p.name in values else p.default_for(scenario)) for p in cls.params}
         cls.check_params(out, scenario)
         return out
 

@@ -37,6 +37,8 @@ const INTEGER = new Set(['grid', 'link_cells', 'v_max', 'duration_s', 'seed', 's
   'turn_gap_cells', 'pocket_cells']);
 
 const shown = (s) => JSON.stringify(String(s));
+// the option that leaves a reading to the defaults rule (core/readings.py)
+const byNetwork = (paper, physical) => `by the network (${paper} on the paper's grid, ${physical} beyond)`;
 const fmtLimit = (x) => (Math.abs(x) >= 1e6 ? x.toExponential(0) : String(x));
 
 // one number field: the same sentences as the service's ("q: must be between 0 and 3600 veh/h (got -5)")
@@ -96,10 +98,12 @@ export class Builder {
       const label = document.createElement('label');
       label.textContent = LABELS[field.name] || field.name;
       label.htmlFor = `f-${field.name}`;
-      const value = this.live.scenario[field.name] ?? field.default;
+      // a reading the defaults rule decides (field.physical): unset by default, so the network decides
+      const value = this.live.scenario[field.name] ?? (field.physical ? '' : field.default);
       let input;
       if (field.choices) {
         input = document.createElement('select');
+        if (field.physical) input.append(new Option(byNetwork(field.default, field.physical), '', false, value === ''));
         for (const c of field.choices) input.append(new Option(c, c, false, c === value));
       } else {
         input = document.createElement('input');
@@ -146,7 +150,8 @@ export class Builder {
       let input;
       if (p.choices) {  // a named option (a reading the paper leaves open)
         input = document.createElement('select');
-        for (const c of p.choices) input.append(new Option(c, c, false, c === p.default));
+        if (p.physical) input.append(new Option(byNetwork(p.default, p.physical), '', false, true));
+        for (const c of p.choices) input.append(new Option(c, c, false, !p.physical && c === p.default));
         Object.assign(input, { id: `p-${p.name}`, title: p.description });
         input.dataset.choice = '1';
       } else {
@@ -172,12 +177,13 @@ export class Builder {
         const m = el.value.trim().toLowerCase().split(/[x×*, ]+/).map((s) => Number(s.trim()));
         out.grid = m.length === 2 && m.every(Number.isFinite) ? m : el.value;
       } else if (field.choices) {
-        out[field.name] = el.value;
+        if (el.value !== '') out[field.name] = el.value;   // '': the defaults rule decides
       } else {
         out[field.name] = el.value === '' ? el.value : Number(el.value);
       }
     }
     for (const el of this.form.querySelectorAll('[data-param]')) {
+      if (el.dataset.choice && el.value === '') continue;   // the defaults rule decides
       out.controller_params[el.dataset.param] = el.dataset.choice ? el.value : Number(el.value);
     }
     return out;

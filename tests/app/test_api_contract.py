@@ -309,8 +309,14 @@ def test_openapi_types_every_scenario_field_of_a_job_with_its_default_and_range(
     assert fields["grid"]["anyOf"][0]["items"] == {"type": "integer", "minimum": 1, "maximum": 64}
     assert fields["duration_s"]["type"] == "integer" and fields["record_decisions"]["type"] == "boolean"
     assert not props.get("required")  # every field may be left out
+    from core.readings import FIELD_DEFAULTS
+
     for f in dataclasses.fields(Scenario):  # every field, with the dataclass default
         default = f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+        if f.name in FIELD_DEFAULTS:   # a reading the defaults rule decides: null, and the rule said
+            assert default is None and fields[f.name].get("default") is None, f.name
+            assert "defaults rule" in fields[f.name]["description"], f.name
+            continue
         assert fields[f.name]["default"] == (list(default) if isinstance(default, tuple) else default), f.name
     for name, (lo, hi, unit) in LIMITS.items():
         typed = fields[name]["anyOf"][0]["items"] if name == "grid" else fields[name]
@@ -318,7 +324,8 @@ def test_openapi_types_every_scenario_field_of_a_job_with_its_default_and_range(
         assert (typed["minimum"], typed["maximum"]) == (float(lo), float(hi)), name
         assert not unit or unit in fields[name]["description"], name
     for name, allowed in CHOICES.items():
-        assert fields[name]["enum"] == list(allowed), name
+        typed = fields[name]["anyOf"][0] if name in FIELD_DEFAULTS else fields[name]   # or null: the rule's value
+        assert typed["enum"] == list(allowed), name
 
     vary = _resolve(schema, _resolve(schema, body)["properties"]["vary"])["properties"]
     assert vary["q"]["type"] == "array" and vary["q"]["minItems"] == 1

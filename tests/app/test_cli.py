@@ -35,6 +35,26 @@ def test_controllers_lists_every_parameter_numbers_and_named_options(capsys):
         for p in spec["params"]:
             assert f"    {p['name']} = " in out, (spec["name"], p["name"])
     assert "empty_stage = hold  {hold, leave}" in out and "upstream = front_run  {front_run, movement}" in out
+    # a reading the defaults rule decides shows its default beyond the paper's network too (core/readings.py)
+    assert "empty_stage = hold  {hold, leave}  (beyond the paper's network: leave)" in out
+    assert "variant = varaiya  {varaiya, capacity}  (beyond the paper's network: capacity)" in out
+    assert "upstream = front_run  {front_run, movement}  (beyond" not in out
+
+
+def test_keep_clear_is_left_to_the_defaults_rule_unless_given(capsys):
+    base = ["run", "--hours", "0.01", "--grid", "1x1", "--q", "0", "--json"]
+    assert main(base) == 0
+    assert json.loads(capsys.readouterr().out)["scenario"]["keep_clear"] == "cell"
+    assert main(base + ["--turn-left", "0.2"]) == 0
+    assert json.loads(capsys.readouterr().out)["scenario"]["keep_clear"] == "room"
+    assert main(base + ["--turn-left", "0.2", "--keep-clear", "cell"]) == 0
+    assert json.loads(capsys.readouterr().out)["scenario"]["keep_clear"] == "cell"
+
+
+def test_readings_only_with_the_turns_design():
+    proc = subprocess.run([sys.executable, "-m", "app", "reproduce", "--figure", "5", "--readings", "physical",
+                           "--runs", "1", "--out", "/nonexistent"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "readings: only with --figure turns" in proc.stderr
 
 
 def test_run_on_two_threads_prints_the_same_measures(capsys):

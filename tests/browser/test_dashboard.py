@@ -35,6 +35,24 @@ def test_dashboard_loads_without_console_errors(page, server):
     assert page.locator("#p-cycle_s").input_value() == "60"
 
 
+def test_the_rules_readings_are_left_to_the_network_unless_chosen(page, server):
+    """keep_clear and the ruled controller options (core/readings.py) offer "by the network",
+    selected by default and not sent, so the service's defaults rule decides them; a chosen
+    value is sent as chosen."""
+    page.goto(server.url + "/")
+    page.wait_for_function("document.getElementById('status').textContent === 'ready'")
+    assert page.locator("#f-keep_clear").input_value() == ""
+    assert "by the network" in page.locator("#f-keep_clear option").first.text_content()
+    assert page.locator("#p-pocket_queues").input_value() == ""          # soc2m's ruled option
+    assert page.locator("#p-window").input_value() == "interval"          # not a ruled one
+    sent = page.evaluate("window.socsim.builder.scenario()")
+    assert "keep_clear" not in sent and "pocket_queues" not in sent["controller_params"]
+    page.select_option("#f-keep_clear", "room")
+    page.select_option("#p-pocket_queues", "apart")
+    sent = page.evaluate("window.socsim.builder.scenario()")
+    assert sent["keep_clear"] == "room" and sent["controller_params"]["pocket_queues"] == "apart"
+
+
 def test_validation_message_is_shown_beside_the_field(page, server):
     page.goto(server.url + "/")
     page.wait_for_function("document.getElementById('status').textContent === 'ready'")

@@ -70,4 +70,5 @@ def test_defaults_are_the_papers_experiment_and_round_trip():
 def test_replace_validates():
     with pytest.raises(ConfigError):
         Scenario().replace(q=-3)
-    assert Scenario().replace(controller="maxpressure").controller_params == {"slot_s": 10, "upstream": "front_run"}
+    assert Scenario().replace(controller="maxpressure").controller_params == {"slot_s": 10, "upstream": "front_run",
+                                                                          "variant": "varaiya"}

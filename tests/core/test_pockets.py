@@ -165,9 +165,11 @@ def test_invariants_with_pockets_every_step(stages, controller):
 @pytest.mark.parametrize("controller, detection", [("soc2", "vsn"), ("socm", "rvd"), ("soc2m", "rvd")])
 def test_invariants_with_coupled_pocket_queues_every_step(controller, detection):
     """The agents with the reading ``pocket_queues = coupled`` (core/interval_pair.py) run the
-    same checked plant; with long left-turn queues their prediction differs from the apart one."""
+    same checked plant; with long left-turn queues their prediction differs from the apart one
+    (set: with pockets ``coupled`` is the default)."""
     base = Scenario(grid=(2, 2), q=360, slow_fraction=0.3, turn_left=0.3, turn_right=0.1, pocket_cells=4,
-                    stages="lead-lefts", controller=controller, detection=detection, duration_s=900, seed=3)
+                    stages="lead-lefts", controller=controller, detection=detection, duration_s=900, seed=3,
+                    controller_params={"pocket_queues": "apart"})
     sim, seen = _check_pocket_run(base.replace(controller_params={"pocket_queues": "coupled"}), 900)
     assert seen["pocket_entries"] > 50 and seen["pocket_crossings"] > 50 and seen["lane_crossings"] > 100
     assert sim.result().measures != Simulation(base).run().measures
@@ -197,16 +199,19 @@ def test_a_full_pocket_holds_up_its_lane():
     assert seen.get("spill_back", 0) > 10
 
 
-@pytest.mark.parametrize("upstream, ns, ns_left", [("front_run", 3, 1), ("movement", 3, 2)])
-def test_max_pressure_reads_a_pocket_as_the_left_turns_own_queue(upstream, ns, ns_left):
+@pytest.mark.parametrize("upstream, variant, ns, ns_left", [
+    ("front_run", "varaiya", 3, 1), ("movement", "varaiya", 3, 2),
+    ("front_run", "capacity", 3 / 40, 1 / 6), ("movement", "capacity", 3 / 40, 1 / 40 + 1 / 6)])
+def test_max_pressure_reads_a_pocket_as_the_left_turns_own_queue(upstream, variant, ns, ns_left):
     """protected-lefts, north approach: two straight vehicles at the line, a left turn on the
     lane behind the taper, one more straight behind it, one left turn in the pocket. The left
     turn on the lane blocks no run (it leaves for the pocket): NS serves 3; NS-left serves the
-    pocket's (and, read per movement, the lane's left turn too)."""
+    pocket's (and, read per movement, the lane's left turn too). Capacity-aware, each counts
+    over its own link's capacity: the lane's 40 cells, the pocket's 6."""
     P, L = 6, 40
     sim = Simulation(Scenario(grid=(1, 1), q=0, controller="maxpressure", stages="protected-lefts", turn_left=0.2,
                               pocket_cells=P, duration_s=60, record_decisions=True,
-                              controller_params={"upstream": upstream}))
+                              controller_params={"upstream": upstream, "variant": variant}))
     north = 0
     for pos, turn in ((L - 1, "straight"), (L - 2, "straight"), (L - P - 2, "left"), (L - P - 3, "straight")):
         sim.place_vehicle(north, pos, vel=0, turn=turn)
@@ -214,7 +219,7 @@ def test_max_pressure_reads_a_pocket_as_the_left_turns_own_queue(upstream, ns, n
     sim.step(1)
     rec = sim.decisions(0)
     pressure = {n: -float(rec[f"cost_lo_{n}"][0, 0]) for n in sim.network.action_names}
-    assert pressure["NS"] == ns and pressure["NS-left"] == ns_left   # exits empty: pressure = upstream
+    assert pressure["NS"] == pytest.approx(ns) and pressure["NS-left"] == pytest.approx(ns_left)   # exits empty
     assert pressure["WE"] == pressure["WE-left"] == 0
 
 

@@ -73,10 +73,13 @@ def test_a_held_left_turner_blocks_the_straight_vehicles_behind_it(controller):
     """protected-lefts (NS, NS-left, WE, WE-left), current NS: on the north approach a left
     turner stands at the line with three straight vehicles behind. NS serves none of them
     (head-of-line blocking: one lane per approach); NS-left serves the turner, so only it
-    has a window T(α) (eq. 13)."""
+    has a window T(α) (eq. 13). SOC and SOC_M with eq. 12 as written (``empty_stage = hold``,
+    set: beyond the paper's network the default is ``leave``)."""
+    params = {"empty_stage": "hold"} if controller in ("soc", "socm") else {}
     held, sim = _first_decision(controller, [(NORTH, L - 1, 0, "left")] + _standing((NORTH,), 4)[1:],
-                                stages="protected-lefts")
-    straight, _ = _first_decision(controller, _standing((NORTH,), 4), stages="protected-lefts")
+                                stages="protected-lefts", controller_params=params)
+    straight, _ = _first_decision(controller, _standing((NORTH,), 4), stages="protected-lefts",
+                                  controller_params=params)
     windows = {n: float(sim.decisions(0)[f"window_{n}"][0, 0]) for n in sim.network.action_names}
     assert windows["NS-left"] > 5 and windows["NS"] == windows["WE"] == windows["WE-left"] == 0
     if controller in ("soc2", "soc2m"):
@@ -97,12 +100,15 @@ def test_a_held_left_turner_blocks_the_straight_vehicles_behind_it(controller):
 def test_empty_stage_leave_chooses_among_the_stages_with_vehicles(controller):
     """The reading ``empty_stage = leave`` (docs/model.md, "Agents over m stages"): a current
     stage that serves nobody the agent knows is left for a stage with vehicles to serve, chosen
-    by the agent's own rule among those; the costs are eq. 12's as before."""
+    by the agent's own rule among those; the costs are eq. 12's as before. Beyond the paper's
+    network ``leave`` is the default (core/readings.py)."""
     turner = [(NORTH, L - 1, 0, "left")] + _standing((NORTH,), 4)[1:]   # NS serves nobody
-    hold, _ = _first_decision(controller, turner, stages="protected-lefts")
+    hold, _ = _first_decision(controller, turner, stages="protected-lefts", controller_params={"empty_stage": "hold"})
     leave, sim = _first_decision(controller, turner, stages="protected-lefts",
                                  controller_params={"empty_stage": "leave"})
     assert sim.scenario.controller_params["empty_stage"] == "leave"
+    default, sim = _first_decision(controller, turner, stages="protected-lefts")
+    assert sim.scenario.controller_params["empty_stage"] == "leave" and default == leave
     assert hold["chosen"] == "NS"                    # eq. 12 as written holds the empty stage
     assert leave["cost"] == hold["cost"]
     assert leave["chosen"] == "NS-left" and leave["certain"]   # the only stage that serves someone
@@ -118,7 +124,8 @@ def test_empty_stage_leave_chooses_among_the_stages_with_vehicles(controller):
     # a current stage with vehicles to serve is not affected: the same decision record as eq. 12's
     straight, _ = _first_decision(controller, _standing((NORTH,), 4), stages="protected-lefts",
                                   controller_params={"empty_stage": "leave"})
-    assert straight == _first_decision(controller, _standing((NORTH,), 4), stages="protected-lefts")[0]
+    assert straight == _first_decision(controller, _standing((NORTH,), 4), stages="protected-lefts",
+                                       controller_params={"empty_stage": "hold"})[0]
     assert straight["chosen"] == "NS"
 
 
@@ -192,7 +199,7 @@ def test_max_pressure_reads_a_held_lane_by_its_upstream_reading(upstream, served
     holds the lane) or, read as Varaiya's per-movement queue, the three straight vehicles."""
     rec, _ = _first_decision("maxpressure", [(NORTH, L - 1, 0, "left")] + _standing((NORTH,), 4)[1:],
                              stages="protected-lefts", turn_left=0.2, turn_right=0.1,
-                             controller_params={"upstream": upstream})
+                             controller_params={"upstream": upstream, "variant": "varaiya"})
     pressure = {n: -lo for n, (lo, _) in rec["cost"].items()}
     assert pressure["NS"] == served and pressure["NS-left"] == 1   # exits empty: pressure = upstream
     assert pressure["WE"] == pressure["WE-left"] == 0

@@ -20,7 +20,8 @@ def _stores():
     base, alt = [], []
     for q in (120.0, 240.0):
         for seed in (1, 2, 3):
-            sc = Scenario(q=q, seed=seed, controller="soc2m", pocket_cells=8, turn_left=0.2, stages="lead-lefts")
+            sc = Scenario(q=q, seed=seed, controller="soc2m", pocket_cells=8, turn_left=0.2, stages="lead-lefts",
+                          controller_params={"pocket_queues": "apart"})   # the base: the paper's reading, set
             base.append(_row(sc, int(q), 100.0 + seed + q, locked=3600 if (q, seed) == (240.0, 1) else None))
             if seed < 3 or q == 120.0:  # one run the reading lacks
                 coupled = sc.replace(controller_params={**sc.controller_params, "pocket_queues": "coupled"})
