@@ -50,3 +50,53 @@ def test_a_small_run_writes_csv_png_and_summary_and_resumes(tmp_path):
     before = run_lines()
     reproduce_turns(1, 60 / 3600, tmp_path, grid=(1, 1), workers=1, progress=False, command="test")
     assert run_lines() == before   # resumed: nothing run again
+
+
+def test_the_paper_readings_plan_the_committed_design_and_physical_the_defaults_rule():
+    """``readings = paper`` (the default until the rerun) sets every reading to the paper's: the
+    run keys of the committed design (tests/app/lab/test_committed_results.py checks them against
+    the store); ``physical`` leaves them to the defaults rule, under other keys and file names."""
+    import pytest
+
+    from app.lab.turns import file_prefix
+    from core.config import ConfigError
+
+    paper = plan_turns(1, grid=(2, 2), duration_s=60)
+    physical = plan_turns(1, grid=(2, 2), duration_s=60, readings="physical")
+    assert [s.values for s in paper] == [s.values for s in physical]
+    for s in paper:
+        params = s.scenario["controller_params"]
+        assert s.scenario["keep_clear"] == "cell"
+        assert params.get("empty_stage", "hold") == "hold" and params.get("pocket_queues", "apart") == "apart"
+        assert params.get("variant", "varaiya") == "varaiya"
+    for s in physical:
+        params = s.scenario["controller_params"]
+        assert s.scenario["keep_clear"] == "room"
+        assert params.get("empty_stage", "leave") == "leave" and params.get("pocket_queues", "coupled") == "coupled"
+        assert params.get("variant", "capacity") == "capacity"
+    assert not {s.key for s in paper} & {s.key for s in physical}
+    assert (file_prefix("paper"), file_prefix("physical")) == ("turns", "turns-physical")
+    with pytest.raises(ConfigError) as err:
+        plan_turns(1, readings="literal")
+    assert err.value.field == "readings"
+
+
+def test_the_must_show_check_plans_both_parts_and_writes_its_verdicts(tmp_path):
+    """app/lab/turns_check.py on a 1 × 1 grid for a minute: part A every controller under both
+    readings, part B max-pressure's two variants; the CSV has a line per run and the summary
+    its verdicts (conservation holds in every run)."""
+    from app.lab.turns_check import LAYOUTS, MP_Q, VARIANTS, plan_check, run_check
+
+    specs = plan_check(1, grid=(1, 1), check_hours=60 / 3600, mp_hours=60 / 3600)
+    n_a = 2 * len(TURNS_STAGES) * len(LAYOUTS) * len(registry.names())
+    assert len(specs) == n_a + len(TURNS_STAGES) * len(LAYOUTS) * len(MP_Q) * len(VARIANTS)
+    assert len({s.key for s in specs}) == len(specs)
+    paths = run_check(1, tmp_path, tmp_path / "runs.jsonl", grid=(1, 1), workers=1, progress=False,
+                      command="test", check_hours=60 / 3600, mp_hours=60 / 3600)
+    lines = list(csv.DictReader(open(paths["csv"])))
+    assert len(lines) == len(specs) and all(line["conserved"] == "True" for line in lines)
+    assert {line["readings"] for line in lines if line["part"] == "A"} == {"paper", "physical"}
+    assert {line["variant"] for line in lines if line["part"] == "B"} == set(VARIANTS)
+    text = open(paths["md"]).read()
+    assert "every run conserves its vehicles (every run of A and B): **yes**" in text
+    assert "## B. Max-pressure" in text and "| soc2m |" in text
