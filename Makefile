@@ -40,6 +40,7 @@ test-fast: $(VENV)/.installed-dev
 bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_startup.py
 	$(PY) bench/bench_compile.py
+	$(PY) bench/bench_firstrun.py
 	$(PY) bench/bench_sim.py
 	$(PY) bench/bench_grid.py
 	$(PY) bench/bench_stages.py
