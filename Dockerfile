@@ -18,9 +18,9 @@ RUN pip install --quiet -e '.[plots,dask,postgres]' \
  && chown -R socsim /data /var/cache/socsim
 
 USER socsim
-# Compile the kernels once into the image's numba cache (workers then load them).
-RUN python -c "from core.run import warm_kernels; from core.controllers import registry; \
-warm_kernels((c, d) for c in registry.names() for d in ('rvd', 'vsn'))"
+# Compile every controller's kernels once into the image's kernel cache and mark them warm, so
+# that the service starts no background warm-up and workers load them.
+RUN socsim warm --all --no-progress
 
 WORKDIR /data
 # Inside the container the service must listen on all interfaces; compose publishes the ports
