@@ -78,17 +78,6 @@ def _child(order: list[str], threads: bool) -> dict:
     return {"records": records, "per_controller_wall_s": per_controller}
 
 
-def sumo_reference() -> float | None:
-    """R: SUMO's wall time for the 3 h 4 x 4 bench grid (actuated, q = 540); None without SUMO."""
-    try:
-        from sumo_grid import bench_sumo, sumo_available
-    except ImportError:
-        return None
-    if not sumo_available():
-        return None
-    return float(bench_sumo(rows=4, cols=4, q_veh_h=540.0, slow_fraction=0.2, duration_s=10800, seed=1)["wall_s"])
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--order", default=DEFAULT_ORDER)
@@ -103,6 +92,7 @@ def main(argv=None) -> int:
         return 0
 
     from report import write_report
+    from sumo_grid import reference_wall_s
 
     with tempfile.TemporaryDirectory(prefix="socsim-compile-") as tmp:
         out = Path(tmp) / "events.json"
@@ -126,7 +116,7 @@ def main(argv=None) -> int:
     by_owner: dict[str, float] = {}
     for k in table:
         by_owner[k["owner"]] = by_owner.get(k["owner"], 0.0) + k["own_s"]
-    r_ref = None if args.no_sumo else sumo_reference()
+    r_ref = None if args.no_sumo else reference_wall_s()
     print(f"cold process, every controller in the order {args.order}: {total:.1f} s wall"
           + (f" ({total / r_ref:.2f} R; R = SUMO 3 h 4x4 = {r_ref:.1f} s)" if r_ref else ""))
     print(f"{len(table)} kernels compiled, {sum(k['specialisations'] for k in table)} specialisations")

@@ -31,6 +31,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from report import write_report  # noqa: E402
 from service import service  # noqa: E402
+from sumo_grid import reference_wall_s  # noqa: E402
 
 import httpx  # noqa: E402
 
@@ -83,14 +84,9 @@ def main(argv=None) -> int:
     parser.add_argument("--no-sumo", action="store_true")
     parser.add_argument("--timeout", type=float, default=1200.0)
     args = parser.parse_args(argv)
-    r_ref = None
-    if not args.no_sumo:
-        from sumo_grid import bench_sumo, sumo_available
-
-        if sumo_available():
-            r_ref = float(bench_sumo(rows=4, cols=4, q_veh_h=540.0, slow_fraction=0.2, duration_s=10800,
-                                     seed=1)["wall_s"])
-            print(f"R = SUMO's 3 h 4 x 4 run, wall: {r_ref:.1f} s")
+    r_ref = None if args.no_sumo else reference_wall_s()
+    if r_ref:
+        print(f"R = SUMO's 3 h 4 x 4 run, wall: {r_ref:.1f} s")
     with tempfile.TemporaryDirectory(prefix="socsim-firstrun-") as cache:
         cold = case(cache, args.timeout, wait_warmup=True)
         warm = case(cache, args.timeout, wait_warmup=False)

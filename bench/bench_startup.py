@@ -32,6 +32,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/report.py
 from report import write_report  # noqa: E402
+from sumo_grid import reference_wall_s  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SOCSIM = [sys.executable, "-m", "app"]
@@ -70,17 +71,6 @@ def second_clone(name: str) -> dict:
         return {"median_s": time.perf_counter() - start, "clone": "tracked files copied"}
 
 
-def sumo_reference() -> float | None:
-    """R: the wall time of SUMO's 3 h run of the 4 x 4 bench grid (None without SUMO)."""
-    try:
-        from sumo_grid import bench_sumo, sumo_available
-    except ImportError:
-        return None
-    if not sumo_available():
-        return None
-    return float(bench_sumo(rows=4, cols=4, q_veh_h=540.0, slow_fraction=0.2, duration_s=10800, seed=1)["wall_s"])
-
-
 def import_times(top: int = 12) -> list[dict]:
     """The heaviest imports of ``import app.cli`` (cumulative µs), from ``python -X importtime``."""
     out = subprocess.run([sys.executable, "-X", "importtime", "-c", "import app.cli"], cwd=ROOT,
@@ -116,7 +106,7 @@ def main(argv=None) -> int:
         print(f"socsim run 1 s {name:9s} {r['median_s']:.3f} s  ({r['ratio_to_bare_python']:.1f}x a bare interpreter; "
               f"target <= 0.8 s)")
     if not args.no_cold:
-        r_ref = None if args.no_sumo else sumo_reference()
+        r_ref = None if args.no_sumo else reference_wall_s()
         report["sumo_R_s"] = r_ref
         if r_ref:
             print(f"R = SUMO's 3 h 4 x 4 run, wall: {r_ref:.1f} s")

@@ -429,5 +429,13 @@ def bench_sumo(rows: int = 4, cols: int = 4, q_veh_h: float = 540.0,
     }
 
 
+def reference_wall_s() -> float | None:
+    """R, the reference of the start-up benchmarks: the wall time of SUMO's 3 h run of the 4 x 4
+    bench grid (actuated, q = 540, f = 0.2, seed 1); None where SUMO is not installed."""
+    if not sumo_available():
+        return None
+    return float(bench_sumo(rows=4, cols=4, q_veh_h=540.0, slow_fraction=0.2, duration_s=10800, seed=1)["wall_s"])
+
+
 if __name__ == "__main__":
     print(json.dumps(bench_sumo(), indent=2))
