@@ -1,5 +1,5 @@
-"""Shared fixtures. Kernels are cached on disk (core/__init__.py); warming them once per
-session keeps compile time out of the individual tests."""
+"""Shared fixtures. Kernels are cached on disk, once per machine (core/kernel_cache.py); warming
+them once per session keeps compile time out of the individual tests."""
 
 import os
 
@@ -17,8 +17,8 @@ from core.simulation import Simulation
 
 
 def warm_order(names, worker: str) -> list:
-    """The controllers in the order a test worker warms them: the predictive agents (one shared
-    kernel, the longest compile) first on even workers, last on odd ones. On a cold cache two
+    """The controllers in the order a test worker warms them: the predictive agents (the longest
+    compiles: one step loop per traffic model) first on even workers, last on odd ones. On a cold cache two
     workers then compile different kernels side by side and load the other's from the disk
     cache, instead of both compiling everything."""
     agents = [n for n in names if issubclass(registry.get(n), PredictiveAgent)]
