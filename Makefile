@@ -50,4 +50,4 @@ bench: $(VENV)/.installed-bench
 	$(PY) bench/bench_hardening.py
 
 clean:
-	rm -rf $(VENV) .numba_cache .pytest_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .hypothesis   # the kernel cache is per machine (core/kernel_cache.py), shared by other checkouts

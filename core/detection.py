@@ -117,8 +117,8 @@ def observe(net, tr, obs, vsn, interval, threads):
     """Refresh the view of every incoming link for this step: VSN (``vsn``) the truth; RVD
     the estimate advanced by the last second and corrected by its detector events (the
     interval estimate with ``interval``, else the point estimate). With ``threads``
-    :data:`core.jit.ON`, RVD's approaches are updated side by side (:func:`rvd_parallel`; each reads and writes only
-    its own rows), with the same result."""
+    :data:`core.jit.ON`, RVD's approaches are updated side by side (:func:`rvd_parallel`; each
+    reads and writes only its own rows), with the same result."""
     if vsn and obs.pocket_link.shape[0] > 0:
         vsn_observe_lines(net.lane_appr, net.appr_first, net.lane_len, tr.lane_head, tr.lane_count, tr.lv_pos,
                           tr.lv_vel, tr.lv_mv, obs)

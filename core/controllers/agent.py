@@ -187,11 +187,11 @@ def cost_flags(cost_kind: int) -> tuple:
 
 
 @kernel
-def decide_one(i, queue_eq12, interval_eq12, interval_sim, select_kind, current, m, t, int_appr, act_appr, act_wait, appr_serving, appr_green,
-               appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo, use_memo,
-               red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions, n_uncertain, tau,
-               min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon, leave_finished, taper, sx,
-               sv, acc):
+def decide_one(i, queue_eq12, interval_eq12, interval_sim, select_kind, current, m, t, int_appr, act_appr, act_wait,
+               appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch,
+               memo, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided, n_decisions,
+               n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window, common_horizon,
+               leave_finished, taper, sx, sv, acc):
     """Algorithm 1 at intersection ``i`` (current action ``current``, ``m`` actions): the agent's
     costs and windows, the critical-window rule, the selection rule, and the decision record.
     It reads the shared observation and writes only intersection ``i``'s rows (and SOC_M's
@@ -199,14 +199,13 @@ def decide_one(i, queue_eq12, interval_eq12, interval_sim, select_kind, current,
     (:func:`decide_parallel`); ``sx``, ``sv``, ``acc`` are the caller's scratch. The traffic model
     is the one of the three switches ``queue_eq12`` (SOC), ``interval_eq12`` (SOC_M),
     ``interval_sim`` (SOC_2, SOC_2M) that is ON (:func:`cost_flags`): the others' code is not
-    compiled into this specialisation. With ``taper``
-    > 0 (pockets, ``pocket_queues = coupled``) the interval model couples each approach's lane
-    and pocket (:mod:`core.controllers.pocket_model`).
+    compiled into this specialisation. With ``taper`` > 0 (pockets, ``pocket_queues = coupled``)
+    the interval model couples each approach's lane and pocket
+    (:mod:`core.controllers.pocket_model`).
 
-    SOC's and SOC_M's cost functions are kernels of their own, SOC_2's and SOC_2M's are inlined:
-    with all of them inlined this kernel took ~50 s to compile cold (about 15 s less split so;
-    same machine code per path), and splitting the interval model's two as well cost SOC_2 /
-    SOC_2M 1–2 % of a run."""
+    SOC's and SOC_M's cost functions are kernels of their own, SOC_2's and SOC_2M's inline kernels
+    (LLVM-inlined): as kernels of their own they cost SOC_2 / SOC_2M 1–2 % of a run (measured when
+    the inlining was numba's)."""
     if queue_eq12 is not None:
         queue_eq12_costs(i, current, m, act_appr, act_wait, appr_green, obs_n, turn, xp, red_time, cost_lo, cost_hi,
                          window, stop, tau, free_speed, headway)
@@ -267,12 +266,12 @@ def decide_frame(w, s, queue_eq12, interval_eq12, interval_sim, select_kind, thr
     t = w.tr.clock[0]
     use_memo = (not c.vsn) and c.interval_estimate and c.reuse_red_runs
     if threads is not None:  # compiled only where ON
-        decide_parallel(queue_eq12, interval_eq12, interval_sim, select_kind, t, sig.action, sig.deciding, sig.green_time, sig.timing,
-                        c.skip_min_green, sig.request, net.int_n_actions, net.int_lines, net.act_line,
-                        net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n, obs.turn, obs.xlo,
-                        obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch,
-                        s.memo.epoch, s.memo.t0, s.memo.length, s.memo.counts, use_memo, sig.red_time, dec.cost_lo,
-                        dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
+        decide_parallel(queue_eq12, interval_eq12, interval_sim, select_kind, t, sig.action, sig.deciding,
+                        sig.green_time, sig.timing, c.skip_min_green, sig.request, net.int_n_actions, net.int_lines,
+                        net.act_line, net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n,
+                        obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi,
+                        obs.epoch, s.memo.epoch, s.memo.t0, s.memo.length, s.memo.counts, use_memo, sig.red_time,
+                        dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
                         dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap, c.free_speed, c.headway,
                         c.queue_window, c.common_horizon, c.leave_finished, c.taper, s.par_x, s.par_v, s.par_acc)
         return
@@ -280,20 +279,20 @@ def decide_frame(w, s, queue_eq12, interval_eq12, interval_sim, select_kind, thr
         if not deciding_now(sig.deciding, sig.green_time, sig.timing, i, c.skip_min_green):
             continue
         sig.request[i] = decide_one(
-            i, queue_eq12, interval_eq12, interval_sim, select_kind, sig.action[i], net.int_n_actions[i], t, net.int_lines, net.act_line,
-            net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n, obs.turn, obs.xlo, obs.xhi,
-            obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo, use_memo, sig.red_time,
-            dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided, dec.n_decisions,
-            dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap, c.free_speed, c.headway, c.queue_window,
-            c.common_horizon, c.leave_finished, c.taper, s.scratch_x, s.scratch_v, s.acc)
+            i, queue_eq12, interval_eq12, interval_sim, select_kind, sig.action[i], net.int_n_actions[i], t,
+            net.int_lines, net.act_line, net.act_line_wait, net.line_serving, net.line_green, net.line_plain, obs.n,
+            obs.turn, obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.stop, obs.vmax_lo, obs.vmax_hi, obs.epoch, s.memo,
+            use_memo, sig.red_time, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain, dec.decided,
+            dec.n_decisions, dec.n_uncertain, c.tau, c.min_green, c.t_crit, c.clear_cap, c.free_speed, c.headway,
+            c.queue_window, c.common_horizon, c.leave_finished, c.taper, s.scratch_x, s.scratch_v, s.acc)
 
 
 @parallel_kernel
-def decide_parallel(queue_eq12, interval_eq12, interval_sim, select_kind, t, action, deciding, green_time, timing, skip_min_green, request,
-                    int_n_actions, int_appr, act_appr, act_wait, appr_serving, appr_green, appr_plain, obs_n, turn,
-                    xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0, memo_length,
-                    memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided,
-                    n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window,
+def decide_parallel(queue_eq12, interval_eq12, interval_sim, select_kind, t, action, deciding, green_time, timing,
+                    skip_min_green, request, int_n_actions, int_appr, act_appr, act_wait, appr_serving, appr_green,
+                    appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi, epoch, memo_epoch, memo_t0,
+                    memo_length, memo_counts, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec,
+                    decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window,
                     common_horizon, leave_finished, taper, par_x, par_v, par_acc):
     """:func:`decide_frame`'s loop with the intersections shared among numba's threads (the
     decisions of one step are independent: :func:`decide_one`); each thread has its own
@@ -303,11 +302,11 @@ def decide_parallel(queue_eq12, interval_eq12, interval_sim, select_kind, t, act
             tid = get_thread_id()
             memo = WaitMemo(memo_epoch, memo_t0, memo_length, memo_counts)
             request[i] = decide_one(
-                prange_index(i), queue_eq12, interval_eq12, interval_sim, select_kind, action[i], int_n_actions[i], t, int_appr, act_appr, act_wait,
-                appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp, stop, vmax_lo, vmax_hi,
-                epoch, memo, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec, certain_rec, decided,
-                n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway, queue_window,
-                common_horizon, leave_finished, taper, par_x[tid], par_v[tid], par_acc[tid])
+                prange_index(i), queue_eq12, interval_eq12, interval_sim, select_kind, action[i], int_n_actions[i], t,
+                int_appr, act_appr, act_wait, appr_serving, appr_green, appr_plain, obs_n, turn, xlo, xhi, vlo, vhi, xp,
+                stop, vmax_lo, vmax_hi, epoch, memo, use_memo, red_time, cost_lo, cost_hi, window, chosen_rec,
+                certain_rec, decided, n_decisions, n_uncertain, tau, min_green, t_crit, cap, free_speed, headway,
+                queue_window, common_horizon, leave_finished, taper, par_x[tid], par_v[tid], par_acc[tid])
     return 0
 
 

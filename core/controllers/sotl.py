@@ -46,7 +46,7 @@ SotlConfig = namedtuple(
         "phi_min",        # minimum green φ_min, s
         "moving_only",    # the platoon rule counts approaching (moving) vehicles only
         "interval",       # False: under RVD, the point estimate (a value, not a literal: SOTL then calls
-                          # the agents' compiled observe, not a second one)
+                          # the agents' compiled rvd_update, not a second specialisation)
     ],
 )
 
