@@ -87,10 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --ablation: only this reading (repeatable; default every one: window, entry, "
                           "t_crit, horizon, sotl_count, demand)")
     rep.add_argument("--readings", choices=("paper", "physical"), default=None,
-                     help="with --figure turns: the paper's readings set (paper, default: the committed design, "
-                          "DIR/turns-*) or the defaults rule's beyond the paper's network (physical: keep_clear = "
-                          "room, empty_stage = leave, pocket_queues = coupled, max-pressure variant = capacity; "
-                          "DIR/turns-physical-*)")
+                     help="with --figure turns: the defaults rule's readings beyond the paper's network "
+                          "(physical, default: keep_clear = room, empty_stage = leave, pocket_queues = coupled, "
+                          "max-pressure variant = capacity; DIR/turns-*) or the paper's readings set (paper: the "
+                          "design as committed before issue 28, its ablation; DIR/turns-paper-*)")
     rep.add_argument("--runs", type=int, default=None,
                      help="runs per point (default 100 as in the paper; 20 with --ablation; 30 for turns)")
     rep.add_argument("--hours", type=float, default=3.0, help="simulated hours per run (default 3)")

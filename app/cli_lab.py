@@ -81,7 +81,7 @@ def design_pairs(args: argparse.Namespace, grid) -> set:
     elif args.figure == "turns":
         from app.lab.turns import plan_turns
 
-        specs = plan_turns(1, grid=grid, readings=args.readings or "paper")
+        specs = plan_turns(1, grid=grid, readings=args.readings or "physical")
     else:
         from app.lab.designs import PAPER_FIGURES
 
@@ -97,7 +97,7 @@ def _turns(args: argparse.Namespace, grid) -> int:
         paths = reproduce_turns(TURNS_RUNS if args.runs is None else args.runs, args.hours, args.out, grid=grid,
                                 seed=args.seed, progress=not args.no_progress, command=args.command_line,
                                 executor=executor, workers=args.workers, log=_log,
-                                readings=args.readings or "paper")
+                                readings=args.readings or "physical")
     print(f"turns: {paths['csv']}, {paths['png']}, {paths['summary']}")
     return 0
 

@@ -8,7 +8,7 @@ network gives the physical readings, not the ones the row ran with. This rewrite
 ``scenario`` as the complete scenario it ran (``Scenario.from_stored(...).to_dict()``), and
 refuses if that changes any row's key::
 
-    python -m app.lab.complete_stores docs/results/turns-runs.jsonl ...
+    python -m app.lab.complete_stores docs/results/turns-paper-runs.jsonl ...
 
 Headers, measures and the order of the lines are kept; a row already complete is left as it is.
 """

@@ -6,7 +6,9 @@ Each analysed run is run again from its stored scenario up to one second after i
 counts the runs with a cycle of each kind (``block``: full links around blocks; ``box``: a
 vehicle trapped in a box holds the conflicting movements out) and, for the block cycles, the
 turns their fronts make. ``python -m app.lab.locks`` writes ``docs/results/turns-locks.md``
-from the committed ``turns-runs.jsonl`` (the first ``--per-point`` locked runs of every point).
+from the first ``--per-point`` locked runs of every point of a committed store of the turns
+design (``--runs``: by default ``turns-runs.jsonl``, the design under the defaults rule;
+``turns-paper-locks.md`` is the census of ``turns-paper-runs.jsonl``).
 """
 
 from __future__ import annotations
@@ -106,6 +108,9 @@ def main(argv=None) -> int:
     parser.add_argument("--runs", default="docs/results/turns-runs.jsonl", help="a run store of the turns design")
     parser.add_argument("--per-point", type=int, default=3, help="locked runs analysed per point (default 3)")
     parser.add_argument("--out", default="docs/results/turns-locks.md", help="the census, Markdown")
+    parser.add_argument("--where", action="append", default=[], metavar="FIELD=VALUE",
+                        help="only the runs whose scenario has FIELD = VALUE (repeatable; for example "
+                             "--where stages=protected-lefts --where pocket_cells=8)")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
     if args.per_point < 1:
@@ -113,8 +118,16 @@ def main(argv=None) -> int:
     if not Path(args.runs).is_file():
         parser.error(f"--runs: no run store at {args.runs}")
     rows = list(JsonlStore(Path(args.runs)).rows())
+    for clause in args.where:
+        field, sep, value = clause.partition("=")
+        if not sep or not field:
+            parser.error(f"--where: must be FIELD=VALUE (got {clause!r})")
+        if not any(field in r["scenario"] for r in rows):
+            parser.error(f"--where: no run's scenario has a field {field!r}")
+        rows = [r for r in rows if str(r["scenario"].get(field)) == value]
     states = census(rows, args.per_point, args.workers)
-    Path(args.out).write_text(census_markdown(states, args.runs, args.per_point))
+    source = args.runs + (f"` where `{', '.join(args.where)}" if args.where else "")
+    Path(args.out).write_text(census_markdown(states, source, args.per_point))
     print(f"{len(states)} locked states analysed -> {args.out}")
     return 0
 

@@ -8,7 +8,7 @@ which leaves out parameters at their neutral value), and each point gets a row: 
 under each over the paired seeds, the paired difference with its 95 % Student-t interval, and
 how many of the paired runs locked the grid under each.
 
-``python -m app.lab.paired --base docs/results/turns-runs.jsonl --alt
+``python -m app.lab.paired --base docs/results/turns-paper-runs.jsonl --alt
 docs/results/turns-pocket-queues-coupled-runs.jsonl --param pocket_queues --out
 docs/results/turns-pocket-queues.md``
 """

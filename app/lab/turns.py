@@ -10,13 +10,14 @@ The runs go to ``<out>/turns-runs.jsonl`` (resumable), the points to ``turns.csv
 95 % Student-t interval, and how many runs locked the grid), the plot to ``turns.png`` (one
 panel per stage set and detection) and the tables to ``turns-summary.md``.
 
-``readings`` (issue 28): ``paper`` runs every point with the paper's readings set
-(:func:`core.config.paper_readings`: ``keep_clear = cell``, ``empty_stage = hold``,
-``pocket_queues = apart``, max-pressure's ``variant = varaiya``), the design as it was committed
-on 2026-12-18 (the same run keys); ``physical`` leaves them to the defaults rule
-(:mod:`core.readings`: beyond the paper's network, ``room``, ``leave``, ``coupled``,
-``capacity``) and writes its own files, ``turns-physical-runs.jsonl``, ``turns-physical.csv``,
-``.png`` and ``turns-physical-summary.md``, so that the two designs' stores never mix.
+``readings`` (issue 28): ``physical``, the default, leaves them to the defaults rule
+(:mod:`core.readings`: beyond the paper's network, ``keep_clear = room``, ``empty_stage =
+leave``, ``pocket_queues = coupled``, max-pressure's ``variant = capacity``) and writes
+``turns-runs.jsonl``, ``turns.csv``, ``.png`` and ``turns-summary.md``; ``paper`` runs every point
+with the paper's readings set (:func:`core.config.paper_readings`: ``cell``, ``hold``,
+``apart``, ``varaiya``), the design as it was committed on 2026-12-18 (the same run keys), now
+the ablation of those readings, into ``turns-paper-*``, so that the two designs' stores never
+mix.
 """
 
 from __future__ import annotations
@@ -57,12 +58,12 @@ def pocket_controllers() -> list[str]:
     return [c for c in registry.names() if registry.get(c).pockets]
 
 
-def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1, readings: str = "paper") -> list[RunSpec]:
+def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1, readings: str = "physical") -> list[RunSpec]:
     """Every run of the design: stage set × detection × q × controller, ``runs`` seeds each
     (the same seeds for every point: common random numbers); and, per stage set, the
     controllers that run pockets with a ``POCKET_CELLS`` pocket on every approach. With
-    ``readings = "paper"`` every run's readings are set to the paper's (the committed design),
-    with ``"physical"`` they are the defaults rule's (module docstring)."""
+    ``readings = "physical"`` (the default) every run's readings are the defaults rule's, with
+    ``"paper"`` they are set to the paper's (the design committed before issue 28; module docstring)."""
     if readings not in READINGS:
         raise ConfigError("readings", f"must be one of {', '.join(READINGS)} (got {readings!r})")
     specs: list[RunSpec] = []
@@ -99,8 +100,9 @@ def with_paper_readings(spec: RunSpec) -> RunSpec:
 
 
 def file_prefix(readings: str) -> str:
-    """The design's file names: ``turns`` (paper readings, committed) or ``turns-physical``."""
-    return "turns" if readings == "paper" else "turns-physical"
+    """The design's file names: ``turns`` (the defaults rule's readings) or ``turns-paper`` (the
+    paper's readings set: the ablation of the readings the design ran with before issue 28)."""
+    return "turns" if readings == "physical" else "turns-paper"
 
 
 def variants() -> list[tuple[str, int]]:
@@ -115,7 +117,7 @@ def variant_label(controller: str, pockets: int) -> str:
 def reproduce_turns(runs: int, hours: float, out: str | Path, *, grid=(4, 4), seed: int = 1,
                     workers: Optional[int] = None, progress: bool = True, command: str = "",
                     executor: Optional[Executor] = None, log: Callable[[str], None] = lambda text: None,
-                    readings: str = "paper") -> dict:
+                    readings: str = "physical") -> dict:
     """Run the design (resuming what ``<out>/<prefix>-runs.jsonl`` holds; :func:`file_prefix`),
     write the CSV, PNG and summary; return their paths."""
     if not (isinstance(hours, (int, float)) and hours > 0):
@@ -220,7 +222,7 @@ def plot_turns(points: Sequence[Mapping], path: str | Path, caption: str) -> Pat
     return path
 
 
-def turns_markdown(points: Sequence[Mapping], prov: Provenance, readings: str = "paper") -> str:
+def turns_markdown(points: Sequence[Mapping], prov: Provenance, readings: str = "physical") -> str:
     """Per stage set and detection, two tables: mean delay [95 % interval] per controller and q,
     with the runs that locked the grid, and the controllers' switches per intersection-hour;
     then the lowest mean delay at each q."""
@@ -229,8 +231,7 @@ def turns_markdown(points: Sequence[Mapping], prov: Provenance, readings: str = 
     out += [READINGS_LINE[readings]]
     out += ["- cell: mean delay in s [95 % interval]; ⊘k: k runs locked the grid (no vehicle moved for 300 s); "
             "fixed time and max-pressure read no detection (the same runs in both tables)",
-            "- what these numbers show and why (SOC / SOC_M holding empty stages, max-pressure locking, "
-            "saturation from q ≈ 180): docs/model.md, \"Turning movements\"",
+            FINDINGS_LINE[readings],
             f"- \"{POCKET_CELLS}-cell pockets\": the same demand on the grid with a {POCKET_CELLS}-cell left-turn "
             "pocket on every approach (core/pockets.py; SOTL and the agents read one queue per stop line)", ""]
     def point(stages, detection, variant, q):
@@ -269,13 +270,22 @@ def turns_markdown(points: Sequence[Mapping], prov: Provenance, readings: str = 
     return "\n".join(out)
 
 
+FINDINGS_LINE = {
+    "paper": "- what these numbers show and why (SOC / SOC_M holding empty stages, max-pressure locking, saturation "
+             "from q ≈ 180): docs/model.md, \"The turns experiment with the paper's readings set\"",
+    "physical": "- what these numbers show and why (saturation from q ≈ 180, every shared-lane lock a block cycle, SOC "
+                "starving a stage with pockets): docs/model.md, \"The turns experiment under the defaults rule\"; "
+                "the lock censuses: turns-locks.md, turns-locks-pockets.md",
+}
+
 READINGS_LINE = {
-    "paper": "- readings: the paper's, set (keep_clear = cell, empty_stage = hold, pocket_queues = apart, max-pressure "
-             "variant = varaiya); the design under the defaults rule of issue 28 is `--readings physical` "
-             "(turns-physical-summary.md); the must-show check of issue 28: turns-check.md",
+    "paper": "- readings: the paper's, set (`--readings paper`: keep_clear = cell, empty_stage = hold, "
+             "pocket_queues = apart, max-pressure variant = varaiya), the design as committed before issue 28 and "
+             "now the ablation of those readings; the design under the defaults rule: turns-summary.md; "
+             "the two paired run by run: turns-readings.md",
     "physical": "- readings: the defaults rule's (core/readings.py; here keep_clear = room, empty_stage = leave, "
                 "pocket_queues = coupled, max-pressure variant = capacity); the design with the paper's readings "
-                "set: turns-summary.md",
+                "set (`--readings paper`): turns-paper-summary.md; the two paired run by run: turns-readings.md",
 }
 
 __all__ = ["TURNS_Q", "TURNS_STAGES", "TURN_SHARES", "TURNS_RUNS", "POCKET_CELLS", "plan_turns", "reproduce_turns",

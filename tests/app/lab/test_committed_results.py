@@ -96,8 +96,10 @@ def test_every_reading_of_the_committed_ablation_reproduces():
 
 
 def test_the_committed_turns_experiment_is_complete_and_reproduces():
-    """docs/results/turns-runs.jsonl holds the whole turns design (288 points × 30 runs, the
-    pocket variant included) and a run of each stage set (first seed, q = 360: the costly end),
+    """docs/results/turns-runs.jsonl holds the whole turns design under the defaults rule (issue
+    28: keep_clear = room, empty_stage = leave, pocket_queues = coupled, max-pressure variant =
+    capacity; 288 points × 30 runs, the pocket variant included), every run's stored scenario
+    records those readings, and a run of each stage set (first seed, q = 360: the costly end),
     one of each predictive agent under one detection and stage set each, fixed time and
     max-pressure with pockets under each stage set, and SOTL and each agent with pockets under
     one detection and stage set each, reruns to its stored measures."""
@@ -106,6 +108,37 @@ def test_the_committed_turns_experiment_is_complete_and_reproduces():
     rows = _store("turns-runs.jsonl")
     keys = {s.key for s in plan_turns(TURNS_RUNS)}
     assert keys <= {r["key"] for r in rows}, "turns-runs.jsonl lacks runs of the design"
+    design = [r for r in rows if r["key"] in keys]
+    assert all(r["scenario"]["keep_clear"] == "room" for r in design)
+    assert all(r["scenario"]["controller_params"].get("variant") == "capacity"
+               for r in design if r["scenario"]["controller"] == "maxpressure")
+    picks = [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and (
+        (r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
+            ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
+            ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
+            ("maxpressure", "protected-lefts", "rvd")}) and "pocket_cells" not in r["values"]]
+    picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"] and (
+        r["values"]["controller"] in ("fixed", "maxpressure") or (
+            r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
+            ("sotl", "protected-lefts", "vsn"), ("soc", "protected-lefts", "rvd"), ("soc2", "lead-lefts", "vsn"),
+            ("socm", "lead-lefts", "rvd"), ("soc2m", "protected-lefts", "rvd")})]
+    assert len(picks) == 15
+    for row in picks:
+        _reproduces(row)
+
+
+def test_the_committed_turns_experiment_under_the_paper_readings_is_complete_and_reproduces():
+    """docs/results/turns-paper-runs.jsonl holds the whole turns design with the paper's readings
+    set (``--readings paper``, the design as committed before issue 28: 288 points × 30 runs, the
+    pocket variant included) and a run of each stage set (first seed, q = 360: the costly end),
+    one of each predictive agent under one detection and stage set each, fixed time and
+    max-pressure with pockets under each stage set, and SOTL and each agent with pockets under
+    one detection and stage set each, reruns to its stored measures."""
+    from app.lab.turns import TURNS_RUNS, plan_turns
+
+    rows = _store("turns-paper-runs.jsonl")
+    keys = {s.key for s in plan_turns(TURNS_RUNS, readings="paper")}
+    assert keys <= {r["key"] for r in rows}, "turns-paper-runs.jsonl lacks runs of the design"
     picks = [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and (
         (r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
             ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
@@ -158,7 +191,7 @@ def test_the_committed_pocket_queues_coupled_runs_are_complete_and_reproduce():
     """docs/results/turns-pocket-queues-coupled-runs.jsonl: SOC_2, SOC_M and SOC_2M with the
     reading ``pocket_queues = coupled`` on the turns design's pocket variant (2 stage sets ×
     RVD / VSN × 6 q × the first 10 seeds; docs/model.md, "Turn pockets: the reading
-    pocket_queues"), each paired with its default run in turns-runs.jsonl
+    pocket_queues"), each paired with its paper-readings run in turns-paper-runs.jsonl
     (docs/results/turns-pocket-queues.md); two runs rerun to their stored measures."""
     from app.lab.paired import pair_rows
 
@@ -166,7 +199,7 @@ def test_the_committed_pocket_queues_coupled_runs_are_complete_and_reproduce():
     assert len(rows) == 3 * 2 * 2 * 6 * 10
     assert all(r["scenario"]["controller_params"]["pocket_queues"] == "coupled" and r["scenario"]["pocket_cells"] == 8
                for r in rows)
-    assert len(pair_rows(_store("turns-runs.jsonl"), rows, "pocket_queues")) == len(rows)
+    assert len(pair_rows(_store("turns-paper-runs.jsonl"), rows, "pocket_queues")) == len(rows)
     assert "`pocket_queues` = `coupled`" in (RESULTS / "turns-pocket-queues.md").read_text()
     picks = [r for r in rows if r["seed"] == 1 and (
         (r["scenario"]["controller"], r["scenario"]["stages"], r["scenario"]["detection"], r["scenario"]["q"])
@@ -174,3 +207,27 @@ def test_the_committed_pocket_queues_coupled_runs_are_complete_and_reproduce():
     assert len(picks) == 2
     for row in picks:
         _reproduces(row)
+
+
+def test_socs_locks_with_pockets_under_protected_lefts_are_a_starved_stage():
+    """The finding of issue 28's lock check (docs/model.md, "The turns experiment under the
+    defaults rule"): SOC with 8-cell pockets under protected-lefts locks because one stage
+    starves, not through a cycle of full links. Its first locked run at q = 180 (RVD) is run
+    again past its lock: its signals still switch every 10 s at every intersection while some
+    stage has been red for more than 1 000 s."""
+    import numpy as np
+
+    locked = sorted((r for r in _store("turns-runs.jsonl")
+                     if r["scenario"]["controller"] == "soc" and r["scenario"]["stages"] == "protected-lefts"
+                     and r["scenario"]["pocket_cells"] == 8 and r["scenario"]["detection"] == "rvd"
+                     and r["scenario"]["q"] == 180.0 and r["measures"]["gridlock_s"] is not None),
+                    key=lambda r: r["seed"])
+    assert len(locked) >= 10
+    row = locked[0]
+    sim = Simulation(Scenario.from_stored(row["scenario"]))
+    sim.step(int(row["measures"]["gridlock_s"]) + 1)
+    signals = sim.signals()
+    assert np.asarray(signals["red_time"]).max() > 1000
+    before = np.asarray(signals["switches"]).copy()
+    sim.step(60)
+    assert (np.asarray(sim.signals()["switches"]) - before).min() >= 5

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from app.lab.locks import census_markdown, lock_state, locked_rows
 
-RUNS = Path(__file__).resolve().parents[3] / "docs" / "results" / "turns-runs.jsonl"
+RUNS = Path(__file__).resolve().parents[3] / "docs" / "results" / "turns-paper-runs.jsonl"
 
 
 def _row(controller, stages, pockets, q, seed):
@@ -26,7 +26,7 @@ def test_a_committed_lock_is_frozen_and_closed_by_a_cycle():
     assert state["frozen"] and state["cycles"]
     assert all(c["links"] >= 2 and c["kind"] in ("block", "box") for c in state["cycles"])
     assert state["held_at_lines"] == 0          # fixed time: no front waits for the signal alone
-    text = census_markdown([state], "turns-runs.jsonl", 1)
+    text = census_markdown([state], "turns-paper-runs.jsonl", 1)
     assert "| lead-lefts | 8 | fixed | 1 | 1 |" in text
 
 
@@ -49,3 +49,23 @@ def test_the_census_command_refuses_a_missing_store_and_a_bad_count(tmp_path, ca
             main(argv + ["--out", str(tmp_path / "out.md")])
         assert err.value.code == 2 and text in capsys.readouterr().err
     assert not (tmp_path / "out.md").exists() and not (tmp_path / "none.jsonl").exists()
+
+
+def test_the_census_can_be_limited_to_runs_whose_scenario_matches(tmp_path, capsys):
+    """``--where FIELD=VALUE`` keeps the runs whose scenario has that value (here fixed time
+    with pockets under protected-lefts, which never locked: no state to analyse); a malformed
+    clause or an unknown field is refused by name."""
+    import pytest
+
+    from app.lab.locks import main
+
+    out = tmp_path / "census.md"
+    assert main(["--runs", str(RUNS), "--out", str(out), "--workers", "1", "--where", "stages=protected-lefts",
+                 "--where", "pocket_cells=8", "--where", "controller=fixed"]) == 0
+    text = out.read_text()
+    assert "where `stages=protected-lefts, pocket_cells=8, controller=fixed`" in text
+    assert "0 locked states" in text
+    for bad, said in ((["--where", "stages"], "must be FIELD=VALUE"), (["--where", "colour=red"], "'colour'")):
+        with pytest.raises(SystemExit):
+            main(["--runs", str(RUNS), "--out", str(out), *bad])
+        assert said in capsys.readouterr().err

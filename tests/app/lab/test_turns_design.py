@@ -53,16 +53,17 @@ def test_a_small_run_writes_csv_png_and_summary_and_resumes(tmp_path):
 
 
 def test_the_paper_readings_plan_the_committed_design_and_physical_the_defaults_rule():
-    """``readings = paper`` (the default until the rerun) sets every reading to the paper's: the
-    run keys of the committed design (tests/app/lab/test_committed_results.py checks them against
-    the store); ``physical`` leaves them to the defaults rule, under other keys and file names."""
+    """``readings = physical`` (the default) leaves the readings to the defaults rule;
+    ``paper`` sets every reading to the paper's: the run keys of the design committed before
+    issue 28 (tests/app/lab/test_committed_results.py checks both against their stores), under
+    other keys and file names."""
     import pytest
 
     from app.lab.turns import file_prefix
     from core.config import ConfigError
 
-    paper = plan_turns(1, grid=(2, 2), duration_s=60)
-    physical = plan_turns(1, grid=(2, 2), duration_s=60, readings="physical")
+    paper = plan_turns(1, grid=(2, 2), duration_s=60, readings="paper")
+    physical = plan_turns(1, grid=(2, 2), duration_s=60)
     assert [s.values for s in paper] == [s.values for s in physical]
     for s in paper:
         params = s.scenario["controller_params"]
@@ -75,7 +76,7 @@ def test_the_paper_readings_plan_the_committed_design_and_physical_the_defaults_
         assert params.get("empty_stage", "leave") == "leave" and params.get("pocket_queues", "coupled") == "coupled"
         assert params.get("variant", "capacity") == "capacity"
     assert not {s.key for s in paper} & {s.key for s in physical}
-    assert (file_prefix("paper"), file_prefix("physical")) == ("turns", "turns-physical")
+    assert (file_prefix("physical"), file_prefix("paper")) == ("turns", "turns-paper")
     with pytest.raises(ConfigError) as err:
         plan_turns(1, readings="literal")
     assert err.value.field == "readings"
