@@ -14,6 +14,7 @@ design (``--runs``: by default ``turns-runs.jsonl``, the design under the defaul
 from __future__ import annotations
 
 import argparse
+import json
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -22,15 +23,33 @@ from typing import Mapping, Sequence
 from app.lab.store import JsonlStore
 
 
+def _point_of(row: Mapping):
+    """A run's point: its scenario but the seed where it has one (a store may hold rows another
+    sweep stored, numbered by that sweep's points), else its ``point`` number."""
+    if "scenario" not in row:
+        return row["point"]
+    return json.dumps({k: v for k, v in row["scenario"].items() if k != "seed"}, sort_keys=True)
+
+
 def locked_rows(rows: Sequence[Mapping], per_point: int) -> list[Mapping]:
-    """The first ``per_point`` locked runs (by replication) of every point."""
+    """The first ``per_point`` locked runs (by seed) of every point, the points in store order."""
     by_point: dict = {}
-    for row in sorted(rows, key=lambda r: (r["point"], r["rep"])):
+    for row in sorted(rows, key=lambda r: (r["point"], r["seed"] if "seed" in r else r["rep"])):
         if row["measures"]["gridlock_s"] is not None:
-            picked = by_point.setdefault(row["point"], [])
+            picked = by_point.setdefault(_point_of(row), [])
             if len(picked) < per_point:
                 picked.append(row)
-    return [r for point in sorted(by_point) for r in by_point[point]]
+    return [r for picked in by_point.values() for r in picked]
+
+
+def _matches(stored, value: str) -> bool:
+    """``--where``'s test: the stored value's text, or the same number (``q=180`` matches 180.0)."""
+    if str(stored) == value:
+        return True
+    try:
+        return not isinstance(stored, bool) and float(stored) == float(value)
+    except (TypeError, ValueError):
+        return False
 
 
 def turn_pattern(cycle) -> str:
@@ -124,7 +143,7 @@ def main(argv=None) -> int:
             parser.error(f"--where: must be FIELD=VALUE (got {clause!r})")
         if not any(field in r["scenario"] for r in rows):
             parser.error(f"--where: no run's scenario has a field {field!r}")
-        rows = [r for r in rows if str(r["scenario"].get(field)) == value]
+        rows = [r for r in rows if _matches(r["scenario"].get(field), value)]
     states = census(rows, args.per_point, args.workers)
     source = args.runs + (f"` where `{', '.join(args.where)}" if args.where else "")
     Path(args.out).write_text(census_markdown(states, source, args.per_point))

@@ -38,6 +38,64 @@ def test_locked_rows_takes_the_first_locked_runs_of_each_point():
     assert len(locked_rows(rows, per_point=5)) == 6
 
 
+def test_locked_rows_group_by_scenario_not_by_the_point_number_another_sweep_stored():
+    """A design store may hold rows copied from another sweep, numbered by that sweep's points:
+    the point is the scenario but its seed."""
+    def row(point, seed, q, locked=True):
+        return {"point": point, "rep": seed - 1, "seed": seed, "scenario": {"q": q, "seed": seed},
+                "measures": {"gridlock_s": 100 if locked else None}}
+
+    rows = [row(0, 1, 60.0), row(0, 2, 60.0), row(0, 1, 120.0), row(5, 3, 120.0), row(5, 1, 180.0, locked=False)]
+    picked = locked_rows(rows, per_point=1)
+    assert [(r["scenario"]["q"], r["seed"]) for r in picked] == [(60.0, 1), (120.0, 1)]
+
+
+def test_the_census_command_refuses_a_missing_store_and_a_bad_count(tmp_path, capsys):
+    import pytest
+
+    from app.lab.locks import main
+
+    for argv, text in ((["--runs", str(tmp_path / "none.jsonl")], "--runs: no run store"),
+                       (["--per-point", "0"], "--per-point: must be >= 1")):
+        with pytest.raises(SystemExit) as err:
+            main(argv + ["--out", str(tmp_path / "out.md")])
+        assert err.value.code == 2 and text in capsys.readouterr().err
+    assert not (tmp_path / "out.md").exists() and not (tmp_path / "none.jsonl").exists()
+
+
+def test_the_census_can_be_limited_to_runs_whose_scenario_matches(tmp_path, capsys):
+    """``--where FIELD=VALUE`` keeps the runs whose scenario has that value, a number matching
+    its stored float (``q=360``: fixed time with pockets under lead-lefts, every run locked; one
+    analysed); a malformed clause or an unknown field is refused by name."""
+    import pytest
+
+    from app.lab.locks import main
+
+    out = tmp_path / "census.md"
+    assert main(["--runs", str(RUNS), "--out", str(out), "--workers", "1", "--per-point", "1",
+                 "--where", "stages=lead-lefts", "--where", "pocket_cells=8", "--where", "controller=fixed",
+                 "--where", "q=360"]) == 0
+    text = out.read_text()
+    assert "where `stages=lead-lefts, pocket_cells=8, controller=fixed, q=360`" in text
+    assert "- 1 locked states" in text and "| lead-lefts | 8 | fixed | 1 |" in text
+    for bad, said in ((["--where", "stages"], "must be FIELD=VALUE"), (["--where", "colour=red"], "'colour'")):
+        with pytest.raises(SystemExit):
+            main(["--runs", str(RUNS), "--out", str(out), *bad])
+        assert said in capsys.readouterr().err
+
+
+def test_locked_rows_group_by_scenario_not_by_the_point_number_another_sweep_stored():
+    """A design store may hold rows copied from another sweep, numbered by that sweep's points:
+    the point is the scenario but its seed."""
+    def row(point, seed, q, locked=True):
+        return {"point": point, "rep": seed - 1, "seed": seed, "scenario": {"q": q, "seed": seed},
+                "measures": {"gridlock_s": 100 if locked else None}}
+
+    rows = [row(0, 1, 60.0), row(0, 2, 60.0), row(0, 1, 120.0), row(5, 3, 120.0), row(5, 1, 180.0, locked=False)]
+    picked = locked_rows(rows, per_point=1)
+    assert [(r["scenario"]["q"], r["seed"]) for r in picked] == [(60.0, 1), (120.0, 1)]
+
+
 def test_the_census_command_refuses_a_missing_store_and_a_bad_count(tmp_path, capsys):
     import pytest
 
@@ -61,9 +119,9 @@ def test_the_census_can_be_limited_to_runs_whose_scenario_matches(tmp_path, caps
 
     out = tmp_path / "census.md"
     assert main(["--runs", str(RUNS), "--out", str(out), "--workers", "1", "--where", "stages=protected-lefts",
-                 "--where", "pocket_cells=8", "--where", "controller=fixed"]) == 0
+                 "--where", "pocket_cells=8", "--where", "controller=fixed", "--where", "q=360"]) == 0
     text = out.read_text()
-    assert "where `stages=protected-lefts, pocket_cells=8, controller=fixed`" in text
+    assert "where `stages=protected-lefts, pocket_cells=8, controller=fixed, q=360`" in text
     assert "0 locked states" in text
     for bad, said in ((["--where", "stages"], "must be FIELD=VALUE"), (["--where", "colour=red"], "'colour'")):
         with pytest.raises(SystemExit):
