@@ -95,6 +95,26 @@ def test_every_reading_of_the_committed_ablation_reproduces():
         _reproduces(picks[0])
 
 
+def _reproduce_turns_sample(rows):
+    """Rerun 15 runs of a turns design store to their stored measures (first seed, q = 360: the
+    costly end): on the shared lane one of each predictive agent, SOTL and max-pressure under one
+    detection and stage set each; with pockets fixed time and max-pressure under each stage set,
+    SOTL and each agent under one detection and stage set each."""
+    picks = [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and (
+        (r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
+            ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
+            ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
+            ("maxpressure", "protected-lefts", "rvd")}) and "pocket_cells" not in r["values"]]
+    picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"] and (
+        r["values"]["controller"] in ("fixed", "maxpressure") or (
+            r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
+            ("sotl", "protected-lefts", "vsn"), ("soc", "protected-lefts", "rvd"), ("soc2", "lead-lefts", "vsn"),
+            ("socm", "lead-lefts", "rvd"), ("soc2m", "protected-lefts", "rvd")})]
+    assert len(picks) == 15
+    for row in picks:
+        _reproduces(row)
+
+
 def test_the_committed_turns_experiment_is_complete_and_reproduces():
     """docs/results/turns-runs.jsonl holds the whole turns design under the defaults rule (issue
     28: keep_clear = room, empty_stage = leave, pocket_queues = coupled, max-pressure variant =
@@ -112,19 +132,7 @@ def test_the_committed_turns_experiment_is_complete_and_reproduces():
     assert all(r["scenario"]["keep_clear"] == "room" for r in design)
     assert all(r["scenario"]["controller_params"].get("variant") == "capacity"
                for r in design if r["scenario"]["controller"] == "maxpressure")
-    picks = [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and (
-        (r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
-            ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
-            ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
-            ("maxpressure", "protected-lefts", "rvd")}) and "pocket_cells" not in r["values"]]
-    picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"] and (
-        r["values"]["controller"] in ("fixed", "maxpressure") or (
-            r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
-            ("sotl", "protected-lefts", "vsn"), ("soc", "protected-lefts", "rvd"), ("soc2", "lead-lefts", "vsn"),
-            ("socm", "lead-lefts", "rvd"), ("soc2m", "protected-lefts", "rvd")})]
-    assert len(picks) == 15
-    for row in picks:
-        _reproduces(row)
+    _reproduce_turns_sample(rows)
 
 
 def test_the_committed_turns_experiment_under_the_paper_readings_is_complete_and_reproduces():
@@ -139,19 +147,7 @@ def test_the_committed_turns_experiment_under_the_paper_readings_is_complete_and
     rows = _store("turns-paper-runs.jsonl")
     keys = {s.key for s in plan_turns(TURNS_RUNS, readings="paper")}
     assert keys <= {r["key"] for r in rows}, "turns-paper-runs.jsonl lacks runs of the design"
-    picks = [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and (
-        (r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
-            ("soc2m", "lead-lefts", "rvd"), ("socm", "protected-lefts", "vsn"), ("soc", "lead-lefts", "vsn"),
-            ("soc2", "protected-lefts", "rvd"), ("sotl", "lead-lefts", "rvd"),
-            ("maxpressure", "protected-lefts", "rvd")}) and "pocket_cells" not in r["values"]]
-    picks += [r for r in rows if r["rep"] == 0 and r["values"]["q"] == 360.0 and "pocket_cells" in r["values"] and (
-        r["values"]["controller"] in ("fixed", "maxpressure") or (
-            r["values"]["controller"], r["values"]["stages"], r["values"]["detection"]) in {
-            ("sotl", "protected-lefts", "vsn"), ("soc", "protected-lefts", "rvd"), ("soc2", "lead-lefts", "vsn"),
-            ("socm", "lead-lefts", "rvd"), ("soc2m", "protected-lefts", "rvd")})]
-    assert len(picks) == 15
-    for row in picks:
-        _reproduces(row)
+    _reproduce_turns_sample(rows)
 
 
 def test_the_committed_empty_stage_leave_runs_are_complete_and_reproduce():
