@@ -89,11 +89,12 @@ EMPTY_STAGE = Choice("empty_stage", "hold", ("hold", "leave"),
                      "SOC / SOC_M on a current action with no vehicle to serve: eq. 12 as written (its cost is "
                      "N × 1 s, so it may be held until T_crit) or leave it: choose among the actions with vehicles "
                      "to serve (the default beyond the paper's network: core.readings)", physical="leave")
-IN_MIN_GREEN = Choice("in_min_green", "decide", ("decide", "skip"),
+IN_MIN_GREEN = Choice("in_min_green", "skip", ("skip", "decide"),
                       "the agents' decisions while the signal refuses any switch (its green has not lasted the "
-                      "minimum green): taken and recorded at every step but setup time (Algorithm 1 as written), or "
-                      "skipped as in setup time; the traffic is the same (a refused request changes nothing), the "
-                      "decision history and counts have no entries there")
+                      "minimum green): skipped as in setup time (the default: no decision is computed that the "
+                      "signal would refuse; the decision history says until when the minimum green holds), or "
+                      "taken and recorded at every step but setup time (Algorithm 1 as written); the traffic is "
+                      "the same (a refused request changes nothing), only the decision counts differ")
 POCKET_QUEUES = Choice("pocket_queues", "apart", ("apart", "coupled"),
                        "the interval model of an approach with a left-turn pocket (SOC_2, SOC_M, SOC_2M; the RVD "
                        "interval estimate too): each stop line's queue on its own, or the lane and the pocket "
