@@ -25,7 +25,7 @@ from app.cli_serve import add_serve_parser, cmd_serve
 from app.cli_warm import add_warm_parser, cmd_warm, ensure_warm, mark_ran
 from core.config import DEMANDS, DETECTIONS, ENTRIES, STAGES, ConfigError, Scenario
 from core.controllers import registry
-from core.decisions import decision_columns
+from core.decisions import decision_columns, held_starts
 from core.simulation import Simulation
 
 
@@ -205,8 +205,11 @@ def _progress_bar(total: int):
 
 
 def write_decisions(sim: Simulation, path: str) -> int:
-    """Write the decision records of every deciding step; returns the row count. The columns
-    after the position (t_s, intersection, row, col) are core.decisions.decision_columns."""
+    """Write the decision records of every deciding step, and one row at the first second of each
+    minimum green in which the controller decided nothing (core.decisions.held_starts: empty
+    chosen and costs, ``held_until`` the second from which the signal executes a switch);
+    returns the row count. The columns after the position (t_s, intersection, row, col) are
+    core.decisions.decision_columns."""
     records = sim.decisions(0)
     names = sim.network.action_names
     values = list(decision_columns(names)[1:])
@@ -215,17 +218,20 @@ def write_decisions(sim: Simulation, path: str) -> int:
     with open(path, "w", newline="") as fh:
         out = csv.writer(fh)
         out.writerow(["t_s", "intersection", "row", "col", "current", *values])
-        for k, i in zip(*np.nonzero(records["decided"] > 0)):   # by step, then intersection
+        shown = (records["decided"] > 0) | held_starts(records)
+        for k, i in zip(*np.nonzero(shown)):   # by step, then intersection
             r, c = divmod(int(i), cols)
             row = [int(records["t"][k]), int(i), r, c]
             for name in ("current", *values):
                 v = records[name][k, i]
-                if name in ("current", "chosen"):
+                if v != v:
+                    row.append("")
+                elif name in ("current", "chosen"):
                     row.append(names[int(v)])
-                elif name == "certain":
+                elif name in ("certain", "held_until"):
                     row.append(int(v))
                 else:
-                    row.append("" if v != v else f"{v:g}")
+                    row.append(f"{v:g}")
             out.writerow(row)
             rows += 1
     return rows

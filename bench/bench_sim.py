@@ -7,12 +7,13 @@ f = 0.2, 3 h, seed 1. socsim is timed after warm-up (kernels compiled and cached
 the same invocation, so the ratio SUMO wall / socsim wall compares like with like on this
 machine. Results go to stdout and to bench/results/sim-<timestamp>.json (and latest-sim.json).
 
-Each predictive agent is timed a second time with ``in_min_green = skip`` (no decision while
-the signal refuses any switch; the same traffic, fewer decision records: what that reading of
-Algorithm 1 would save), reported beside the default as ``<name>+skip`` (``--no-skip`` leaves
-it out).
+Each predictive agent is timed a second time with ``in_min_green = decide`` (Algorithm 1 as
+written: decisions also while the signal refuses any switch; the same traffic, more decision
+records: what the default ``skip`` saves), reported beside the default as ``<name>+decide``
+(``--no-decide`` leaves it out; before issue 27 the default was ``decide`` and the second timing
+``<name>+skip``).
 
-    python bench/bench_sim.py [--repeats 3] [--hours 3] [--no-sumo] [--no-skip]
+    python bench/bench_sim.py [--repeats 3] [--hours 3] [--no-sumo] [--no-decide]
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
     parser.add_argument("--hours", type=float, default=3.0)
     parser.add_argument("--controllers", default=",".join(registry.names()))
     parser.add_argument("--no-sumo", action="store_true", help="skip the SUMO side of the comparison")
-    parser.add_argument("--no-skip", action="store_true", help="no second timing with in_min_green = skip")
+    parser.add_argument("--no-decide", action="store_true", help="no second timing with in_min_green = decide")
     args = parser.parse_args(argv)
 
     duration = round(args.hours * 3600)
@@ -78,8 +79,8 @@ def main(argv=None) -> int:
         "socsim": {},
     }
     runs = [(name, base.replace(controller=name)) for name in args.controllers.split(",")]
-    if not args.no_skip:
-        runs += [(f"{name}+skip", base.replace(controller=name, controller_params={"in_min_green": "skip"}))
+    if not args.no_decide:
+        runs += [(f"{name}+decide", base.replace(controller=name, controller_params={"in_min_green": "decide"}))
                  for name in args.controllers.split(",") if any(p.name == "in_min_green" for p in registry.get(name).params)]
     for name, scenario in runs:
         result = time_socsim(scenario, args.repeats)

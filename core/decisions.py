@@ -24,6 +24,7 @@ from collections import namedtuple
 
 import numpy as np
 
+from core import signals
 from core.jit import inline_kernel, kernel
 
 DecisionArrays = namedtuple(
@@ -34,10 +35,15 @@ DecisionArrays = namedtuple(
 def record_fields(action_names) -> tuple:
     """The columns of a history row for a network whose actions are ``action_names``:
     ``decided, chosen, certain``, then ``cost_lo_<α>, cost_hi_<α>`` per action, ``window_<α>``
-    per action, and ``current`` (the action served or set up before the decision took effect).
-    The kernel :func:`archive` writes them in this order."""
+    per action, ``current`` (the action served or set up before the decision took effect) and
+    ``held_until`` (the second from which the signal would execute a switch, where its green is
+    still in the minimum green; NaN otherwise: :func:`core.signals.min_green_left`). A row with
+    ``decided`` 0 and a ``held_until`` is a second in which the controller took no decision while
+    the minimum green refused any switch (the agents' ``in_min_green = skip``). The kernel
+    :func:`archive` writes them in this order."""
     costs = tuple(f"cost_{end}_{a}" for a in action_names for end in ("lo", "hi"))
-    return ("decided", "chosen", "certain") + costs + tuple(f"window_{a}" for a in action_names) + ("current",)
+    return ("decided", "chosen", "certain") + costs + tuple(f"window_{a}" for a in action_names) + ("current",
+                                                                                                "held_until")
 
 
 def decision_columns(action_names) -> tuple:
@@ -64,7 +70,7 @@ def make_decisions(n_int: int, history_steps: int, n_actions: int = 2) -> Decisi
         decided=np.zeros(n_int, np.bool_),
         n_decisions=np.zeros(n_int, np.int64),
         n_uncertain=np.zeros(n_int, np.int64),
-        history=np.zeros((history_steps, n_int, 4 + 3 * n_actions), np.float32),
+        history=np.zeros((history_steps, n_int, 5 + 3 * n_actions), np.float32),
     )
 
 
@@ -94,10 +100,11 @@ def record(chosen, certain, decided, n_decisions, n_uncertain, i, action, is_cer
 
 
 @kernel
-def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided, current):
+def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided, current, setup_left, green_time, timing):
     """Copy step ``t``'s records into row ``t % len(history)`` of the ring, if one is kept
     (columns: :func:`record_fields`; ``current``: the action served or being set up before
-    the decisions take effect)."""
+    the decisions take effect; ``setup_left``, ``green_time``, ``timing``: the signals', for
+    ``held_until``)."""
     if history.shape[0] == 0:
         return
     m = cost_lo.shape[1]
@@ -107,6 +114,8 @@ def archive(history, t, cost_lo, cost_hi, window, chosen, certain, decided, curr
         row = slot[i]
         row[0] = 1.0 if decided[i] else 0.0
         row[last] = current[i]
+        held = signals.min_green_left(setup_left, green_time, timing, i)
+        row[last + 1] = t + held if held > 0 else np.nan
         if decided[i]:
             row[1] = chosen[i]
             row[2] = 1.0 if certain[i] else 0.0
@@ -133,24 +142,50 @@ def read_records(history: np.ndarray, t_now: int, since: int, action_names) -> d
     return out
 
 
+def held_starts(records: dict) -> np.ndarray:
+    """[step, intersection]: True at the first of a run of rows (:func:`read_records`) in which
+    the intersection took no decision while the minimum green refused any switch (the agents'
+    ``in_min_green = skip``; max-pressure between two decisions): one per minimum green, however
+    many of its seconds are kept."""
+    held = (records["decided"] <= 0) & np.isfinite(records["held_until"])
+    until = np.where(held, records["held_until"], np.nan)
+    same = np.zeros_like(held)
+    same[1:] = held[1:] & held[:-1] & (until[1:] == until[:-1])
+    return held & ~same
+
+
 def record_dicts(records: dict, intersection: int, action_names) -> list[dict]:
     """The decisions one intersection took in ``records`` (:func:`read_records`), oldest first:
-    ``{"t", "current", "chosen", "certain", "cost": {α: [lo, hi]}, "window": {α: T}}``; an
-    undefined number (NaN) is None."""
+    ``{"t", "current", "chosen", "certain", "cost": {α: [lo, hi]}, "window": {α: T}, "held_until"}``
+    (``held_until``: the second from which the signal executes a switch where the decision fell in
+    a minimum green, which refuses it; else None), and for each minimum green in which it took no
+    decision (:func:`held_starts`) one entry at its first second with ``held_until`` and no
+    decision (``chosen``, ``certain`` and every cost None); an undefined number (NaN) is None."""
     def num(x):
         x = float(x)
         return None if x != x else x
 
     out = []
     decided = records["decided"][:, intersection]
-    for k in np.flatnonzero(decided > 0):
-        out.append({
+    starts = held_starts({name: records[name][:, intersection:intersection + 1]
+                          for name in ("decided", "held_until")})[:, 0]
+    for k in np.flatnonzero((decided > 0) | starts):
+        row = {
             "t": int(records["t"][k]),
             "current": action_names[int(records["current"][k, intersection])],
-            "chosen": action_names[int(records["chosen"][k, intersection])],
-            "certain": bool(records["certain"][k, intersection]),
-            "cost": {a: [num(records[f"cost_lo_{a}"][k, intersection]), num(records[f"cost_hi_{a}"][k, intersection])]
-                     for a in action_names},
-            "window": {a: num(records[f"window_{a}"][k, intersection]) for a in action_names},
-        })
+            "held_until": None if num(records["held_until"][k, intersection]) is None
+            else int(records["held_until"][k, intersection]),
+        }
+        if decided[k] > 0:
+            row.update({
+                "chosen": action_names[int(records["chosen"][k, intersection])],
+                "certain": bool(records["certain"][k, intersection]),
+                "cost": {a: [num(records[f"cost_lo_{a}"][k, intersection]),
+                             num(records[f"cost_hi_{a}"][k, intersection])] for a in action_names},
+                "window": {a: num(records[f"window_{a}"][k, intersection]) for a in action_names},
+            })
+        else:
+            row.update({"chosen": None, "certain": None, "cost": {a: [None, None] for a in action_names},
+                        "window": {a: None for a in action_names}})
+        out.append(row)
     return out

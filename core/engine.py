@@ -40,7 +40,7 @@ def end_step(w, threads):
     t = w.tr.clock[0]
     net, tr, env, sig, dec, met = w.net, w.tr, w.env, w.sig, w.dec, w.met
     decisions.archive(dec.history, t, dec.cost_lo, dec.cost_hi, dec.window, dec.chosen, dec.certain,
-                      dec.decided, sig.action)
+                      dec.decided, sig.action, sig.setup_left, sig.green_time, sig.timing)
     signals.apply_requests(sig.action, sig.setup_left, sig.green_time, sig.request, sig.switches,
                            sig.deciding, sig.timing)
     if env.turns[0]:

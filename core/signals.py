@@ -68,6 +68,17 @@ def may_switch(green_time, timing, i):
     return green_time[i] >= timing[1]
 
 
+@inline_kernel
+def min_green_left(setup_left, green_time, timing, i):
+    """Seconds for which intersection ``i``'s signal still refuses any switch because its green
+    has not lasted the minimum green (0: a switch would be executed now, or setup time): from
+    second t on, it executes one at t + this (the agents' ``in_min_green = skip`` decides
+    nothing before, the decision records and live views say so)."""
+    if setup_left[i] > 0 or may_switch(green_time, timing, i):
+        return 0
+    return timing[1] - green_time[i]
+
+
 @kernel
 def apply_requests(action, setup_left, green_time, request, switches, deciding, timing):
     """Turn requests into signal changes; the only place a signal switches.

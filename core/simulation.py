@@ -29,7 +29,7 @@ from core.engine import World
 from core.jit import numba_threads
 from core.metrics import SERIES_COLUMNS, make_metrics, summarize
 from core.network import TURN_NAMES, Network
-from core.signals import make_signals
+from core.signals import make_signals, min_green_left
 
 DEFAULT_CHUNK_S = 600
 
@@ -230,10 +230,15 @@ class Simulation:
 
     def signals(self) -> dict:
         """The signal state now, per intersection: ``action`` served (or set up), ``setup_left``
-        seconds of setup time left, ``green_time`` / ``red_time`` per action, ``switches``."""
+        seconds of setup time left, ``green_time`` / ``red_time`` per action, ``switches``, and
+        ``held_until``: the second from which the signal executes a switch where its green is
+        still in the minimum green, −1 otherwise (:func:`core.signals.min_green_left`)."""
         sig = self.world.sig
+        left = np.array([min_green_left.py_func(sig.setup_left, sig.green_time, sig.timing, i)
+                         for i in range(len(sig.action))], np.int64)
         return {"action": sig.action.copy(), "setup_left": sig.setup_left.copy(), "green_time": sig.green_time.copy(),
-                "red_time": sig.red_time.copy(), "switches": sig.switches.copy()}
+                "red_time": sig.red_time.copy(), "switches": sig.switches.copy(),
+                "held_until": np.where(left > 0, self.t + left, -1)}
 
     def last_decisions(self) -> dict:
         """This step's decision records (the latest step): ``decided``, ``chosen``, ``certain``

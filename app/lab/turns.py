@@ -46,6 +46,11 @@ CSV_COLUMNS = ["stages", "detection", "controller", "pocket_cells", "q_veh_h", "
                "ci95_lo_s", "ci95_hi_s", "runs_locked", "mean_completed_share", "switches_per_intersection_h", "seeds"]
 TURN_STYLE = {**STYLE, "fixed": ("fixed", "x", "-", "#17becf"), "maxpressure": ("max-pressure", "P", "--", "#9467bd")}
 READINGS = ("paper", "physical")   # the design's readings: set to the paper's, or left to the defaults rule
+#: The agents' ``in_min_green`` per readings: ``decide`` (Algorithm 1 as written), as both designs'
+#: runs were stored before ``skip`` became the default (issue 27). The traffic is the same under
+#: both (tests/core/test_agents.py), so every number the design publishes is too; only the per-run
+#: decision counts in the stores (``decisions``, ``uncertain_decision_share``) depend on it.
+IN_MIN_GREEN = {"paper": "decide", "physical": "decide"}
 
 
 def detections(controller: str) -> tuple:
@@ -88,7 +93,20 @@ def plan_turns(runs: int, grid=(4, 4), duration_s: int = 10800, seed: int = 1, r
                         detection="vsn", pocket_cells=POCKET_CELLS, **TURN_SHARES)
         add(base, {"stages": [stages], "detection": ["vsn"], "pocket_cells": [POCKET_CELLS], "q": list(TURNS_Q),
                    "controller": [c for c in pocket_controllers() if "vsn" in detections(c)]})
-    return [with_paper_readings(s) for s in specs] if readings == "paper" else specs
+    specs = [with_paper_readings(s) for s in specs] if readings == "paper" else specs
+    return [with_params(s, in_min_green=IN_MIN_GREEN[readings]) for s in specs]
+
+
+def with_params(spec: RunSpec, **params) -> RunSpec:
+    """``spec`` with these controller parameters set where its controller declares them, and its
+    key recomputed."""
+    declared = {p.name for p in registry.get(spec.scenario["controller"]).params}
+    params = {k: v for k, v in params.items() if k in declared}
+    if not params:
+        return spec
+    scenario = {**spec.scenario, "controller_params": {**spec.scenario["controller_params"], **params}}
+    scenario = Scenario.from_dict(scenario).to_dict()
+    return dataclasses.replace(spec, scenario=scenario, key=scenario_key(scenario))
 
 
 def with_paper_readings(spec: RunSpec) -> RunSpec:

@@ -65,9 +65,10 @@ HELLO_FIELDS = (
     Field("paused", "boolean", "paused at connect"),
     Field("fps", "number", "the most frames a second (`SOCSIM_LIVE_FPS`)"),
     Field("history_columns", "array", "the columns of a decision record (`t`, `current`, `chosen`, `certain`, "
-                                      "`cost_lo_<α>`, `cost_hi_<α>` per action, `window_<α>` per action), as "
-                                      "the CLI's `--decisions` CSV has them; a `history` row gives them as "
-                                      "`cost` and `window` per action"),
+                                      "`cost_lo_<α>`, `cost_hi_<α>` per action, `window_<α>` per action, "
+                                      "`held_until`), as the CLI's `--decisions` CSV has them; a `history` row "
+                                      "gives them as `cost` and `window` per action; a row with `chosen` null is "
+                                      "a minimum green held without a decision, from `t` to `held_until`"),
     Field("layout", "object", "these tables: per message part (`hello`, `frame`, `run`, `measures`) field → type; "
                               "a client decodes the base64 arrays by it"),
 )
@@ -92,6 +93,9 @@ RUN_FIELDS = (
     Field("veh_cls", "u1", "[vehicle]: its class, 0 fast, 1 slow"),
     Field("sig_action", "i1", "[intersection]: the action served or being set up"),
     Field("sig_setup", "u1", "[intersection]: seconds of setup time left; > 0 means all red"),
+    Field("sig_held_until", "i4", "[intersection]: the second from which the signal executes a switch while "
+                                  "its green is in the minimum green (it refuses any switch before; the agents "
+                                  "decide nothing then by default, `in_min_green = skip`), −1 otherwise"),
     Field("dec_t", "i4", "[intersection]: the second of its last decision (decisions are skipped during setup "
                          "time), −1 before the first"),
     Field("dec_lo", "f4", "[intersection × action]: each action's cost interval in that decision, low end "

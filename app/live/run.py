@@ -5,8 +5,8 @@ simulation's decision ring (``decision_log_s`` = :data:`DECISION_RING_S`), and a
 chunk reads that chunk's decision records with ``sim.decisions(since=…)``, so that no decision
 is lost however far a frame or a ``step`` command goes. From them it keeps the last decision
 of every intersection (what a frame shows) and each intersection's last
-:data:`~app.live.commands.HISTORY_STEPS` decided records (the history panel, answered as
-:func:`core.decisions.record_dicts`). Memory is bounded by the grid, never by the run: the
+:data:`~app.live.commands.HISTORY_STEPS` decided records and minimum greens held without a
+decision (the history panel, answered as :func:`core.decisions.record_dicts`). Memory is bounded by the grid, never by the run: the
 ring and the history store each hold about 10 floats per intersection and kept step
 (≈ 3 MB and 6 MB on 16 × 16).
 """
@@ -18,7 +18,7 @@ import numpy as np
 from app.live.commands import HISTORY_STEPS
 from app.live.frames import num
 from core.config import Scenario
-from core.decisions import record_dicts, record_fields
+from core.decisions import held_starts, record_dicts, record_fields
 from core.simulation import Simulation
 
 DECISION_RING_S = 300   # steps of decision records the simulation keeps between two reads
@@ -60,9 +60,16 @@ class LiveRun:
     def _read(self, rec: dict) -> None:
         """Take the records of some steps ({"t", column: [step, intersection]}, oldest first)."""
         decided = rec["decided"] > 0
-        counts = decided.sum(axis=0)
-        idx = np.flatnonzero(counts)
-        if idx.size == 0:
+        starts = held_starts(rec)                  # the first second of each minimum green held without a decision
+        if starts.shape[0]:                        # ... unless the last chunk's last row kept began that one
+            last = self.hist[np.arange(len(self.hist_n)), (self.hist_n - 1) % HISTORY_STEPS]
+            going_on = (self.hist_n > 0) & (last[:, self.fields.index("decided")] <= 0) & \
+                (last[:, self.fields.index("held_until")] == rec["held_until"][0])
+            starts[0] &= ~going_on
+        kept = decided | starts
+        counts = kept.sum(axis=0)
+        idx = np.flatnonzero(decided.any(axis=0))
+        if counts.sum() == 0:
             return
         # the last decision of every intersection that decided
         k = decided.shape[0] - 1 - np.argmax(decided[::-1, idx], axis=0)
@@ -73,8 +80,8 @@ class LiveRun:
             self.last_win[idx, j] = rec[f"window_{a}"][k, idx]
         self.last_chosen[idx] = rec["chosen"][k, idx]
         self.last_certain[idx] = rec["certain"][k, idx]
-        # every decided record into its intersection's ring of HISTORY_STEPS (the last ones only)
-        ii, ss = np.nonzero(decided.T)              # by intersection, then step
+        # every kept record into its intersection's ring of HISTORY_STEPS (the last ones only)
+        ii, ss = np.nonzero(kept.T)                 # by intersection, then step
         rank = np.arange(ii.size) - (np.cumsum(counts) - counts)[ii]
         keep = rank >= counts[ii] - HISTORY_STEPS
         ii, ss, rank = ii[keep], ss[keep], rank[keep]
@@ -114,7 +121,7 @@ class LiveRun:
             "controller": sim.scenario.controller, "detection": sim.scenario.detection, "q": sim.scenario.q,
             "slow_fraction": sim.scenario.slow_fraction, "n_veh": int(veh["cell"].shape[0]),
             "veh_cell": veh["cell"], "veh_cls": veh["cls"],
-            "sig_action": sig["action"], "sig_setup": sig["setup_left"],
+            "sig_action": sig["action"], "sig_setup": sig["setup_left"], "sig_held_until": sig["held_until"],
             "dec_t": self.last_t.copy(), "dec_lo": self.last_lo.copy(), "dec_hi": self.last_hi.copy(),
             "dec_win": self.last_win.copy(), "dec_chosen": self.last_chosen.copy(),
             "dec_certain": self.last_certain.copy(),

@@ -140,7 +140,15 @@ export function drawGlyph(g, ctx) {
     g.textAlign = 'start';
     g.textBaseline = 'alphabetic';
   }
-  if (!fresh) return { i, frame, marks, labels, fam, scale };
+  const held = run.sig_held_until ? run.sig_held_until[i] : -1;
+  if (held >= 0 && fh >= 40) {                 // the minimum green refuses any switch: say until when
+    g.fillStyle = '#475569';
+    g.font = '8px system-ui, sans-serif';
+    g.textBaseline = 'top';
+    g.fillText(`min green → ${held}`, fx + pad, fy + 1);
+    g.textBaseline = 'alphabetic';
+  }
+  if (!fresh) return { i, frame, marks, labels, fam, scale, held };
   const signed = fam === 'pressure';
   const base = signed ? top + areaH / 2 : bottom;                 // the zero line
   const half = signed ? areaH / 2 : areaH;
@@ -184,7 +192,7 @@ export function drawGlyph(g, ctx) {
     g.fillText('?', fx + fw - pad - 5, fy + 1);
     g.textBaseline = 'alphabetic';
   }
-  return { i, frame, marks, labels, shown, fam, scale, base };
+  return { i, frame, marks, labels, shown, fam, scale, base, held };
 }
 
 // one line of the legend for a family on a scale
@@ -196,5 +204,6 @@ export function legendText(fam, scale, theta) {
   const extra = fam === 'counter' && Number.isFinite(theta) ? `, dashed: θ = ${fmtNum(theta)}` : '';
   const unc = fam === 'interval' ? '; <b class="unc">?</b> uncertain choice' : '';
   return `glyph: ${info.help} (${sc}${extra}); one bar per stage (action), labelled under it; ` +
-    `<b class="chosen">green</b>: chosen${unc}; dashed frame: no decision yet by this controller.`;
+    `<b class="chosen">green</b>: chosen${unc}; "min green → t": the signal refuses any switch until second t ` +
+    '(the agents decide nothing meanwhile); dashed frame: no decision yet by this controller.';
 }

@@ -216,7 +216,9 @@ export function tipHtml(hello, run, i, since, side) {
   const head = `<b>intersection ${i}</b> · ${who}`;
   const t = run.dec_t[i];
   const stage = hello.actions[run.sig_action[i]];
-  const now = run.sig_setup[i] > 0 ? `setting up ${stage} (all red)` : `serving ${stage}`;
+  const held = run.sig_held_until ? run.sig_held_until[i] : -1;
+  const now = run.sig_setup[i] > 0 ? `setting up ${stage} (all red)`
+    : `serving ${stage}${held >= 0 ? `, minimum green until t = ${held} s (no switch before)` : ''}`;
   if (fam === 'none') return `${head}<br>fixed cycle: ${now}`;
   if (t < 0 || t < since) return `${head}<br>${now}; no decision by ${run.controller} yet`;
   const lines = hello.actions.map((name, a) => {

@@ -90,12 +90,17 @@ export function historyHtml(msg, ctx) {
     if (fam === 'pressure' || fam === 'counter') return fmtNum(-hi);
     return lo === hi ? fmtNum(lo) : `[${fmtNum(lo)}, ${fmtNum(hi)}]`;
   };
-  const body = rows.map((r) => `<tr><td>${r.t}</td><td>${r.current}</td>` +
+  const span = 1 + (showCost ? actions.length : 0) + (showWin ? actions.length : 0) + (fam === 'interval' ? 1 : 0);
+  const heldRow = (r) => `<tr class="held"><td>${r.t}</td><td>${r.current}</td>` +
+    `<td colspan="${span}">minimum green until t = ${r.held_until} s: no switch before, no decision</td></tr>`;
+  const refused = (r) => (r.held_until !== null && r.held_until !== undefined && r.chosen !== r.current
+    ? ` <span class="hint" title="the signal refuses any switch until the minimum green has passed">(refused: minimum green until t = ${r.held_until} s)</span>` : '');
+  const body = rows.map((r) => (r.chosen === null ? heldRow(r) : `<tr><td>${r.t}</td><td>${r.current}</td>` +
     (showCost ? actions.map((a) => `<td>${cost(r, a)}</td>`).join('') : '') +
     (showWin ? actions.map((a) => `<td>${fmtNum(r.window[a])}</td>`).join('') : '') +
-    `<td class="${r.chosen !== r.current ? 'switch' : ''}">${r.chosen}</td>` +
+    `<td class="${r.chosen !== r.current ? 'switch' : ''}">${r.chosen}${refused(r)}</td>` +
     (fam === 'interval' ? `<td class="${r.certain ? '' : 'uncertain'}">${r.certain ? 'certain' : 'uncertain'}</td>` : '') +
-    '</tr>').join('');
+    '</tr>')).join('');
   const unit = info.unit ? ` (${info.unit})` : '';
   const head = '<tr><th>t (s)</th><th title="the action running before the decision">current</th>' +
     (showCost ? actions.map((a) => `<th title="${esc(info.help)}">${info.column(a)}${unit}</th>`).join('') : '') +
@@ -107,7 +112,8 @@ export function historyHtml(msg, ctx) {
   const empty = rows.length ? '' : `<p class="hint">No decision by ${esc(controller)} yet${fam === 'none' ? ' (a fixed cycle only follows its plan)' : ''}.</p>`;
   return `<h3>Intersection ${msg.intersection} · ${esc(who)} <span class="asof">as of t = ${asOf} s</span>` +
     `<button type="button" class="close" id="btn-history-close" title="close">×</button></h3>` +
-    `<p class="hint">its last ${rows.length} decisions, newest first; ${esc(info.help)}.</p>${note}${empty}` +
+    `<p class="hint">its last ${rows.filter((r) => r.chosen !== null).length} decisions, newest first` +
+    `${rows.some((r) => r.chosen === null) ? ', and the minimum greens held without one' : ''}; ${esc(info.help)}.</p>${note}${empty}` +
     (rows.length ? `<div class="scroll-x"><table class="decisions"><thead>${head}</thead><tbody>${body}</tbody></table></div>` : '');
 }
 

@@ -77,6 +77,25 @@ def test_run_summary_and_decisions_csv(tmp_path, capsys):
     assert {r["chosen"] for r in rows} == {"NS", "WE"}
 
 
+def test_the_decisions_csv_says_until_when_each_minimum_green_holds(tmp_path, capsys):
+    """An agent under the default ``in_min_green = skip`` decides nothing while the minimum green
+    refuses a switch: each such green is one row at its first second (τ = 5 s after the switch
+    decided), with no choice and ``held_until`` = that second + the minimum green (5 s)."""
+    path = tmp_path / "decisions.csv"
+    assert main(["run", "--controller", "soc2", "--q", "540", "--hours", "0.1", "--grid", "1x2",
+                 "--decisions", str(path)]) == 0
+    capsys.readouterr()
+    rows = list(csv.DictReader(path.open()))
+    for i in ("0", "1"):
+        mine = [r for r in rows if r["intersection"] == i]
+        switches = [int(r["t_s"]) for r in mine if r["chosen"] and r["chosen"] != r["current"]]
+        held = [r for r in mine if not r["chosen"]]
+        assert len(switches) >= 5
+        assert [int(r["t_s"]) for r in held] == [t + 5 for t in switches if t + 5 < 360]
+        assert all(int(r["held_until"]) == int(r["t_s"]) + 5 and r["certain"] == "" for r in held)
+        assert all(r["held_until"] == "" for r in mine if r["chosen"])   # no decision inside a minimum green
+
+
 @pytest.mark.parametrize("args, message", [
     (["--q", "-5"], "q: must be between 0 and 3600"),
     (["--slow-fraction", "2"], "slow_fraction: must be between 0 and 1"),

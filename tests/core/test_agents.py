@@ -60,16 +60,25 @@ def test_decision_records_of_an_interval_agent():
 
 @pytest.mark.parametrize("controller, threads", [("soc", 1), ("soc2", 1), ("socm", 1), ("soc2m", 1), ("soc2m", 2)])
 def test_skipping_the_decisions_of_the_minimum_green_changes_no_vehicle_and_drops_exactly_those(controller, threads):
-    """``in_min_green = skip``: no decision while the signal would refuse any switch. Every
-    vehicle moves as under the default; the records lack exactly the decisions taken before
-    the green had lasted the minimum green, and every other record is the same."""
-    base = Scenario(grid=(3, 3), q=540, controller=controller, duration_s=900, seed=6, record_decisions=True)
+    """``in_min_green = skip`` (the default): no decision while the signal would refuse any
+    switch. Every vehicle moves as under ``decide`` (Algorithm 1 as written); the records lack
+    exactly the decisions taken before the green had lasted the minimum green, every other
+    record is the same, and each skipped second records until when the minimum green holds."""
+    base = Scenario(grid=(3, 3), q=540, controller=controller, duration_s=900, seed=6, record_decisions=True,
+                    controller_params={"in_min_green": "decide"})
     full = Simulation(base)
     young = np.zeros((base.duration_s, full.network.n_intersections), bool)   # greens younger than the minimum green
+    green = np.zeros(young.shape, np.int64)
+    setup = np.zeros(young.shape, np.int64)
     for t in range(base.duration_s):
-        young[t] = full.signals()["green_time"] < base.min_green_s
+        sig = full.signals()
+        green[t], setup[t] = sig["green_time"], sig["setup_left"]
+        young[t] = (sig["green_time"] < base.min_green_s) & (sig["setup_left"] == 0)
+        assert np.array_equal(sig["held_until"] >= 0, young[t])
+        assert np.array_equal(sig["held_until"][young[t]], t + base.min_green_s - sig["green_time"][young[t]])
         full.step(1)
-    skip = Simulation(base.replace(controller_params={"in_min_green": "skip"}), threads=threads)
+    skip = Simulation(base.replace(controller_params={}), threads=threads)
+    assert skip.scenario.controller_params["in_min_green"] == "skip"
     skip.run()
     a, b = full.result(), skip.result()
     decision_keys = {"decisions", "uncertain_decision_share"}
@@ -87,3 +96,7 @@ def test_skipping_the_decisions_of_the_minimum_green_changes_no_vehicle_and_drop
         if name != "decided":
             assert np.array_equal(ra[name][kept], rb[name][kept], equal_nan=True), name
     assert b.measures["decisions"] == a.measures["decisions"] - dropped.sum()
+    # held_until: on every row of a young green (decided or not) the second the minimum green ends
+    until = np.arange(base.duration_s)[:, None] + base.min_green_s - green
+    assert np.array_equal(np.isfinite(rb["held_until"]), young & (setup == 0))
+    assert np.array_equal(rb["held_until"][young & (setup == 0)], until[young & (setup == 0)])

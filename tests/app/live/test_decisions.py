@@ -54,6 +54,7 @@ def assert_run_matches(run: dict, sim: Simulation, live_run) -> None:
     for i in range(sim.network.n_intersections):
         rows = record_dicts(records, i, names)
         assert live_run.history(i, HISTORY_STEPS) == rows[-HISTORY_STEPS:], i
+        rows = [r for r in rows if r["chosen"] is not None]   # decisions, not minimum greens held without one
         if not rows:
             assert run["dec_t"][i] == -1
             continue
@@ -66,6 +67,7 @@ def assert_run_matches(run: dict, sim: Simulation, live_run) -> None:
                 assert (math.isnan(got) and want is None) or got == want, (i, a, got, want)
     np.testing.assert_array_equal(run["veh_cell"], sim.vehicles()["cell"])
     np.testing.assert_array_equal(run["sig_action"], sim.signals()["action"])
+    np.testing.assert_array_equal(run["sig_held_until"], sim.signals()["held_until"])
     ref = sim.measures()
     measures = run["measures"]
     for key in ("avg_delay_s", "avg_stopped_s", "uncertain_decision_share"):
@@ -115,7 +117,7 @@ def test_compare_mode_steps_both_simulations_through_the_same_chunks():
 
 
 def test_the_history_reply_is_record_dicts_of_the_same_steps(app_client):
-    steps = HISTORY_STEPS + 2 * DECISION_RING_S   # more decisions than the panel keeps, over several chunks
+    steps = 3 * HISTORY_STEPS + 2 * DECISION_RING_S   # more decisions than the panel keeps, over several chunks
     sid = app_client.post("/api/live", json={"scenario": BASE.to_dict(), "paused": True}).json()["id"]
     sim = reference(BASE, steps)
     names = sim.network.action_names
