@@ -93,3 +93,33 @@ def test_setup_signal_and_slow_vehicles_have_distinct_colours(page, server):
     dist = lambda a, b: sum((x - y) ** 2 for x, y in zip(rgb(a), rgb(b))) ** 0.5   # noqa: E731
     for a, b in [("setup", "slow"), ("setup", "fast"), ("fast", "slow"), ("green", "setup"), ("red", "setup")]:
         assert dist(colours[a], colours[b]) > 120, (a, b, colours[a], colours[b])
+
+
+def test_a_minimum_green_is_said_on_the_glyph_in_the_tip_and_in_the_history(page, server):
+    """Under the agents' default ``in_min_green = skip`` nothing is decided while the minimum green
+    refuses a switch: the glyph knows until when (the frame's ``sig_held_until``), the tip says
+    "minimum green until t = …", and the history panel has a row for that green without a decision."""
+    ready(page, server)
+    small(page, controller="soc2")
+    start(page)
+    t = 120
+    step_to(page, t)
+    held = []
+    while not held and t < 200:
+        t += 1
+        step_to(page, t)
+        page.wait_for_timeout(50)
+        held = page.evaluate("window.socsim.views[0].glyphs.filter(g => g.held >= 0).map(g => [g.i, g.held, g.frame])")
+    assert held, "no minimum green between t = 120 and 200 s"
+    i, until, f = held[0]
+    frame_until = page.evaluate(f"window.socsim.client.last.runs[0].sig_held_until[{i}]")
+    assert frame_until == until and t < until <= t + 5
+    box = page.locator("#views canvas").first.bounding_box()
+    page.mouse.move(box["x"] + f[0] + f[2] / 2, box["y"] + f[1] + f[3] / 2)
+    page.locator(".view .tip").first.wait_for(state="visible", timeout=5000)
+    tip = page.locator(".view .tip").first.inner_text()
+    assert f"intersection {i}" in tip and f"minimum green until t = {until} s" in tip, tip
+    page.mouse.click(box["x"] + f[0] + f[2] / 2, box["y"] + f[1] + f[3] / 2)
+    page.wait_for_function("document.querySelector('#history tr.held') !== null", timeout=10000)
+    rows = page.locator("#history tr.held").all_inner_texts()
+    assert any(f"minimum green until t = {until} s" in r for r in rows), rows
