@@ -6,6 +6,7 @@
     socsim controllers
     socsim warm [--controller C ...] [--all] [--threads] [--force] [--json]   # compile ahead (cli_warm.py)
     socsim serve [--host H] [--port P] [--workers N]   # the web service (app/main.py; cli_serve.py)
+    socsim network grid|example NAME|check FILE|schema   # network descriptions (cli_network.py)
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 
 from app.cli_lab import cmd_reproduce, executor_for
 from app.cli_serve import add_serve_parser, cmd_serve
+from app.cli_network import add_network_parser, cmd_network
 from app.cli_warm import add_warm_parser, cmd_warm, ensure_warm, mark_ran
 from core.config import DEMANDS, DETECTIONS, ENTRIES, STAGES, ConfigError, Scenario
 from core.controllers import registry
@@ -102,6 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("controllers", help="list controllers and their parameters")
 
     add_warm_parser(sub)
+    add_network_parser(sub)
     add_serve_parser(sub)
     return parser
 
@@ -364,7 +367,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     args.command_line = shlex.join(["socsim", *argv])
     commands = {"run": cmd_run, "sweep": cmd_sweep, "reproduce": cmd_reproduce, "controllers": cmd_controllers,
-                "warm": cmd_warm, "serve": cmd_serve}
+                "warm": cmd_warm, "serve": cmd_serve, "network": cmd_network}
     try:
         return commands[args.command](args)
     except ConfigError as err:
