@@ -52,7 +52,7 @@ HELLO_FIELDS = (
                            "pocket's: half a cell inside its lane)"),
     Field("int_xy", "array", "[intersection][2]: the centre of each intersection's box, in cells"),
     Field("appr_cell", "i4", "[intersection × 4]: the cell just before each approach's stop line, by travel "
-                             "direction S, N, E, W-bound"),
+                             "direction S, N, E, W-bound (deprecated: the heads' `head_cell`)"),
     Field("appr_axis", "array", "per approach: its street's axis (0 NS, 1 WE; on the two-phase grid the action that "
           "serves it)"),
     Field("appr_serving", "array", "[approach][action]: 1 if the action (stage) shows any movement of the approach "
@@ -60,6 +60,15 @@ HELLO_FIELDS = (
     Field("stage_mv", "u1", "[intersection × action × 12]: 1 if the action (stage) shows movement μ = 3 d + τ green "
                             "(d the travel direction as in `appr_cell`, τ 0 straight, 1 left, 2 right): a signal "
                             "head per movement"),
+    Field("head_int", "i4", "[head]: the intersection of each signal head (one per movement some stage of its "
+                            "intersection shows green; core.network.drawing.signal_heads), in approach order"),
+    Field("head_appr", "i4", "[head]: its approach"),
+    Field("head_mv", "u1", "[head]: its movement μ, as `stage_mv` numbers them"),
+    Field("head_turn", "u1", "[head]: its turn τ (0 straight, 1 left, 2 right)"),
+    Field("head_rank", "u1", "[head]: its place beside the stop line, from the road outwards (0 nearest)"),
+    Field("head_cell", "i4", "[head]: the cell just before its stop line (the head stands beside it)"),
+    Field("head_vec", "f4", "[head × 6]: unit vectors, x east, y south: from the road to the heads (the right of "
+                            "travel), the travel at the stop line, and after the movement (its arrow)"),
     Field("scenarios", "array", "the scenario of each simulation, as it is at connect"),
     Field("speed", "number or null", "× real time; null: as fast as possible"),
     Field("paused", "boolean", "paused at connect"),

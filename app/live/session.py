@@ -36,6 +36,7 @@ from app.live.frames import Frame, encode, history_columns, layout
 from app.live.run import LiveRun
 from core.config import ConfigError, Scenario
 from core.demand import CLASS_NAMES
+from core.network.drawing import junction_centres, signal_heads, stop_cells
 
 log = logging.getLogger("socsim.live")
 
@@ -370,19 +371,20 @@ class LiveSession:
         net = runs[0].sim.network
         arrays = net.arrays
         n_int = net.n_intersections
-        box_xy = net.cell_xy[arrays.int_box.ravel()].reshape(n_int, 4, 2)
-        centre = box_xy.mean(axis=1) + 0.5
-        # per approach (4 per intersection, by travel direction): the cell just before its stop line
-        appr_cell = arrays.lane_cell[arrays.appr_lane, arrays.appr_stop - 1]
+        centre = junction_centres(net)
+        heads = signal_heads(net)
         return encode("hello", {
             "type": "hello", "id": self.id, "compare": self.compare,
             "grid": [net.rows, net.cols], "link_cells": net.link_cells, "n_cells": net.n_cells,
             "n_intersections": n_int, "actions": list(net.action_names), "classes": list(CLASS_NAMES),
             "cell_xy": net.cell_xy.ravel(),
             "int_xy": [[round(float(x), 2), round(float(y), 2)] for x, y in centre],
-            "appr_cell": appr_cell, "appr_axis": [int(a) for a in np.asarray(arrays.appr_axis)],
+            "appr_cell": stop_cells(net), "appr_axis": [int(a) for a in np.asarray(arrays.appr_axis)],
             "appr_serving": np.asarray(arrays.appr_serving).astype(int).tolist(),
             "stage_mv": np.asarray(arrays.stage_mv, np.uint8).ravel(),
+            "head_int": heads["intersection"], "head_appr": heads["approach"], "head_mv": heads["movement"],
+            "head_turn": heads["turn"], "head_rank": heads["rank"], "head_cell": heads["cell"],
+            "head_vec": np.concatenate([heads["outward"], heads["travel"], heads["exit"]], axis=1).ravel(),
             "scenarios": [run.sim.scenario.to_dict() for run in runs],
             "speed": self.speed, "paused": self.paused, "fps": self.fps,
             "history_columns": list(history_columns(net.action_names)), "layout": layout(),

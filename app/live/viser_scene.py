@@ -11,6 +11,7 @@ import numpy as np
 from app.resources import FALLBACK, LIVE_DEFAULTS, live_defaults  # noqa: F401  (checkout or wheel: app/resources.py)
 from app.settings import Settings
 from core.config import Scenario
+from core.network.drawing import signal_heads
 
 FOV = math.radians(40.0)
 ELEVATION = math.radians(60.0)    # the camera's angle above the ground
@@ -23,12 +24,6 @@ FAMILY_TEXT = {
     "counter": ("counter κ of the red signal (vehicle-seconds approaching)", "veh·s"),
     "none": ("nothing: a fixed cycle decides nothing", ""),
 }
-
-
-# per travel direction (S-, N-, E-, W-bound; x east, y south): the side a signal head stands on, the
-# right of travel; and each turn's place from the road outwards (τ 0 straight, 1 left, 2 right)
-OUTWARD = np.array([[-1, 0], [1, 0], [0, 1], [0, -1]], np.float64)
-HEAD_RANK = (1, 0, 2)
 
 
 def default_scenario(settings: Settings) -> Scenario:
@@ -62,23 +57,13 @@ def bar_values(fam: str, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np
 
 
 def movement_heads(net) -> dict:
-    """The signal heads of a network (static/js/heads.js), one per movement μ = 3 d + τ that some
-    stage of its intersection shows green: ``intersection``, ``movement`` and ``xy``, the head's
-    centre in cells (x east, y south), beside its approach's stop line on the right of travel,
-    from the road outwards left turn, straight, right turn."""
-    arrays = net.arrays
-    stage_mv = np.asarray(arrays.stage_mv, bool)
-    appr_cell = arrays.lane_cell[arrays.appr_lane, arrays.appr_stop - 1]
-    rows = []
-    for a, cell in enumerate(appr_cell):
-        i, d = divmod(a, 4)
-        for turn in (1, 0, 2):
-            if stage_mv[i, :, 3 * d + turn].any():
-                x, y = net.cell_xy[cell] + 0.5 + OUTWARD[d] * (1 + HEAD_RANK[turn])
-                rows.append((i, 3 * d + turn, x, y))
-    table = np.array(rows, np.float64).reshape(-1, 4)
-    return {"intersection": table[:, 0].astype(np.int64), "movement": table[:, 1].astype(np.int64),
-            "xy": table[:, 2:]}
+    """The signal heads of a network (:func:`core.network.drawing.signal_heads`, as the dashboard
+    draws them): ``intersection``, ``movement`` and ``xy``, the head's centre in cells (x east, y
+    south), beside its approach's stop line on the right of travel, from the road outwards left
+    turn, straight, right turn, one cell apart."""
+    heads = signal_heads(net)
+    xy = net.cell_xy[heads["cell"]] + 0.5 + heads["outward"] * (1 + heads["rank"][:, None])
+    return {"intersection": heads["intersection"], "movement": heads["movement"], "xy": xy}
 
 
 def head_states(stage_mv: np.ndarray, heads: dict, action: np.ndarray, setup: np.ndarray) -> np.ndarray:

@@ -7,31 +7,22 @@
 // served approach is green together, so its three heads are.
 import { COLORS } from './glyphs.js';
 
-export const N_MOVEMENTS = 12;                        // μ = 3 d + τ (core.network)
+export const N_MOVEMENTS = 12;                        // movements per intersection, as stage_mv numbers them
 export const TURN_NAMES = ['straight', 'left', 'right'];
-// per travel direction d (S-, N-, E-, W-bound), canvas x east, y south: the unit vector of travel,
-// the side the heads stand on (the right of travel) and the direction after each turn τ
-const TRAVEL = [[0, 1], [0, -1], [1, 0], [-1, 0]];
-const OUTWARD = [[-1, 0], [1, 0], [0, 1], [0, -1]];
-const TURNED = [[0, 2, 3], [1, 3, 2], [2, 1, 0], [3, 0, 1]];     // core.network.TURNED
-const RANK = [1, 0, 2];                               // τ → place from the road outwards: left, straight, right
 
 // whether stage `s` of intersection i shows movement mv green
 export function shows(hello, i, s, mv) {
   return hello.stage_mv[(i * hello.actions.length + s) * N_MOVEMENTS + mv] === 1;
 }
 
-// the heads of a network, once per hello: every movement some stage of its intersection shows green
+// the heads of a network, once per hello, as the server computed them (hello.head_*:
+// core.network.drawing.signal_heads): where each stands and which way its arrow points
 export function movementHeads(hello) {
-  const nA = hello.actions.length, out = [];
-  for (let a = 0; a < hello.appr_cell.length; a++) {
-    const i = a >> 2, d = a & 3;
-    for (const turn of [1, 0, 2]) {
-      const mv = 3 * d + turn;
-      let any = false;
-      for (let s = 0; s < nA && !any; s++) any = shows(hello, i, s, mv);
-      if (any) out.push({ i, a, d, turn, mv, rank: RANK[turn] });
-    }
+  const out = [], v = hello.head_vec;
+  for (let h = 0; h < hello.head_int.length; h++) {
+    out.push({ i: hello.head_int[h], a: hello.head_appr[h], turn: hello.head_turn[h], mv: hello.head_mv[h],
+      rank: hello.head_rank[h], cell: hello.head_cell[h], out: [v[6 * h], v[6 * h + 1]],
+      travel: [v[6 * h + 2], v[6 * h + 3]], exit: [v[6 * h + 4], v[6 * h + 5]] });
   }
   return out;
 }
@@ -52,7 +43,7 @@ export function drawHeads(g, hello, run, heads, px) {
   const out = [];
   g.lineWidth = 1;
   for (const h of heads) {
-    const c = hello.appr_cell[h.a], [ox, oy] = OUTWARD[h.d], off = px + h.rank * step;
+    const c = h.cell, [ox, oy] = h.out, off = px + h.rank * step;
     const x = (xy[2 * c] + 0.5) * px + ox * off, y = (xy[2 * c + 1] + 0.5) * px + oy * off;
     const state = headState(hello, run, h);
     g.fillStyle = COLORS[state];
@@ -61,7 +52,7 @@ export function drawHeads(g, hello, run, heads, px) {
     g.arc(x, y, r, 0, 2 * Math.PI);
     g.fill();
     g.stroke();
-    const [vx, vy] = TRAVEL[h.d], [ux, uy] = TRAVEL[TURNED[h.d][h.turn]];
+    const [vx, vy] = h.travel, [ux, uy] = h.exit;
     let probe = [x, y];
     if (arrows) {
       drawArrow(g, x, y, r, [vx, vy], [ux, uy]);

@@ -1,0 +1,71 @@
+"""Drawing data of a network, computed once from its arrays (issue 29, item 6): what the views
+draw, so that no view computes geometry from travel directions of its own.
+
+* :func:`stop_cells` — per approach, the cell just before its stop line;
+* :func:`junction_centres` — per intersection, the centre of its cells;
+* :func:`signal_heads` — one head per movement some stage of its intersection shows green:
+  where it stands (beside its approach's stop line, on the side of the road away from the
+  oncoming traffic, from the road outwards left turn, straight, right turn) and which way its
+  arrow points (the travel at the stop line, then after the movement).
+
+Every vector is derived from cell positions (``Network.cell_xy``: x east, y south, in cells), so
+the same functions serve any network whose cells have positions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.geometry import LEFT, RIGHT, STRAIGHT
+
+HEAD_ORDER = (LEFT, STRAIGHT, RIGHT)     # the heads of an approach, from the road outwards
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def stop_cells(net) -> np.ndarray:
+    """[approach] the global id of the cell just before its stop line."""
+    a = net.arrays
+    return a.lane_cell[a.appr_lane, a.appr_stop - 1].astype(np.int64)
+
+
+def junction_centres(net) -> np.ndarray:
+    """[intersection, 2] the centre of its cells (cell centres: + 0.5)."""
+    a = net.arrays
+    return net.cell_xy[a.int_box].mean(axis=1).astype(np.float64) + 0.5
+
+
+def _lane_heading(net, lane: int, k: int) -> np.ndarray:
+    """The unit vector of travel on ``lane`` from its cell ``k`` to the next."""
+    cells = net.arrays.lane_cell[lane]
+    return _unit(net.cell_xy[cells[k + 1]].astype(np.float64) - net.cell_xy[cells[k]])
+
+
+def signal_heads(net) -> dict:
+    """The signal heads, in approach order and, per approach, from the road outwards:
+    ``intersection``, ``approach``, ``movement`` (μ, as ``stage_mv`` numbers them), ``turn``
+    (τ), ``rank`` (0 nearest the road), ``cell`` (the stop line's cell, :func:`stop_cells`),
+    and unit vectors [head, 2]: ``outward`` (from the road to the heads: the right of travel),
+    ``travel`` (at the stop line) and ``exit`` (after the movement)."""
+    a = net.arrays
+    stage_mv = np.asarray(a.stage_mv, bool)
+    cells = stop_cells(net)
+    rows, vectors = [], []
+    for appr, cell in enumerate(cells):
+        i, d = int(a.appr_int[appr]), int(a.appr_dir[appr])
+        travel = _lane_heading(net, int(a.appr_lane[appr]), int(a.appr_stop[appr]) - 2)
+        outward = np.array([-travel[1], travel[0]])           # the right of travel (x east, y south)
+        for rank, turn in enumerate(HEAD_ORDER):
+            mu = 3 * d + turn
+            if stage_mv[i, :, mu].any():
+                exit_ = _lane_heading(net, int(a.mv_lane[appr, turn]), 0)
+                rows.append((i, appr, mu, turn, rank, int(cell)))
+                vectors.append(np.concatenate([outward, travel, exit_]))
+    table = np.array(rows, np.int64).reshape(-1, 6)
+    vec = np.array(vectors, np.float64).reshape(-1, 6)
+    return {"intersection": table[:, 0], "approach": table[:, 1], "movement": table[:, 2], "turn": table[:, 3],
+            "rank": table[:, 4], "cell": table[:, 5], "outward": vec[:, 0:2], "travel": vec[:, 2:4],
+            "exit": vec[:, 4:6]}
