@@ -2,7 +2,7 @@
 draw, so that no view computes geometry from travel directions of its own.
 
 * :func:`stop_cells` — per approach, the cell just before its stop line;
-* :func:`junction_centres` — per intersection, the centre of its cells;
+* :func:`junction_cells`, :func:`junction_centres` — per intersection, its cells and their centre;
 * :func:`signal_heads` — one head per movement some stage of its intersection shows green:
   where it stands (beside its approach's stop line, on the side of the road away from the
   oncoming traffic, from the road outwards left turn, straight, right turn) and which way its
@@ -30,6 +30,11 @@ def stop_cells(net) -> np.ndarray:
     """[approach] the global id of the cell just before its stop line."""
     a = net.arrays
     return a.lane_cell[a.appr_lane, a.appr_stop - 1].astype(np.int64)
+
+
+def junction_cells(net) -> list:
+    """[intersection] the global ids of its cells (the grid's box: four)."""
+    return [[int(c) for c in row if c >= 0] for row in np.asarray(net.arrays.int_box)]
 
 
 def junction_centres(net) -> np.ndarray:

@@ -121,7 +121,9 @@ export class LiveView {
     const xy = this.hello.cell_xy;
     for (let k = 0; k < xy.length; k += 2) g.fillRect(xy[k] * px, xy[k + 1] * px, px + 0.3, px + 0.3);
     g.fillStyle = COLORS.box;
-    for (const [cx, cy] of this.hello.int_xy) g.fillRect((cx - 1) * px, (cy - 1) * px, 2 * px, 2 * px);
+    for (const cells of this.hello.int_cells) {           // each junction's own cells (the grid's box: four)
+      for (const c of cells) g.fillRect(xy[2 * c] * px, xy[2 * c + 1] * px, px + 0.3, px + 0.3);
+    }
     if (this.lastFrame) this.draw(this.lastFrame);
   }
 

@@ -35,3 +35,10 @@ def test_the_heads_are_where_the_compass_puts_them(stages, pockets):
 def test_junction_centres_are_the_boxes_centres():
     net = Network.grid(2, 2, 10)
     np.testing.assert_allclose(junction_centres(net), net.cell_xy[net.arrays.int_box].mean(axis=1) + 0.5)
+
+
+def test_junction_cells_are_the_boxes():
+    from core.network.drawing import junction_cells
+
+    net = Network.grid(2, 3, 10, pocket_cells=4)
+    assert junction_cells(net) == [list(map(int, row)) for row in net.arrays.int_box]
