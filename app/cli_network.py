@@ -70,17 +70,6 @@ def _grid(args):
                 turn_right=sc.turn_right, setup_time_s=sc.setup_time_s, min_green_s=sc.min_green_s)
 
 
-def summary(description) -> dict:
-    """What ``check`` reports of a description."""
-    kinds: dict = {}
-    for j in description.junctions:
-        kinds[j.kind] = kinds.get(j.kind, 0) + 1
-    return {"name": description.name, "content_hash": description.content_hash(), "junctions": kinds,
-            "edges": len(description.edges), "lanes": len(description.lanes()),
-            "connections": len(description.connections), "signals": len(description.signals),
-            "sources": len(description.sources), "sinks": len(description.sinks)}
-
-
 def cmd_network(args: argparse.Namespace) -> int:
     from core.network.synthetic import FIXTURES
     from core.network.validate import load
@@ -100,7 +89,7 @@ def cmd_network(args: argparse.Namespace) -> int:
         except json.JSONDecodeError as err:
             raise ConfigError("file", f"{args.file} is not JSON: {err.msg} at line {err.lineno}, column "
                                       f"{err.colno}") from None
-        info = summary(load(data))
+        info = load(data).summary()
         if args.json:
             print(json.dumps(info))
         else:

@@ -30,7 +30,7 @@ from app.jobs import JobManager
 from app.kernels import KernelWarmup
 from app.live import LiveManager
 from app.resources import require_static_dir
-from app.routes import controllers, health, jobs, live
+from app.routes import controllers, health, jobs, live, network
 from app.services.events import StreamSlots
 from app.settings import Settings, get_settings
 
@@ -108,7 +108,8 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
                   openapi_tags=[{"name": "jobs", "description": "simulation jobs and their results"},
                                 {"name": "controllers", "description": "the signal controllers"},
                                 {"name": "live", "description": "live sessions streamed over WebSocket"},
-                                {"name": "health", "description": "liveness and the kernels' warm-up"}])
+                                {"name": "health", "description": "liveness and the kernels' warm-up"},
+                                {"name": "network", "description": "network descriptions (docs/network.md)"}])
     app.state.settings = settings
     app.state.streams = StreamSlots(settings.max_event_streams)
     for exc, handler in HANDLERS.items():
@@ -117,7 +118,7 @@ def create_app(settings: Optional[Settings] = None, make_executor: Optional[Call
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type"])
-    for module in (health, controllers, jobs, live):
+    for module in (health, controllers, jobs, live, network):
         app.include_router(module.router, prefix="/api")
     app.mount("/", StaticFiles(directory=STATIC, html=True), name="static")
     return app

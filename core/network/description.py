@@ -208,6 +208,15 @@ class Description:
         """16 hex digits of the SHA-256 of the canonical JSON: equal descriptions, equal hash."""
         return hashlib.sha256(self.to_json().encode()).hexdigest()[:16]
 
+    def summary(self) -> dict:
+        """Its name, content hash and counts (junctions by kind, edges, lanes, connections, …)."""
+        kinds: dict = {}
+        for j in self.junctions:
+            kinds[j.kind] = kinds.get(j.kind, 0) + 1
+        return {"name": self.name, "content_hash": self.content_hash(), "junctions": kinds, "edges": len(self.edges),
+                "lanes": sum(len(e.lanes) for e in self.edges), "connections": len(self.connections),
+                "signals": len(self.signals), "sources": len(self.sources), "sinks": len(self.sinks)}
+
     # -- lookups --------------------------------------------------------------------------
     def lanes(self) -> dict:
         """Lane id → (edge, index)."""

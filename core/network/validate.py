@@ -314,21 +314,31 @@ def _check_yields(j, k, conn):
         if not set(conn[y.connection].path) & set(conn[y.to].path):
             _fail(f"{where}.yields[{n}]", f"{y.connection!r} and {y.to!r} share no cell: they are not foes")
         after.setdefault(y.connection, set()).add(y.to)
-    state = {}
-
-    def visit(node, trail):
-        state[node] = 1
-        for nxt in sorted(after.get(node, ())):
-            if state.get(nxt) == 1:
-                cycle = trail[trail.index(nxt):] + [nxt]
-                _fail(f"{where}.yields", f"a cycle of yields: {' → '.join(cycle)}")
-            if nxt not in state:
-                visit(nxt, trail + [nxt])
-        state[node] = 2
-
-    for node in sorted(after):
-        if node not in state:
-            visit(node, [node])
+    # Kahn's order: whatever cannot be ordered lies on a cycle or behind one; walk it to name one
+    nodes = set(after) | {t for ts in after.values() for t in ts}
+    indegree = {n: 0 for n in nodes}
+    for ts in after.values():
+        for t in ts:
+            indegree[t] += 1
+    ready = [n for n in nodes if indegree[n] == 0]
+    while ready:
+        for t in after.get(ready.pop(), ()):
+            indegree[t] -= 1
+            if indegree[t] == 0:
+                ready.append(t)
+    left = {n for n, d in indegree.items() if d > 0}
+    if left:   # each of them has a predecessor among them (hence its indegree): walk back to a repeat
+        before = {}
+        for m in sorted(left):
+            for t in after.get(m, ()):
+                if t in left:
+                    before.setdefault(t, m)
+        node, trail = min(left), []
+        while node not in trail:
+            trail.append(node)
+            node = before[node]
+        cycle = list(reversed(trail[trail.index(node):] + [node]))
+        _fail(f"{where}.yields", f"a cycle of yields: {' → '.join(cycle)}")
 
 
 def _check_signal(s, k, junctions, all_junctions, conn, signalled):
