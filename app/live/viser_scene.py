@@ -66,6 +66,16 @@ def movement_heads(net) -> dict:
     return {"intersection": heads["intersection"], "movement": heads["movement"], "xy": xy}
 
 
+def held_text(held_until) -> str:
+    """The intersections in a minimum green, as the viser view lists them: ``3 → t = 125 s, …``."""
+    if held_until is None:
+        return "–"
+    held = [(i, int(t)) for i, t in enumerate(np.asarray(held_until)) if t >= 0]
+    if not held:
+        return "none"
+    return ", ".join(f"{i} → t = {t} s" for i, t in held[:8]) + (f", … ({len(held)} in all)" if len(held) > 8 else "")
+
+
 def head_states(stage_mv: np.ndarray, heads: dict, action: np.ndarray, setup: np.ndarray) -> np.ndarray:
     """Each head's state now: 0 green (its intersection's current stage shows its movement
     green), 1 setup time (all red), 2 red."""

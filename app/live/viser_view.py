@@ -25,7 +25,7 @@ import numpy as np
 from app.deps import token_matches
 from app.live import CommandError, Frame, LiveManager, LiveSession, SessionLimit
 from app.live.viser_scene import (ASPECT, ELEVATION, FAMILY_TEXT, FOV, FREE_X, bar_values, box_mesh, default_scenario,
-                                  family, head_states, movement_heads, nice_ceil, project)
+                                  family, head_states, held_text, movement_heads, nice_ceil, project)
 from app.settings import Settings
 from core.config import LIMITS, Scenario
 from core.controllers import registry
@@ -92,6 +92,9 @@ class ViserView:
             self.gui_step = gui.add_button("Step 1 s")
             self.gui_speed = gui.add_dropdown("speed (× real time)", SPEEDS, initial_value="10")
             self.gui_clock = gui.add_text("t (s)", initial_value="–", disabled=True)
+            self.gui_held = gui.add_text("minimum green", initial_value="–", disabled=True,
+                                         hint="intersections whose signal refuses any switch until second t "
+                                              "(the agents decide nothing meanwhile)")
             self.gui_error = gui.add_text("message", initial_value="", disabled=True)
         with gui.add_folder("Legend"):
             self.gui_legend = gui.add_markdown(self._legend_text(family(sc.controller), 1.0))
@@ -391,6 +394,7 @@ class ViserView:
                 self.gui_legend.content = self._legend_text(fam, scale)
                 unit = FAMILY_TEXT[fam][1]
                 self._handles["scale"].text = f"bar top = {scale:g} {unit}" if fam != "none" else ""
+            self.gui_held.value = held_text(run.get("sig_held_until"))
             self.gui_clock.value = f"{data['t']}{' (paused)' if data['paused'] else ''}" \
                                    f"{' (finished)' if data['finished'] else ''}"
             self.gui_plot.data = (np.array(self._delay_t), np.array(self._delay))
