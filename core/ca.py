@@ -181,7 +181,7 @@ def stopline_open(int_box, int_lines, line_dir, line_appr, appr_pocket, stage_mv
                   lane_dir, occ, occ_mv, box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left,
                   appr_open, keep_room):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
-    docstring): per line (an approach's, or its left-turn pocket's, :mod:`core.pockets`), for
+    docstring): per line (an approach's, or its left-turn pocket's, :mod:`core.network.pockets`), for
     the movement of its front vehicle (straight without turns; a box vehicle's movement is then
     its lane's straight one, so ``occ_mv`` is kept with turns only; a pocket's: left). Also
     takes the box cells' occupancy at the start of the step (``box_occ``)."""

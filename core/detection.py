@@ -30,10 +30,10 @@ only (one per second), so the agents may reuse a prediction of its red future ma
 the steps at which anything else changed approach ``a``'s estimate: an entry or a crossing
 under RVD, every step under VSN (the truth is observed afresh).
 
-With left-turn pockets (:mod:`core.pockets`) the view has a row per stop line: row a holds
+With left-turn pockets (:mod:`core.network.pockets`) the view has a row per stop line: row a holds
 approach a's straight and right-turning vehicles, row ``n_approaches + a`` its left turns (in
 the pocket, then behind it on the lane), so every model reads one queue per line
-(:func:`core.pockets.line_stage_tables`). Under RVD an entering vehicle joins the row of its
+(:func:`core.network.stages.line_stage_tables`). Under RVD an entering vehicle joins the row of its
 turn (the entry detector's turn indication) and each row loses what its own stop-line detector
 counts (:func:`rvd_pocket_approach`); docs/model.md, "Turn pockets".
 
@@ -49,7 +49,7 @@ from collections import namedtuple
 import numpy as np
 from numba import prange
 
-from core.geometry import LEFT
+from core.network.arrays import LEFT
 from core.interval import endpoint_step
 from core.interval_pair import pair_advance, pocket_split
 from core.jit import inline_kernel, kernel, parallel_kernel, prange_index, stage_kernel

@@ -2,7 +2,7 @@
 together, coupled at the taper (the reading ``pocket_queues = coupled``; docs/model.md,
 "Turn pockets").
 
-An approach with a pocket (:mod:`core.pockets`) is two rows of the observation
+An approach with a pocket (:mod:`core.network.pockets`) is two rows of the observation
 (:mod:`core.detection`): row ``a`` its straight and right-turning vehicles, row ``k`` =
 ``n_approaches + a`` its left turns, front first, in link coordinates (pocket cell j is beside
 link cell ``stop − P + j``; the *taper*, link cell ``stop − P``, is the lane cell beside the

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.geometry import LEFT
+from core.network.arrays import LEFT
 
 TURN_NAMES = ("straight", "left", "right")
 DIRECTION_NAMES = "SNEW"  # lane_dir: 0 southbound, 1 northbound, 2 eastbound, 3 westbound

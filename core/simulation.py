@@ -267,7 +267,7 @@ class Simulation:
         if n > 0 and pos >= tr.lv_pos[lane, (tr.lane_head[lane] + n - 1) % tr.lv_pos.shape[1]]:
             raise ValueError("pos: place a lane's vehicles from the front (largest pos) to the back")
         pocket = bool(np.any(net.appr_pocket == lane))
-        if pocket:  # a left-turn pocket (core.pockets) holds left turns only
+        if pocket:  # a left-turn pocket (core.network.pockets) holds left turns only
             if turn not in (None, "left"):
                 raise ValueError(f"turn: a left-turn pocket holds left turns only (got {turn!r})")
             turn = "left"

@@ -1,7 +1,7 @@
 """Turning movements in the cellular automaton (docs/model.md, "Turning movements"): a
 vehicle's route draws, the gap rule at the stop lines, and the hand-over of a turning vehicle
 from its lane to the lane of its new direction at their shared box cell (its merge cell), and
-the two rules of left-turn pockets (:mod:`core.pockets`). :mod:`core.ca` calls these only with
+the two rules of left-turn pockets (:mod:`core.network.pockets`). :mod:`core.ca` calls these only with
 turns on (``Env.turns``), except :func:`plan_turn`, which is straight without them and makes
 no draw."""
 
@@ -22,7 +22,7 @@ def apply_gap_rule(i, int_lines, line_dir, mv_conflict, mv_rank, appr_front, app
     priority is within ``gap_cells`` of its stop line and that stop line stays open (a priority
     vehicle that cannot go, its exit blocked or its own way not clear, holds nobody up).
     ``gap_cells`` ≥ v_max: a priority vehicle farther away cannot reach the box this step.
-    Lines are the approaches' and their pockets' (:mod:`core.pockets`; a pocket's movements
+    Lines are the approaches' and their pockets' (:mod:`core.network.pockets`; a pocket's movements
     conflict with no movement of its own approach, which :func:`pocket_yields` orders)."""
     n = int_lines.shape[1]
     done = 0  # bit k: line k's state is final
@@ -132,7 +132,7 @@ def hand_over(lane, tr, net):
     the queue of their new lane, in place by position (the merge cell is a box cell of both
     lanes, so nobody else moves and no cell changes hands; or, at the taper of a left-turn
     pocket, the vehicle moves sideways into the pocket's first cell if it is free,
-    :mod:`core.pockets`). Front to back; the cells travelled so far carry over (``lv_origin``)."""
+    :mod:`core.network.pockets`). Front to back; the cells travelled so far carry over (``lv_origin``)."""
     cap = tr.lv_pos.shape[1]
     k = 0
     while k < tr.lane_count[lane]:
@@ -202,7 +202,7 @@ def _copy_slot(tr, lane_from, r_from, lane_to, r_to):
     tr.lv_hops[lane_to, r_to] = tr.lv_hops[lane_from, r_from]
 
 
-# -- left-turn pockets (core/pockets.py: the geometry and the rules) ------------------------
+# -- left-turn pockets (core/network/pockets.py: the geometry and the rules) ------------------------
 
 @inline_kernel
 def pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap):

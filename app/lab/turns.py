@@ -251,7 +251,7 @@ def turns_markdown(points: Sequence[Mapping], prov: Provenance, readings: str = 
             "fixed time and max-pressure read no detection (the same runs in both tables)",
             FINDINGS_LINE[readings],
             f"- \"{POCKET_CELLS}-cell pockets\": the same demand on the grid with a {POCKET_CELLS}-cell left-turn "
-            "pocket on every approach (core/pockets.py; SOTL and the agents read one queue per stop line)", ""]
+            "pocket on every approach (core/network/pockets.py; SOTL and the agents read one queue per stop line)", ""]
     def point(stages, detection, variant, q):
         controller, pockets = variant
         det = detection if detection in detections(controller) else "rvd"

@@ -327,7 +327,7 @@ class PredictiveAgent(Controller):
 
     uses_detection = True
     stage_sets = tuple(STAGE_SETS)
-    pockets = True  # one queue per stop line (core.detection, core.pockets.line_stage_tables)
+    pockets = True  # one queue per stop line (core.detection, core.network.stages.line_stage_tables)
     params = (T_CRIT, VMAX_LO, VMAX_HI)
     interval_estimate = True  # RVD estimate kept by the interval model (else the point estimate)
     cost_kind: int            # COST_* above

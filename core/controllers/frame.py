@@ -7,7 +7,7 @@ intersection has or which movements they group; where a stage shows part of an a
 turns, the vehicles it serves there are the front run whose turns it shows
 (:func:`green_run`: one lane per approach, a held vehicle blocks those behind it). The
 agents pass the stop-line tables (``int_lines``, ``act_line``, ``line_green``, …:
-:func:`core.pockets.line_stage_tables`), so an "approach" here is a row of the observation,
+:func:`core.network.stages.line_stage_tables`), so an "approach" here is a row of the observation,
 one per stop line: the approach itself without pockets, its lane or its pocket with them.
 
 Definitions the paper leaves open (docs/model.md, "Agents"): for action α with served streams

@@ -9,7 +9,7 @@ downstream = the vehicles on the link the movement leaves the box into. ``upstre
 movement`` reads instead every vehicle of the approach making the movement (Varaiya's
 x(l, m), whose model has a queue per movement). Movements whose turn has share 0 carry no traffic and
 are left out, so with straight routes an approach is one movement whose upstream is its whole
-link under either reading, as before turns existed. With left-turn pockets (core/pockets.py)
+link under either reading, as before turns existed. With left-turn pockets (core/network/pockets.py)
 a pocket's vehicles are the left turn's own queue, and a left turn still on the shared lane
 blocks no run (it leaves the lane at the pocket). Queues are read
 directly from the simulation (no detection model). Ties keep the current action. The
@@ -81,7 +81,7 @@ def _count_vehicle(run, broken, a, turn, front_run, leaves=False):
 
 @inline_kernel
 def _count_pockets(net, tr, run, pocket_n):
-    """The left turns in each approach's pocket (core/pockets.py) before its line: a queue of
+    """The left turns in each approach's pocket (core/network/pockets.py) before its line: a queue of
     their own, which every stage that shows the left turn green can serve (also counted apart
     in ``pocket_n``)."""
     cap = tr.lv_pos.shape[1]

@@ -4,7 +4,7 @@ lane and the pocket coupled at the taper (the reading ``pocket_queues = coupled`
 
 With pockets every stop line is a row of the observation (``n_approaches + a`` is approach
 ``a``'s pocket) and every stage shows a line all its turns or none (the lines are plain,
-:func:`core.pockets.line_stage_tables`). The apart reading (:mod:`core.controllers.interval_model`)
+:func:`core.network.stages.line_stage_tables`). The apart reading (:mod:`core.controllers.interval_model`)
 simulates each line's queue on its own; these kernels simulate each approach's two rows
 together, each line under the action's plan for it (:func:`~core.controllers.interval_model.stream_plan`),
 so that left turns queued back beyond a full pocket hold up the lane in the prediction:

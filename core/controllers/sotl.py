@@ -141,7 +141,7 @@ class Sotl(Controller):
                    "reaches θ, keeping platoons of 1…μ vehicles together.")
     uses_detection = True
     stage_sets = tuple(STAGE_SETS)
-    pockets = True  # one queue per stop line (core.detection, core.pockets.line_stage_tables)
+    pockets = True  # one queue per stop line (core.detection, core.network.stages.line_stage_tables)
     params = (
         Param("theta", 50, 1, 10000, "threshold θ of the counter κ (vehicle-seconds)"),
         Param("mu", 3, 0, 50, "platoon size μ kept together at the green signal", integer=True),

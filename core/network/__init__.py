@@ -1,4 +1,8 @@
-"""Geometry of the road network (SPEC §1): lanes, cells, links, boxes and approaches.
+"""The road network (SPEC §1): lanes, cells, links, boxes and approaches. This module holds the
+container (:class:`Network`) and the builder of the paper's grid; its arrays and their encoding
+are :mod:`core.network.arrays`, the grid's compass :mod:`core.network.compass`, the stage tables
+:mod:`core.network.stages`, the pockets :mod:`core.network.pockets`, the views' drawing data
+:mod:`core.network.drawing`, and the network description (issue 29) :mod:`core.network.description`.
 
 The network is a grid of ``rows`` west–east streets and ``cols`` north–south streets, each
 two-way with one lane per direction. Every directed lane runs straight through the grid:
@@ -33,106 +37,41 @@ third is the opposing stream's), a right turn one, a straight movement two.
 
 from __future__ import annotations
 
-from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 
-from core.geometry import (  # noqa: F401 (names of this module since the first round)
+# The package's names (``from core.network import …`` since the first round): the kernels' arrays
+# and encoding (arrays), the grid's compass (compass), the stage tables (stages), the pockets
+# (pockets); this module holds the container and the grid's builder.
+from core.network.arrays import (  # noqa: F401
+    ACTION_NAMES,
     ALL_TURNS,
-    EASTBOUND,
     LEFT,
+    N_MOVEMENTS,
+    NO_MERGE,
     NO_STOP,
-    NORTHBOUND,
     RIGHT,
-    SOUTHBOUND,
     STRAIGHT,
-    WESTBOUND,
-    plain_greens,
+    TURN_NAMES,
+    NetArrays,
+    identity_lines,
     stop_distances,
 )
-from core.pockets import add_pockets, line_stage_tables
-
-AXIS_OF_DIRECTION = (0, 0, 1, 1)        # 0 = north–south (action NS), 1 = west–east (action WE)
-ACTION_NAMES = ("NS", "WE")
-# Box cells (index 2*row + col inside the box) crossed by each direction, in driving order.
-BOX_PATH = ((0, 2), (3, 1), (2, 3), (1, 0))
-TURN_NAMES = ("straight", "left", "right")
-# Direction after a turn (right-hand traffic): TURNED[d][τ].
-TURNED = ((SOUTHBOUND, EASTBOUND, WESTBOUND), (NORTHBOUND, WESTBOUND, EASTBOUND),
-          (EASTBOUND, NORTHBOUND, SOUTHBOUND), (WESTBOUND, SOUTHBOUND, NORTHBOUND))
-# Index in its own lane's box path of a turn's merge cell, and that cell's index in the new lane's.
-MERGE_AT = (-1, 1, 0)
-JOIN_AT = (-1, 0, 1)
-N_MOVEMENTS = 12           # 3 d + τ
-_NS, _WE = (SOUTHBOUND, NORTHBOUND), (EASTBOUND, WESTBOUND)
-# Stage sets (Scenario.stages): each stage (control action) is a set of movements, green together.
-STAGE_SETS = {
-    "two-phase": (("NS", _NS, (STRAIGHT, LEFT, RIGHT)), ("WE", _WE, (STRAIGHT, LEFT, RIGHT))),
-    "protected-lefts": (("NS", _NS, (STRAIGHT, RIGHT)), ("NS-left", _NS, (LEFT,)),
-                        ("WE", _WE, (STRAIGHT, RIGHT)), ("WE-left", _WE, (LEFT,))),
-    "lead-lefts": (("NS-left", _NS, (LEFT,)), ("NS", _NS, (STRAIGHT, RIGHT)), ("WE", _WE, (STRAIGHT, LEFT, RIGHT))),
-}
-NO_MERGE = 1 << 20         # lv_merge of a vehicle that keeps its lane: beyond every lane's end
-
-NetArrays = namedtuple(
-    "NetArrays",
-    [
-        "lane_cell",      # [lane, k] global cell id of the k-th cell along the lane (-1 past its end)
-        "lane_len",       # [lane] number of cells
-        "lane_stop",      # [lane, k] the stop line (an approach id, or a pocket's line) before cell k, else -1
-        "lane_stop_ahead",  # [lane, k] cells from k to the next stop line ahead (lane_stop >= 0), else NO_STOP
-        "lane_appr",      # [lane, k] approach whose incoming link holds cell k, else -1
-        "lane_apprs",     # [lane, j] the approaches along the lane in driving order, -1 padded
-        "lane_axis",      # [lane] 0 NS, 1 WE
-        "lane_wrap",      # [lane] True for a ring road (tests): positions wrap, nobody exits
-        "cell_link",      # [cell] link id, -1 for box cells
-        "link_lane",      # [link] lane the link belongs to
-        "link_entry",     # [link] entry id if the link is a network entry link, else -1
-        "appr_int",       # [approach] intersection
-        "appr_axis",      # [approach] 0 NS, 1 WE
-        "appr_lane",      # [approach] lane
-        "appr_stop",      # [approach] lane index of the first box cell (stop line just before it)
-        "appr_first",     # [approach] lane index of the first cell of its incoming link
-        "appr_link_in",   # [approach] incoming link
-        "appr_link_out",  # [approach] link right after the box
-        "int_box",        # [intersection, 4] global ids of the box cells (NW, NE, SW, SE)
-        "int_appr",       # [intersection, 4] approach ids by direction
-        # The actions of each intersection and what they serve (network data, so that a network
-        # with more actions per intersection changes no kernel's shape):
-        "int_n_actions",  # [intersection] number of actions m_i (the grid: 2, NS and WE)
-        "act_appr",       # [intersection, action, k] approaches green under the action, -1 padded
-        "act_wait",       # [intersection, action, k] approaches red under the action, -1 padded
-        "appr_serving",   # [approach, action] True if the action (of the approach's intersection) serves it
-        # Turning movements (module docstring): per approach and turn τ, and per movement μ = 3 d + τ.
-        "lane_dir",       # [lane] travel direction (0 S, 1 N, 2 E, 3 W)
-        "appr_dir",       # [approach] travel direction of its lane
-        "mv_lane",        # [approach, τ] lane the vehicle drives on after the box
-        "mv_merge",       # [approach, τ] index on the approach's lane of the merge cell (NO_MERGE: straight; with
-                          # pockets a left turn's is its taper, core.pockets)
-        "mv_join",        # [approach, τ] index of the merge cell on the new lane
-        "mv_exit",        # [approach, τ] global id of the first cell after the box (don't block the box)
-        "mv_conflict",    # [μ, ν] True if the movements' box paths share a cell (different approaches only)
-        "mv_rank",        # [μ] priority of a movement at a conflict, 0 highest (straight, right, left)
-        "stage_mv",       # [intersection, action, μ] True if the action (stage) shows the movement green
-        "appr_green",     # [approach, action] bit τ set if the action shows the approach's turn τ green (7: all)
-        "appr_plain",     # [approach] True if each action shows all of its movements or none, and one action at most
-                          # serves it (two-phase): the agents' models need no vehicle's turn there
-        # Stop lines (core.pockets): one per approach (line a), one per left-turn pocket (line n_approaches + a).
-        "appr_pocket",    # [approach] its pocket's lane, -1 without pockets
-        "int_lines",      # [intersection, k] its stop lines: the approaches', then the pockets'
-        "line_dir",       # [line] travel direction at the line
-        "line_appr",      # [line] the approach it belongs to
-        # What each action shows on each line (core.pockets.line_stage_tables; without pockets the approach tables):
-        # the agents' and SOTL's view, one queue per line.
-        "line_green",     # [line, action] appr_green of the turns the line carries (7: every one it carries)
-        "line_serving",   # [line, action] True if the action shows the line any green
-        "line_plain",     # [line] appr_plain of the line
-        "act_line",       # [intersection, action, k] lines green under the action, -1 padded
-        "act_line_wait",  # [intersection, action, k] lines red under the action, -1 padded
-    ],
-    defaults=(None,) * 5,  # filled in by Network.grid / ring from the other tables
+from core.network.compass import (  # noqa: F401
+    AXIS_OF_DIRECTION,
+    BOX_PATH,
+    EASTBOUND,
+    JOIN_AT,
+    MERGE_AT,
+    NORTHBOUND,
+    SOUTHBOUND,
+    TURNED,
+    WESTBOUND,
+    movement_paths,
 )
+from core.network.pockets import add_pockets
+from core.network.stages import STAGE_SETS, line_stage_tables, plain_greens, stage_tables  # noqa: F401
 
 
 @dataclass(frozen=True)
@@ -192,7 +131,7 @@ class Network:
         """The paper's network: ``rows`` × ``cols`` intersections, two-way streets; its
         intersections' actions are the stages of ``stages`` (:data:`STAGE_SETS`; the paper's
         two-phase NS / WE by default); with ``pocket_cells`` > 0, a left-turn pocket of that
-        many cells on every approach (:mod:`core.pockets`)."""
+        many cells on every approach (:mod:`core.network.pockets`)."""
         pitch = link_cells + 2
         width = (cols + 1) * link_cells + 2 * cols
         height = (rows + 1) * link_cells + 2 * rows
@@ -317,65 +256,6 @@ class Network:
         arrays = arrays._replace(**line_stage_tables(arrays))
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
-
-
-def identity_lines(int_appr: np.ndarray) -> dict:
-    """The stop-line tables of a network without pockets: one line per approach."""
-    n_appr = int(int_appr.size)
-    return {"appr_pocket": np.full(n_appr, -1, np.int32), "int_lines": int_appr.astype(np.int32),
-            "line_dir": (np.arange(n_appr) % 4).astype(np.int8), "line_appr": np.arange(n_appr, dtype=np.int32)}
-
-
-def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
-    """The action data of a stage set (:data:`STAGE_SETS`): per intersection and action, the
-    movements it shows green (``stage_mv``) and, per approach, the actions that show any of its
-    movements green (``appr_serving``, ``act_appr``; the others are ``act_wait``). For the
-    two-phase set, action α serves the approaches of axis α (0 NS, 1 WE), every movement.
-    ``appr_green`` holds the turns of an approach each action shows green (bit τ), and
-    ``appr_plain`` marks approaches whose every action shows all of their turns or none."""
-    if stages not in STAGE_SETS:
-        raise ValueError(f"stages: one of {', '.join(STAGE_SETS)} (got {stages!r})")
-    table = STAGE_SETS[stages]
-    n_int, n_dir = int_appr.shape
-    n_act = len(table)
-    stage_mv = np.zeros((n_int, n_act, N_MOVEMENTS), np.bool_)
-    served = np.full((n_int, n_act, n_dir), -1, np.int32)
-    waiting = np.full((n_int, n_act, n_dir), -1, np.int32)
-    serving = np.zeros((n_int * n_dir, n_act), np.bool_)
-    for i in range(n_int):
-        for act, (_, dirs, turns) in enumerate(table):
-            for d in dirs:
-                for turn in turns:
-                    stage_mv[i, act, 3 * d + turn] = True
-            on = [a for a in int_appr[i] if (a % 4) in dirs]
-            off = [a for a in int_appr[i] if (a % 4) not in dirs]
-            served[i, act, :len(on)] = on
-            waiting[i, act, :len(off)] = off
-            serving[on, act] = True
-    width = max(1, int(max((served >= 0).sum(2).max(initial=0), (waiting >= 0).sum(2).max(initial=0))))
-    green = np.zeros((n_int * n_dir, n_act), np.int8)
-    for a in range(n_int * n_dir):
-        for turn in range(3):
-            green[a] |= stage_mv[a // n_dir, :, 3 * (a % n_dir) + turn].astype(np.int8) << turn
-    plain = plain_greens(green)
-    return {"int_n_actions": np.full(n_int, n_act, np.int32), "act_appr": served[:, :, :width].copy(),
-            "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving, "stage_mv": stage_mv,
-            "appr_green": green, "appr_plain": plain}
-
-
-def movement_paths() -> list:
-    """The box cells (0 NW, 1 NE, 2 SW, 3 SE) each movement μ = 3 d + τ crosses, in order."""
-    paths = []
-    for d in range(4):
-        for turn in range(3):
-            own = BOX_PATH[d]
-            if turn == STRAIGHT:
-                paths.append(tuple(own))
-            elif turn == LEFT:
-                paths.append((own[0], own[1], BOX_PATH[TURNED[d][LEFT]][1]))
-            else:
-                paths.append((own[0],))
-    return paths
 
 
 def movement_tables(rows: int, cols: int, lane_dirs: list, appr_lane: np.ndarray, appr_stop: np.ndarray,

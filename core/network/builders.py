@@ -15,7 +15,7 @@ signal, and with pockets a second lane (lane 1, the left-turn pocket) on the las
 
 from __future__ import annotations
 
-from core.geometry import LEFT
+from core.network.arrays import LEFT
 from core.network import (
     EASTBOUND,
     NORTHBOUND,
@@ -47,7 +47,7 @@ from core.network.description import (
 )
 
 BOX_CELLS = ("NW", "NE", "SW", "SE")     # box cell j = 2 · row + col inside the box
-DIRECTION_LETTER = "SNEW"                # travel directions 0 … 3 (core.geometry)
+DIRECTION_LETTER = "SNEW"                # travel directions 0 … 3 (core.network.compass)
 
 
 def _streets(rows: int, cols: int) -> list:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.geometry import LEFT, RIGHT, STRAIGHT
+from core.network.arrays import LEFT, RIGHT, STRAIGHT
 
 HEAD_ORDER = (LEFT, STRAIGHT, RIGHT)     # the heads of an approach, from the road outwards
 

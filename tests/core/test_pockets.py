@@ -1,4 +1,4 @@
-"""Left-turn pockets (core/pockets.py, Scenario.pocket_cells): geometry, the rules at every step,
+"""Left-turn pockets (core/network/pockets.py, Scenario.pocket_cells): geometry, the rules at every step,
 and what they change."""
 
 import numpy as np

@@ -227,3 +227,44 @@ def test_socs_locks_with_pockets_under_protected_lefts_are_a_starved_stage():
     before = np.asarray(signals["switches"]).copy()
     sim.step(60)
     assert (np.asarray(sim.signals()["switches"]) - before).min() >= 5
+
+
+def test_the_papers_designs_are_stored_under_the_default_in_min_green():
+    """Issue 27: ``in_min_green = skip`` is the default, so every agent run of Figs. 5–8 and of the
+    ablation is stored as a ``skip`` run, and each store holds exactly the runs that ``socsim
+    reproduce`` plans now (the ablation: at least its design; its base runs are the figures')."""
+    from app.lab.ablation import plan_ablation
+    from app.lab.designs import PAPER_FIGURES
+    from core.controllers import registry
+
+    def agent(row):
+        return any(p.name == "in_min_green" for p in registry.get(row["scenario"]["controller"]).params)
+
+    for figure in FIGURES:
+        rows = _rows(figure)
+        assert {s.key for s in PAPER_FIGURES[figure].plan(100)} == {r["key"] for r in rows}, figure
+        assert all(r["scenario"]["controller_params"]["in_min_green"] == "skip" for r in rows if agent(r))
+    rows = _store("ablation-runs.jsonl")
+    assert {s.key for s in plan_ablation(20)} <= {r["key"] for r in rows}
+    assert all(r["scenario"]["controller_params"]["in_min_green"] == "skip" for r in rows if agent(r))
+
+
+def test_the_in_min_green_table_is_the_stores():
+    """docs/results/in-min-green.md: its `skip` columns (decisions per run, uncertain share) are the
+    committed stores' means, store by store and controller by controller."""
+    import re
+
+    text = (RESULTS / "in-min-green.md").read_text()
+    rows = re.findall(r"^\| (fig\d|ablation) \| (\w+) \| (\d+) \| [\d,]+ \| ([\d,]+) \(\d+%\) \| [\d.]+ \| ([\d.]+) \|$",
+                      text, re.M)
+    assert len(rows) == 4 * 4 + 4, rows
+    stores = {}
+    for store, controller, n, decisions, share in rows:
+        if store not in stores:
+            stores[store] = _store(f"{store}-runs.jsonl")
+        mine = [r["measures"] for r in stores[store] if r["scenario"]["controller"] == controller
+                and r["scenario"]["controller_params"].get("in_min_green") == "skip"]
+        assert len(mine) == int(n), (store, controller)
+        assert f"{sum(m['decisions'] for m in mine) / len(mine):,.0f}" == decisions, (store, controller)
+        mean_share = sum(m["uncertain_decision_share"] or 0.0 for m in mine) / len(mine)
+        assert f"{mean_share:.3f}" == share, (store, controller)

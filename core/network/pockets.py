@@ -22,8 +22,9 @@ stop line, on the inside of its lane: the *pocket*, for the vehicles that turn l
   orders the pocket's left turn against the other approaches' movements as any left turn
   (:func:`core.turns.pocket_fronts` finds the pockets' front vehicles for it).
 
-This module builds the tables; the rules run in :mod:`core.turns` and :mod:`core.ca`. Without
-pockets the stop-line tables are the identity (:func:`core.network.identity_lines`:
+This module builds the geometry (the stop-line tables: :func:`core.network.stages.line_stage_tables`);
+the rules run in :mod:`core.turns` and :mod:`core.ca`. Without
+pockets the stop-line tables are the identity (:func:`core.network.arrays.identity_lines`:
 ``int_lines`` = ``int_appr``, one line per approach), so the straight and shared-lane grids
 are unchanged.
 """
@@ -32,7 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.geometry import ALL_TURNS, EASTBOUND, LEFT, NORTHBOUND, SOUTHBOUND, WESTBOUND, plain_greens, stop_distances
+from core.network.arrays import LEFT, stop_distances
+from core.network.compass import EASTBOUND, NORTHBOUND, SOUTHBOUND, WESTBOUND
 
 # Drawing offset of a pocket from its lane, toward the inside of the street (right-hand traffic).
 POCKET_OFFSET = {SOUTHBOUND: (0.5, 0.0), NORTHBOUND: (-0.5, 0.0), EASTBOUND: (0.0, -0.5), WESTBOUND: (0.0, 0.5)}
@@ -84,37 +86,3 @@ def add_pockets(arrays, cell_xy: np.ndarray, pocket_cells: int) -> tuple:
         line_dir=np.concatenate([arrays.appr_dir, arrays.appr_dir]),
         line_appr=np.concatenate([np.arange(n_appr, dtype=np.int32)] * 2),
     ), xy
-
-
-def _carried(green: np.ndarray, carried: int) -> np.ndarray:
-    """``green`` limited to the turns a line carries (bits ``carried``); 7 where it shows them all."""
-    shown = green & carried
-    return np.where(shown == carried, ALL_TURNS, shown).astype(green.dtype)
-
-
-def line_stage_tables(arrays) -> dict:
-    """What each action shows on each stop line, for the controllers that read one queue per
-    line (SOTL and the agents, :mod:`core.detection`). Without pockets a line is its approach
-    and these are the approach tables (``appr_green``, ``appr_serving``, ``appr_plain``,
-    ``act_appr``, ``act_wait``). With pockets an approach's lane line carries its straight and
-    right turns, its pocket's line its left turns: each line's green is the approach's limited
-    to the turns it carries (7 where an action shows them all), so every stage set's lines are
-    plain (each action shows a line all its turns or none)."""
-    green = np.asarray(arrays.appr_green)
-    n_appr = len(arrays.appr_int)
-    if n_appr and arrays.appr_pocket[0] >= 0:
-        green = np.concatenate([_carried(green, ALL_TURNS & ~(1 << LEFT)), _carried(green, 1 << LEFT)])
-    serving = green != 0
-    int_lines = np.asarray(arrays.int_lines)
-    n_int, n_act = int_lines.shape[0], green.shape[1]
-    on = np.full((n_int, n_act, int_lines.shape[1]), -1, np.int32)
-    off = np.full_like(on, -1)
-    for i in range(n_int):
-        for act in range(n_act):
-            lines_on = [line for line in int_lines[i] if serving[line, act]]
-            lines_off = [line for line in int_lines[i] if not serving[line, act]]
-            on[i, act, :len(lines_on)] = lines_on
-            off[i, act, :len(lines_off)] = lines_off
-    width = max(1, int(max((on >= 0).sum(2).max(initial=0), (off >= 0).sum(2).max(initial=0))))
-    return {"line_green": green, "line_serving": serving, "line_plain": plain_greens(green),
-            "act_line": on[:, :, :width].copy(), "act_line_wait": off[:, :, :width].copy()}

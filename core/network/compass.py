@@ -1,0 +1,34 @@
+"""The compass of the paper's grid: its four travel directions and the 2 × 2 box of its four-leg
+junction (which box cells each direction and movement crosses, the direction after each turn).
+Only the grid's builders read it (:mod:`core.network`, :mod:`core.network.stages`,
+:mod:`core.network.pockets`); no kernel and no view should (issue 29)."""
+
+from __future__ import annotations
+
+from core.network.arrays import LEFT, STRAIGHT
+
+SOUTHBOUND, NORTHBOUND, EASTBOUND, WESTBOUND = 0, 1, 2, 3   # travel directions
+AXIS_OF_DIRECTION = (0, 0, 1, 1)        # 0 = north–south (action NS), 1 = west–east (action WE)
+# Box cells (index 2*row + col inside the box) crossed by each direction, in driving order.
+BOX_PATH = ((0, 2), (3, 1), (2, 3), (1, 0))
+# Direction after a turn (right-hand traffic): TURNED[d][τ].
+TURNED = ((SOUTHBOUND, EASTBOUND, WESTBOUND), (NORTHBOUND, WESTBOUND, EASTBOUND),
+          (EASTBOUND, NORTHBOUND, SOUTHBOUND), (WESTBOUND, SOUTHBOUND, NORTHBOUND))
+# Index in its own lane's box path of a turn's merge cell, and that cell's index in the new lane's.
+MERGE_AT = (-1, 1, 0)
+JOIN_AT = (-1, 0, 1)
+
+
+def movement_paths() -> list:
+    """The box cells (0 NW, 1 NE, 2 SW, 3 SE) each movement μ = 3 d + τ crosses, in order."""
+    paths = []
+    for d in range(4):
+        for turn in range(3):
+            own = BOX_PATH[d]
+            if turn == STRAIGHT:
+                paths.append(tuple(own))
+            elif turn == LEFT:
+                paths.append((own[0], own[1], BOX_PATH[TURNED[d][LEFT]][1]))
+            else:
+                paths.append((own[0],))
+    return paths
