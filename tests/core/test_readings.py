@@ -29,14 +29,24 @@ def _expected(controller: str, values: dict) -> dict:
 
 @pytest.mark.parametrize("controller", registry.names())
 def test_the_papers_network_keeps_the_papers_readings_and_run_keys(controller):
+    """On the paper's network the defaults rule keeps every run key. The one default changed on
+    purpose since (issue 27: the agents' ``in_min_green = skip``, no reading of the rule) makes
+    the default run a new run; with ``decide`` it is the run stored before."""
     scenario = Scenario(controller=controller)
     assert not physical_defaults(scenario)
     assert _readings(scenario) == _expected(controller, PAPER)
+    assert paper_readings(scenario) == scenario
+    agent = "in_min_green" in scenario.controller_params
+    if agent:
+        assert scenario.controller_params["in_min_green"] == "skip"
+        default_key = scenario_key(scenario.to_dict())
+        scenario = Scenario(controller=controller, controller_params={"in_min_green": "decide"})
     data = scenario.to_dict()
     before = {k: v for k, v in data.items() if k not in KEY_NEUTRAL}   # a run stored before these fields existed
     before["controller_params"] = {k: v for k, v in data["controller_params"].items() if k not in KEY_NEUTRAL_PARAMS}
     assert scenario_key(data) == scenario_key(before)
-    assert paper_readings(scenario) == scenario
+    if agent:
+        assert default_key != scenario_key(before)
 
 
 @pytest.mark.parametrize("fields", LEAVING)
