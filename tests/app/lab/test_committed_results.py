@@ -232,7 +232,7 @@ def test_socs_locks_with_pockets_under_protected_lefts_are_a_starved_stage():
 def test_the_papers_designs_are_stored_under_the_default_in_min_green():
     """Issue 27: ``in_min_green = skip`` is the default, so every agent run of Figs. 5–8 and of the
     ablation is stored as a ``skip`` run, and each store holds exactly the runs that ``socsim
-    reproduce`` plans now (the ablation: at least its design; its base runs are the figures')."""
+    reproduce`` plans now (the ablation's base runs are the figures' too)."""
     from app.lab.ablation import plan_ablation
     from app.lab.designs import PAPER_FIGURES
     from core.controllers import registry
@@ -245,7 +245,8 @@ def test_the_papers_designs_are_stored_under_the_default_in_min_green():
         assert {s.key for s in PAPER_FIGURES[figure].plan(100)} == {r["key"] for r in rows}, figure
         assert all(r["scenario"]["controller_params"]["in_min_green"] == "skip" for r in rows if agent(r))
     rows = _store("ablation-runs.jsonl")
-    assert {s.key for s in plan_ablation(20)} <= {r["key"] for r in rows}
+    planned = {s.key for by_figure in plan_ablation(20).values() for specs in by_figure.values() for s in specs}
+    assert len(planned) == 15500 and planned == {r["key"] for r in rows}
     assert all(r["scenario"]["controller_params"]["in_min_green"] == "skip" for r in rows if agent(r))
 
 
