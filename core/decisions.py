@@ -147,8 +147,8 @@ def held_starts(records: dict) -> np.ndarray:
     the intersection took no decision while the minimum green refused any switch (the agents'
     ``in_min_green = skip``; max-pressure between two decisions): one per minimum green, however
     many of its seconds are kept."""
-    held = (records["decided"] <= 0) & np.isfinite(records["held_until"])
-    until = np.where(held, records["held_until"], np.nan)
+    until = records["held_until"]
+    held = (records["decided"] <= 0) & np.isfinite(until)
     same = np.zeros_like(held)
     same[1:] = held[1:] & held[:-1] & (until[1:] == until[:-1])
     return held & ~same
@@ -170,11 +170,11 @@ def record_dicts(records: dict, intersection: int, action_names) -> list[dict]:
     starts = held_starts({name: records[name][:, intersection:intersection + 1]
                           for name in ("decided", "held_until")})[:, 0]
     for k in np.flatnonzero((decided > 0) | starts):
+        until = num(records["held_until"][k, intersection])
         row = {
             "t": int(records["t"][k]),
             "current": action_names[int(records["current"][k, intersection])],
-            "held_until": None if num(records["held_until"][k, intersection]) is None
-            else int(records["held_until"][k, intersection]),
+            "held_until": None if until is None else int(until),
         }
         if decided[k] > 0:
             row.update({

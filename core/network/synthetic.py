@@ -120,9 +120,9 @@ def network(name: str, junctions: dict, roads: list, *, drive: str = "right", ra
         order, n, mine = by_arm[j], len(by_arm[j]), []
         into = [e for e in edges if e.target == j]
         for e in into:
-            a = order.index(key(e.source) if e.source else _border(e, edges, order, j))
+            a = order.index(key(e.source) if e.source else _border(e, j))
             for f in (f for f in edges if f.source == j):
-                b = order.index(key(f.target) if f.target else _border(f, edges, order, j))
+                b = order.index(key(f.target) if f.target else _border(f, j))
                 k = (b - a) % n or n
                 if k == n and n > 1:
                     continue                     # no U-turns
@@ -159,7 +159,7 @@ def network(name: str, junctions: dict, roads: list, *, drive: str = "right", ra
                        Routing(turn_ratios=tuple(ratios)), drive=drive)
 
 
-def _border(edge, edges, order, j):
+def _border(edge, j):
     """The arm key of a border edge at junction ``j``: the border point its shape starts or ends at."""
     return tuple(edge.shape[0]) if edge.target == j else tuple(edge.shape[-1])
 

@@ -134,6 +134,8 @@ def _edge(v, w):
     ends = [None if v[k] is None else _str(v[k], f"{w}.{k}") for k in ("from", "to")]
     lanes = tuple(Lane(_int(_obj(ln, f"{w}.lanes[{k}]", (), ("start",)).get("start", 0), f"{w}.lanes[{k}].start", 0))
                   for k, ln in enumerate(_list(v.get("lanes", [{}]), f"{w}.lanes")))
+    if not lanes:
+        _fail(f"{w}.lanes", "an edge has at least one lane")
     speed = v.get("speed")
     return Edge(_str(v["id"], f"{w}.id"), ends[0], ends[1], _int(v["cells"], f"{w}.cells", 1, MAX_CELLS), lanes,
                 None if speed is None else _int(speed, f"{w}.speed", 1, MAX_SPEED),

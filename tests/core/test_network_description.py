@@ -138,6 +138,7 @@ BAD = {
         "sum to 1.8"),
     "a source past its lane's end": (lambda d: d["sources"][0].update(position=20), "network.sources[0].position",
                                      "below the lane's 20 cells"),
+    "an edge without lanes": (lambda d: d["edges"][1].update(lanes=[]), "network.edges[1]", "at least one lane"),
     "a pocket as long as its edge": (lambda d: d["edges"][0]["lanes"].append({"start": 20}),
                                      "network.edges[0]", "must be below the edge's 20 cells"),
 }
@@ -152,7 +153,8 @@ def test_a_bad_description_is_refused_with_the_element_named(case):
     assert err.value.field.startswith(where) and message in str(err.value), str(err.value)
 
 
-@pytest.mark.parametrize("case", ["an unknown key", "a negative length", "an unknown junction kind"])
+@pytest.mark.parametrize("case", ["an unknown key", "a negative length", "an unknown junction kind",
+                                  "an edge without lanes"])
 def test_the_schema_refuses_what_the_parser_refuses_for_the_structure(case):
     mutate, _, _ = BAD[case]
     assert not VALIDATOR.is_valid(_bad(mutate))
