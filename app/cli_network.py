@@ -2,11 +2,12 @@
 
     socsim network grid [--grid 4x4 --link-cells 40 --stages … --pocket-cells … --q … --turn-left …] [--out FILE]
     socsim network example NAME [--out FILE]      (t_junction, five_arm, …: core/network/synthetic.py)
-    socsim network check FILE [--json]            (parse and check; errors name the element)
+    socsim network check FILE [--json]            (parse and check; errors name the element; says whether it runs)
     socsim network schema                          (the JSON Schema of the description)
 
-A description written here is the one the simulator's network will be compiled from (issue 29;
-until the compiler lands, runs still build the grid directly).
+A description written here is what the simulator's network is compiled from
+(:mod:`core.network.compiler`); ``check`` says whether today's kernels run it, or which element
+is beyond them and why.
 """
 
 from __future__ import annotations
@@ -71,6 +72,7 @@ def _grid(args):
 
 
 def cmd_network(args: argparse.Namespace) -> int:
+    from core.network.compiler import runnable
     from core.network.synthetic import FIXTURES
     from core.network.validate import load
 
@@ -89,7 +91,8 @@ def cmd_network(args: argparse.Namespace) -> int:
         except json.JSONDecodeError as err:
             raise ConfigError("file", f"{args.file} is not JSON: {err.msg} at line {err.lineno}, column "
                                       f"{err.colno}") from None
-        info = load(data).summary()
+        description = load(data)
+        info = {**description.summary(), **runnable(description)}
         if args.json:
             print(json.dumps(info))
         else:
@@ -98,4 +101,8 @@ def cmd_network(args: argparse.Namespace) -> int:
                   f"\n  junctions: {kinds}; edges {info['edges']} ({info['lanes']} lanes); connections "
                   f"{info['connections']}; signals {info['signals']}; sources {info['sources']}; sinks "
                   f"{info['sinks']}")
+            if info["runs"]:
+                print(f"  runs: yes ({info['lanes']} CA lanes, {info['cells']} cells, stages {info['stages']})")
+            else:
+                print(f"  runs: not yet: {info['field']}: {info['limit']}")
     return 0

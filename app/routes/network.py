@@ -13,6 +13,7 @@ from app.deps import SettingsDep, TokenDep
 from app.errors import FieldError
 from core.config import ConfigError, Scenario
 from core.network.builders import grid
+from core.network.compiler import runnable
 from core.network.validate import DescriptionError, load
 
 router = APIRouter(tags=["network"])
@@ -43,11 +44,12 @@ def network_grid(settings: SettingsDep, rows: int = Query(4, ge=1, le=64), cols:
                 turn_right=sc.turn_right, setup_time_s=sc.setup_time_s, min_green_s=sc.min_green_s).to_dict()
 
 
-@router.post("/network/check", dependencies=[TokenDep], summary="Check a network description: its summary (name, content hash, counts), "
-                                       "or a 422 that names the element and the rule it breaks")
+@router.post("/network/check", dependencies=[TokenDep], summary="Check a network description: its summary (name, content hash, counts) and whether "
+                                       "today's kernels run it (runs; else field and limit), or a 422 that names the element and the rule it breaks")
 def network_check(description: Any = Body(..., description="a network description (docs/network.md)")) -> dict:
     try:
-        return load(description).summary()
+        checked = load(description)
     except DescriptionError as err:
         raise FieldError(["body", str(err.field).removeprefix("network").lstrip(".") or "description"],
                          str(err)) from None
+    return {**checked.summary(), **runnable(checked)}

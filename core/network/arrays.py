@@ -25,12 +25,12 @@ def stop_distances(lane_stop: np.ndarray) -> np.ndarray:
     line lies (``lane_stop[lane, k + d] >= 0``), or NO_STOP: lets the vehicle update look
     up the one stop line within reach instead of testing every cell ahead."""
     out = np.full(lane_stop.shape, NO_STOP, np.int32)
+    ks = np.arange(lane_stop.shape[1])
     for lane in range(lane_stop.shape[0]):
-        nxt = NO_STOP
-        for k in range(lane_stop.shape[1] - 1, -1, -1):
-            out[lane, k] = nxt - k if nxt < NO_STOP else NO_STOP
-            if lane_stop[lane, k] >= 0:
-                nxt = k
+        stops = np.flatnonzero(lane_stop[lane] >= 0)
+        nxt = np.searchsorted(stops, ks, side="right")   # the first stop line after each k
+        ahead = nxt < len(stops)
+        out[lane, ahead] = stops[nxt[ahead]] - ks[ahead]
     return out
 
 

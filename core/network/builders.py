@@ -15,18 +15,9 @@ signal, and with pockets a second lane (lane 1, the left-turn pocket) on the las
 
 from __future__ import annotations
 
-from core.network.arrays import LEFT
-from core.network import (
-    EASTBOUND,
-    NORTHBOUND,
-    SOUTHBOUND,
-    STAGE_SETS,
-    TURN_NAMES,
-    TURNED,
-    WESTBOUND,
-    _lane_xy,
-    movement_paths,
-)
+from core.network.arrays import LEFT, TURN_NAMES
+from core.network.compass import EASTBOUND, NORTHBOUND, SOUTHBOUND, TURNED, WESTBOUND, movement_paths
+from core.network.stages import STAGE_SETS
 from core.network.description import (
     Cell,
     Connection,
@@ -58,6 +49,18 @@ def _streets(rows: int, cols: int) -> list:
     out += [(EASTBOUND, r, [r * cols + c for c in range(cols)]) for r in range(rows)]
     out += [(WESTBOUND, r, [r * cols + c for c in reversed(range(cols))]) for r in range(rows)]
     return out
+
+
+def _lane_xy(d: int, street: int, k: int, pitch: int, link_cells: int, width: int, height: int):
+    """Drawing position of the k-th cell of a street's lane (x east, y south, in cells)."""
+    x0 = link_cells + street * pitch  # west column / north row of the street's boxes
+    if d == SOUTHBOUND:
+        return (x0, k)
+    if d == NORTHBOUND:
+        return (x0 + 1, height - 1 - k)
+    if d == EASTBOUND:
+        return (k, x0 + 1)
+    return (width - 1 - k, x0)
 
 
 def grid(rows: int, cols: int, link_cells: int = 40, stages: str = "two-phase", pocket_cells: int = 0, *,

@@ -5,6 +5,8 @@ Only the grid's builders read it (:mod:`core.network`, :mod:`core.network.stages
 
 from __future__ import annotations
 
+import numpy as np
+
 from core.network.arrays import LEFT, STRAIGHT
 
 SOUTHBOUND, NORTHBOUND, EASTBOUND, WESTBOUND = 0, 1, 2, 3   # travel directions
@@ -32,3 +34,21 @@ def movement_paths() -> list:
             else:
                 paths.append((own[0],))
     return paths
+
+
+def four_leg_priority() -> tuple:
+    """The four-leg box's movement × movement tables: ``conflict[μ, ν]``, True if the
+    movements come from different approaches and their box paths share a cell, and
+    ``rank[μ]``, their priority at a conflict (0 highest): straight, then right, then left
+    gives way, ties by direction."""
+    paths = [set(p) for p in movement_paths()]
+    n = len(paths)
+    conflict = np.zeros((n, n), np.bool_)
+    for mu in range(n):
+        for nu in range(n):
+            conflict[mu, nu] = mu // 3 != nu // 3 and bool(paths[mu] & paths[nu])
+    rank_of_turn = (0, 2, 1)  # straight, then right, then left yields
+    order = sorted(range(n), key=lambda mu: (rank_of_turn[mu % 3], mu // 3))
+    rank = np.zeros(n, np.int32)
+    rank[order] = np.arange(n)
+    return conflict, rank

@@ -29,19 +29,26 @@ def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
     if stages not in STAGE_SETS:
         raise ValueError(f"stages: one of {', '.join(STAGE_SETS)} (got {stages!r})")
     table = STAGE_SETS[stages]
+    stage_mv = np.zeros((int_appr.shape[0], len(table), N_MOVEMENTS), np.bool_)
+    for act, (_, dirs, turns) in enumerate(table):
+        for d in dirs:
+            for turn in turns:
+                stage_mv[:, act, 3 * d + turn] = True
+    return stage_tables_from_mv(int_appr, stage_mv)
+
+
+def stage_tables_from_mv(int_appr: np.ndarray, stage_mv: np.ndarray) -> dict:
+    """:func:`stage_tables` from the movements each action shows green (``stage_mv[i, action,
+    μ]``, μ = 3 d + τ): the per-approach and per-action tables derived from it."""
     n_int, n_dir = int_appr.shape
-    n_act = len(table)
-    stage_mv = np.zeros((n_int, n_act, N_MOVEMENTS), np.bool_)
+    n_act = stage_mv.shape[1]
     served = np.full((n_int, n_act, n_dir), -1, np.int32)
     waiting = np.full((n_int, n_act, n_dir), -1, np.int32)
     serving = np.zeros((n_int * n_dir, n_act), np.bool_)
     for i in range(n_int):
-        for act, (_, dirs, turns) in enumerate(table):
-            for d in dirs:
-                for turn in turns:
-                    stage_mv[i, act, 3 * d + turn] = True
-            on = [a for a in int_appr[i] if (a % 4) in dirs]
-            off = [a for a in int_appr[i] if (a % 4) not in dirs]
+        for act in range(n_act):
+            on = [a for a in int_appr[i] if stage_mv[i, act, 3 * (a % 4):3 * (a % 4) + 3].any()]
+            off = [a for a in int_appr[i] if a not in on]
             served[i, act, :len(on)] = on
             waiting[i, act, :len(off)] = off
             serving[on, act] = True

@@ -34,8 +34,19 @@ def test_a_bad_grid_query_is_refused_with_the_field_named(client, settings):
 def test_a_description_is_checked(client):
     d = grid(1, 2, 10)
     r = client.post("/api/network/check", json=d.to_dict())
-    assert r.status_code == 200 and r.json() == d.summary()
+    assert r.status_code == 200 and r.json() == {**d.summary(), "runs": True, "lanes": 6, "cells": 14 * 10 + 2 * 4,
+                                                 "stages": "two-phase"}
     assert r.json()["junctions"] == {"signal": 2} and r.json()["connections"] == 24
+
+
+def test_a_description_beyond_todays_kernels_is_checked_and_says_why_it_does_not_run(client):
+    from core.network.synthetic import FIXTURES
+
+    r = client.post("/api/network/check", json=FIXTURES["t_junction"]().to_dict())
+    assert r.status_code == 200
+    body = r.json()
+    assert body["runs"] is False and body["field"] == "network.junctions[0] 'T'.kind"
+    assert "signalised junctions only" in body["limit"]
 
 
 def test_a_bad_description_is_refused_with_the_element_named(client):

@@ -24,6 +24,16 @@ def test_the_grid_written_is_the_builders_and_checks(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out)
     assert info["content_hash"] == want.content_hash() and info["junctions"] == {"signal": 6}
     assert info["connections"] == 72 and info["sources"] == 10
+    assert info["runs"] is True and info["stages"] == "lead-lefts" and info["lanes"] == 10 + 24   # entries, pockets
+
+
+def test_check_says_which_element_keeps_a_network_from_running(tmp_path, capsys):
+    path = tmp_path / "five.json"
+    path.write_text(FIXTURES["five_arm"]().to_json())
+    assert main(["network", "check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "a valid network description" in out
+    assert "runs: not yet: network.junctions[0] 'F'.cells: the kernels run the paper's 2 × 2 box" in out
 
 
 @pytest.mark.parametrize("name", sorted(FIXTURES))

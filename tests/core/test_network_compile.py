@@ -1,0 +1,149 @@
+"""The compiler (core/network/compiler.py, issue 29): the paper's grid is an exact special case
+of a compiled description, and a description beyond today's kernels is refused with the element
+and the limit named.
+
+``tests/data/grid_arrays.json`` holds a digest of every array the kernels read, of the cells'
+drawing positions and of the network's sizes, as the grid's own builder made them before the grid
+was built through a description (commit f038152, ``Network.grid`` of ``core/network/__init__.py``),
+for grids 1 × 1, 2 × 3 and 4 × 4, every stage set, pockets 0 and 8 cells, and a 2 × 3 grid of
+12-cell links with 4-cell pockets. The compiled grid must match it field for field.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.config import Scenario
+from core.network import NetArrays, Network
+from core.network import synthetic
+from core.network.builders import grid
+from core.network.compiler import UnsupportedNetwork, compile_description
+from core.network.validate import DescriptionError, load
+
+REFERENCE = json.loads((Path(__file__).resolve().parents[1] / "data" / "grid_arrays.json").read_text())
+
+
+def _digest(a) -> str:
+    a = np.ascontiguousarray(a)
+    return hashlib.sha256(f"{a.dtype.str}{a.shape}".encode() + a.tobytes()).hexdigest()[:20]
+
+
+def _case(key: str) -> tuple:
+    size, link, stages, pockets = key.split()
+    rows, cols = (int(v) for v in size.split("x"))
+    return rows, cols, int(link), stages, int(pockets)
+
+
+@pytest.mark.parametrize("key", sorted(REFERENCE))
+def test_the_compiled_grid_is_the_grid_the_old_builder_made_array_for_array(key):
+    rows, cols, link, stages, pockets = _case(key)
+    ref = REFERENCE[key]
+    assert set(ref) == set(NetArrays._fields) | {"cell_xy", "meta"}   # every field the kernels read, no more
+    for shares in ((0.0, 0.0), (0.2, 0.1)):
+        net = Network.from_description(grid(rows, cols, link, stages, pockets, turn_left=shares[0],
+                                            turn_right=shares[1]))
+        differ = [f for f in NetArrays._fields if _digest(getattr(net.arrays, f)) != ref[f]]
+        assert not differ, differ
+        assert _digest(net.cell_xy) == ref["cell_xy"]
+        net = replace(net, rows=rows, cols=cols)
+        assert [net.rows, net.cols, net.link_cells, list(net.action_names), net.stages, net.n_entries,
+                net.pocket_cells] == ref["meta"]
+        assert (net.plan["turn_left"], net.plan["turn_right"]) == shares
+
+
+def test_network_grid_and_for_scenario_carry_the_scenarios_plan():
+    sc = Scenario(grid=(2, 3), q=420, turn_left=0.1, turn_right=0.15, setup_time_s=4, min_green_s=7,
+                  stages="protected-lefts", controller="maxpressure")
+    net = Network.for_scenario(sc)
+    plan = net.plan
+    assert (plan["q"], plan["turn_left"], plan["turn_right"], plan["setup_time_s"], plan["min_green_s"]) == \
+        (420.0, 0.1, 0.15, 4, 7)
+    assert net.stages == "protected-lefts" and (net.rows, net.cols) == (2, 3)
+    # fixed time's equal split (60 s over four stages), no offsets by default
+    assert plan["programs"][0] == {"order": ["NS", "NS-left", "WE", "WE-left"], "green_s": [15, 15, 15, 15],
+                                   "offset_s": 0}
+
+
+def test_custom_stages_compile_as_custom():
+    d = grid(1, 1, 10)
+    signal = d.signals[0]
+    stages = (replace(signal.stages[0], name="north-south"), replace(signal.stages[1], name="west-east"))
+    transitions = tuple(replace(t, source={"NS": "north-south", "WE": "west-east"}[t.source],
+                                target={"NS": "north-south", "WE": "west-east"}[t.target]) for t in signal.transitions)
+    d = replace(d, signals=(replace(signal, stages=stages, transitions=transitions, program=None),))
+    net = Network.from_description(d)
+    assert net.action_names == ("north-south", "west-east") and net.stages == "custom"
+    assert np.array_equal(net.arrays.stage_mv, Network.grid(1, 1, 10).arrays.stage_mv)
+
+
+def _edit(d, path: list, value):
+    data = copy.deepcopy(d.to_dict())
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return load(data)
+
+
+REFUSALS = {
+    "longer edge": (["edges", 3, "cells"], 12, "network.edges[3] 'S1-0'.cells", "every edge as long as the first"),
+    "priority junction": (["junctions", 1, "kind"], "priority", None, None),
+    "unequal rates": (["sources", 2, "rate_veh_h"], 100.0, "network.sources", "rates the same everywhere"),
+    "uneven timing": (["signals", 0, "transitions", 0, "time_s"], 3, "network.signals", "transition times"),
+    "left-hand": (["drive"], "left", "network.drive", "right-hand traffic only"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(REFUSALS))
+def test_a_description_beyond_the_kernels_is_refused_naming_the_element_and_the_limit(case):
+    path, value, where, limit = REFUSALS[case]
+    d = grid(2, 2, 10)
+    if case == "priority junction":   # valid only without the signal that controlled it
+        data = copy.deepcopy(d.to_dict())
+        data["junctions"][1]["kind"] = "priority"
+        data["signals"] = [s for s in data["signals"] if s["junctions"] != ["J1"]]
+        bad = load(data)
+        where, limit = "network.junctions[1] 'J1'.kind", "signalised junctions only"
+    else:
+        bad = _edit(d, path, value)
+    with pytest.raises(UnsupportedNetwork) as err:
+        Network.from_description(bad)
+    assert err.value.field == where and limit in err.value.message, str(err.value)
+
+
+def test_other_yields_or_box_paths_are_refused_at_their_junction():
+    d = grid(1, 2, 10)
+    j = d.junctions[1]
+    swapped = replace(j, yields=tuple(replace(y, connection=y.to, to=y.connection) for y in j.yields))
+    with pytest.raises(UnsupportedNetwork, match=r"junctions\[1\] 'J1'.yields"):
+        Network.from_description(replace(d, junctions=(d.junctions[0], swapped)))
+    k, c = next((k, c) for k, c in enumerate(d.connections) if c.direction == "right")
+    other = next(x.id for x in d.junctions[0].cells if x.id not in c.path)
+    bent = d.connections[:k] + (replace(c, path=(other,)),) + d.connections[k + 1:]
+    with pytest.raises(DescriptionError, match=rf"connections\[{k}\] '{c.id}'"):
+        Network.from_description(replace(d, connections=bent))
+
+
+def test_a_description_that_breaks_a_rule_is_refused_as_a_bad_description_first():
+    d = grid(1, 1, 10)
+    c = d.connections[0]
+    bad = replace(d, connections=(replace(c, to_lane="nowhere_0"),) + d.connections[1:])
+    with pytest.raises(DescriptionError) as err:
+        compile_description(bad)
+    assert not isinstance(err.value, UnsupportedNetwork) and "to_lane: no lane 'nowhere_0'" in str(err.value)
+
+
+@pytest.mark.parametrize("name", sorted(synthetic.FIXTURES))
+def test_every_synthetic_network_is_refused_for_a_named_limit_until_the_general_kernels(name):
+    """The fixtures are what the general kernels of issue 29 will run; today each is refused,
+    naming the element (never a crash, never a wrong network)."""
+    with pytest.raises(UnsupportedNetwork) as err:
+        Network.from_description(synthetic.FIXTURES[name]())
+    assert err.value.field.startswith("network.") and err.value.message
