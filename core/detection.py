@@ -1,8 +1,10 @@
 """What the agents know about their incoming links (SPEC §3; paper §4.2 and §5.3).
 
 Every agent reads its four incoming links through an :data:`Observation`: per approach, the
-vehicles on the incoming link front first, in link coordinates (cell 0 is the link's first
-cell, the stop cell is ``link_cells``: the first cell a vehicle may not enter on red). It
+vehicles on the incoming link front first, in link coordinates (the stop cell, the first cell
+a vehicle may not enter on red, is ``stop`` = the network's longest incoming link,
+``Network.link_cells``, for every approach; cell 0 is the link's first cell where every link is
+that long, and a shorter link starts further along, at ``stop`` less its length: ``appr_origin``). It
 holds a position interval ``[xlo, xhi]`` with a velocity pair ``(vlo, vhi)`` for the interval
 agents and a point position ``xp`` for SOC and SOTL.
 
@@ -120,18 +122,18 @@ def observe(net, tr, obs, vsn, interval, threads):
     :data:`core.jit.ON`, RVD's approaches are updated side by side (:func:`rvd_parallel`; each
     reads and writes only its own rows), with the same result."""
     if vsn and obs.pocket_link.shape[0] > 0:
-        vsn_observe_lines(net.lane_appr, net.appr_first, net.lane_len, tr.lane_head, tr.lane_count, tr.lv_pos,
+        vsn_observe_lines(net.lane_appr, net.appr_origin, net.lane_len, tr.lane_head, tr.lane_count, tr.lv_pos,
                           tr.lv_vel, tr.lv_mv, obs)
     elif vsn:
-        vsn_observe(net.lane_appr, net.appr_first, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, obs)
+        vsn_observe(net.lane_appr, net.appr_origin, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, obs)
     elif threads is not None and obs.pocket_link.shape[0] == 0:  # compiled only where ON
-        count_links(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
+        count_links(net.lane_cell, net.lane_apprs, net.appr_origin, net.appr_stop, net.appr_link_in, tr.link_count,
                     tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs)
         rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n, obs.last_in,
                      obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.seen_turn, obs.stop,
                      obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval, obs.movements)
     else:
-        rvd_update(net.lane_cell, net.lane_apprs, net.appr_first, net.appr_stop, net.appr_link_in, tr.link_count,
+        rvd_update(net.lane_cell, net.lane_apprs, net.appr_origin, net.appr_stop, net.appr_link_in, tr.link_count,
                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs, interval)
 
 
@@ -162,7 +164,7 @@ def _observe_vehicle(obs, a, cell, v, lv_mv, lane, r, queue):
 
 
 @kernel
-def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv_mv, obs):
+def vsn_observe(lane_appr, appr_origin, lane_head, lane_count, lv_pos, lv_vel, lv_mv, obs):
     """VSN: the exact state of every incoming link. Walks every lane front to back and copies
     the vehicles on incoming links into the observation (front first per approach; with
     ``obs.movements``, their turns); with pockets, :func:`vsn_observe_lines`."""
@@ -176,12 +178,12 @@ def vsn_observe(lane_appr, appr_first, lane_head, lane_count, lv_pos, lv_vel, lv
             x = lv_pos[lane, r]
             a = lane_appr[lane, x]
             if a >= 0:
-                _observe_vehicle(obs, a, x - appr_first[a], lv_vel[lane, r], lv_mv, lane, r, False)
+                _observe_vehicle(obs, a, x - appr_origin[a], lv_vel[lane, r], lv_mv, lane, r, False)
             r = r + 1 if r + 1 < cap else 0
 
 
 @kernel
-def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv_pos, lv_vel, lv_mv, obs):
+def vsn_observe_lines(lane_appr, appr_origin, lane_len, lane_head, lane_count, lv_pos, lv_vel, lv_mv, obs):
     """:func:`vsn_observe` with left-turn pockets: a row per stop line. A pocket line's row
     holds its pocket's vehicles (pocket cell j is beside link cell ``stop`` − P + j), then the
     left turns behind them still on the lane, so the pockets are walked first; a left turn
@@ -191,7 +193,7 @@ def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv
     for a in range(obs.n.shape[0]):
         obs.epoch[a] += 1
     cap = lv_pos.shape[1]
-    n_lanes, n_pockets, n_appr = lane_count.shape[0], obs.pocket_link.shape[0], appr_first.shape[0]
+    n_lanes, n_pockets, n_appr = lane_count.shape[0], obs.pocket_link.shape[0], appr_origin.shape[0]
     n_main = n_lanes - n_pockets
     for lane in range(n_main, n_lanes):  # the pockets (lanes after the grid's, one per approach)
         r = lane_head[lane]
@@ -208,7 +210,7 @@ def vsn_observe_lines(lane_appr, appr_first, lane_len, lane_head, lane_count, lv
             a = lane_appr[lane, x]
             if a >= 0:
                 left = lv_mv[lane, r] % 3 == LEFT  # still on the lane: its pocket line's
-                _observe_vehicle(obs, n_appr + a if left else a, x - appr_first[a], lv_vel[lane, r], lv_mv, lane, r,
+                _observe_vehicle(obs, n_appr + a if left else a, x - appr_origin[a], lv_vel[lane, r], lv_mv, lane, r,
                                  left and obs.taper == 0)
             r = r + 1 if r + 1 < cap else 0
 
@@ -286,7 +288,7 @@ def lane_in_box(occ, lane_cell, lane, stop):
 
 
 @kernel
-def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head,
+def count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, link_count, occ, lane_head,
                 lane_count, lv_pos, lv_vel, lv_mv, link_in, obs):
     """What the road-side detectors see, per approach: the vehicles on its incoming link and
     the newest of them (and how many have entered the link so far, ``link_in``: turning
@@ -311,7 +313,7 @@ def count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link
                 if r >= cap:
                     r -= cap
                 seen_in[a] = link_in[appr_link_in[a]]
-                seen_cell[a] = lv_pos[lane, r] - appr_first[a]
+                seen_cell[a] = lv_pos[lane, r] - appr_origin[a]
                 seen_speed[a] = lv_vel[lane, r]
                 if obs.movements or obs.pocket_link.shape[0] > 0:
                     obs.seen_turn[a] = lv_mv[lane, r] % 3  # a detector with turn indication
@@ -391,10 +393,10 @@ def rvd_pocket_approach(a, n_appr, lane_link, link_count, link_in, obs, interval
 
 
 @kernel
-def rvd_update(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
+def rvd_update(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                lv_pos, lv_vel, lv_mv, link_in, obs, interval):
     """RVD: advance the estimate by the second just simulated, then apply its events."""
-    count_links(lane_cell, lane_apprs, appr_first, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
+    count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
                 lv_pos, lv_vel, lv_mv, link_in, obs)
     n_appr = appr_link_in.shape[0]
     if obs.pocket_link.shape[0] > 0:

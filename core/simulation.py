@@ -21,14 +21,14 @@ import numpy as np
 import core
 from core import rng
 from core.ca import Env, make_traffic, push_vehicle
-from core.config import Scenario
+from core.config import ConfigError, Scenario
 from core.controllers import registry
 from core.decisions import make_decisions, read_records
 from core.demand import CLASS_NAMES, queue_room
 from core.engine import World
 from core.jit import numba_threads
 from core.metrics import SERIES_COLUMNS, make_metrics, summarize
-from core.network import TURN_NAMES, Network
+from core.network import STAGE_SETS, TURN_NAMES, Network
 from core.signals import make_signals, min_green_left
 
 DEFAULT_CHUNK_S = 600
@@ -53,6 +53,32 @@ class SimulationResult:
         return out
 
 
+def entry_probability(scenario: Scenario, net: Network) -> float:
+    """Probability of an arrival per entry and second: q / 3600 with q per entry, q / 3600 /
+    (the network's entries) with q for the whole network (``Scenario.demand``)."""
+    per_entry = scenario.q if scenario.demand == "per_entry" else scenario.q / net.n_entries
+    return per_entry / 3600.0
+
+
+def _check_network(scenario: Scenario, net: Network) -> None:
+    """A network given to :class:`Simulation` beside its scenario must have what the scenario's
+    controllers and rules read of it: the stage set, the pockets, and links long enough for
+    ``keep_clear = "room"``; a mismatch is a :class:`ConfigError` naming the scenario's field."""
+    custom_fits = net.stages == "custom" and net.max_actions == len(STAGE_SETS[scenario.stages])
+    if net.stages != scenario.stages and not custom_fits:
+        raise ConfigError("stages", f"the network's signals show {net.stages!r} stages ({net.max_actions} per "
+                                    f"junction), the scenario says {scenario.stages!r}")
+    if net.pocket_cells != scenario.pocket_cells:
+        raise ConfigError("pocket_cells", f"the network has {net.pocket_cells}-cell pockets, the scenario says "
+                                          f"{scenario.pocket_cells}")
+    if scenario.keep_clear == "room" and net.n_intersections:
+        exits = np.bincount(net.arrays.cell_link[net.arrays.cell_link >= 0])[
+            net.arrays.cell_link[net.arrays.mv_exit.ravel()]]
+        if exits.min() < 4:
+            raise ConfigError("keep_clear", f"'room' needs links of at least 4 cells after every junction (the "
+                                            f"network has one of {int(exits.min())})")
+
+
 class Simulation:
     """One run of one scenario on one network."""
 
@@ -71,6 +97,8 @@ class Simulation:
         self.scenario = scenario
         self.network = network if network is not None else Network.for_scenario(scenario)
         net = self.network
+        if network is not None:
+            _check_network(scenario, net)
         self.controller = registry.get(scenario.controller)(scenario, net, self.threads)
         history = scenario.duration_s if scenario.record_decisions else min(decision_log_s, scenario.duration_s)
         keys = np.array([rng.stream_key(scenario.seed, s)
@@ -79,7 +107,7 @@ class Simulation:
         cls_p = np.array([scenario.p_fast, scenario.p_slow])
         env = Env(
             keys=keys,
-            demand_prob=np.full(net.n_entries, scenario.entry_probability),
+            demand_prob=np.full(net.n_entries, entry_probability(scenario, net)),
             slow_fraction=np.array([scenario.slow_fraction]),
             cls_vmax=np.full(2, scenario.v_max, np.int64),
             cls_p53=np.array([rng.threshold53(p) for p in cls_p], np.int64),
@@ -164,7 +192,7 @@ class Simulation:
         if not changes:
             return
         scenario = self.scenario.replace(**changes)
-        self.world.env.demand_prob[:] = scenario.entry_probability
+        self.world.env.demand_prob[:] = entry_probability(scenario, self.network)
         self.world.env.slow_fraction[0] = scenario.slow_fraction
         self.scenario = scenario
 

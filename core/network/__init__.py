@@ -85,7 +85,7 @@ class Network:
 
     rows: int
     cols: int
-    link_cells: int
+    link_cells: int          # cells per link on the grid; in general the longest incoming link (the agents' view)
     arrays: NetArrays
     cell_xy: np.ndarray  # [cell, 2] drawing coordinates in cells (x east, y south)
     action_names: tuple = ACTION_NAMES  # name of each action index

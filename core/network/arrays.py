@@ -54,6 +54,8 @@ NetArrays = namedtuple(
         "appr_lane",      # [approach] lane
         "appr_stop",      # [approach] lane index of the first box cell (stop line just before it)
         "appr_first",     # [approach] lane index of the first cell of its incoming link
+        "appr_origin",    # [approach] lane index of cell 0 of the agents' view of it (core.detection): its stop line
+                          # less the longest incoming link (Network.link_cells); appr_first where all are as long
         "appr_link_in",   # [approach] incoming link
         "appr_link_out",  # [approach] link right after the box
         "int_box",        # [intersection, 4] global ids of the box cells (NW, NE, SW, SE)

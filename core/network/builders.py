@@ -51,9 +51,9 @@ def _streets(rows: int, cols: int) -> list:
     return out
 
 
-def _lane_xy(d: int, street: int, k: int, pitch: int, link_cells: int, width: int, height: int):
-    """Drawing position of the k-th cell of a street's lane (x east, y south, in cells)."""
-    x0 = link_cells + street * pitch  # west column / north row of the street's boxes
+def _lane_xy(d: int, k: int, x0: int, width: int, height: int):
+    """Drawing position of the k-th cell of a street's lane (x east, y south, in cells); ``x0``:
+    the west column (north–south streets) or north row (west–east streets) of its boxes."""
     if d == SOUTHBOUND:
         return (x0, k)
     if d == NORTHBOUND:
@@ -63,34 +63,53 @@ def _lane_xy(d: int, street: int, k: int, pitch: int, link_cells: int, width: in
     return (width - 1 - k, x0)
 
 
+def _links(name: str, given, n: int, link_cells: int) -> tuple:
+    if given is None:
+        return (int(link_cells),) * n
+    given = tuple(int(v) for v in given)
+    if len(given) != n or min(given) < 3:
+        raise ValueError(f"{name}: {n} link lengths of at least 3 cells (got {list(given)})")
+    return given
+
+
 def grid(rows: int, cols: int, link_cells: int = 40, stages: str = "two-phase", pocket_cells: int = 0, *,
          q: float = 300.0, turn_left: float = 0.0, turn_right: float = 0.0, setup_time_s: int = 5,
-         min_green_s: int = 5, cycle_s: int = 60, offset_we_s: int = 0, offset_ns_s: int = 0) -> Description:
+         min_green_s: int = 5, cycle_s: int = 60, offset_we_s: int = 0, offset_ns_s: int = 0,
+         we_links=None, ns_links=None) -> Description:
     """The paper's grid as a description (module docstring): ``q`` veh/h entering at every
     entry, ``turn_left`` / ``turn_right`` the turn shares at every approach, each junction's
     signal with the stages of ``stages``, a transition of ``setup_time_s`` all red between any
     two, ``min_green_s`` per stage and fixed time's equal-split program (``cycle_s``, offsets
-    per column eastwards and per row southwards)."""
+    per column eastwards and per row southwards). Uneven blocks: ``we_links``, the cells of the
+    ``cols`` + 1 links along every west–east street (west to east), and ``ns_links``, of the
+    ``rows`` + 1 links along every north–south street (north to south); ``link_cells`` each by
+    default (the paper's grid)."""
     if stages not in STAGE_SETS:
         raise ValueError(f"stages: one of {', '.join(STAGE_SETS)} (got {stages!r})")
-    if not 0 <= pocket_cells < link_cells:
-        raise ValueError(f"pocket_cells: must be between 0 and link_cells − 1 = {link_cells - 1} (got {pocket_cells})")
-    pitch = link_cells + 2
-    width = (cols + 1) * link_cells + 2 * cols
-    height = (rows + 1) * link_cells + 2 * rows
+    we = _links("we_links", we_links, cols + 1, link_cells)
+    ns = _links("ns_links", ns_links, rows + 1, link_cells)
+    shortest = min(we[:-1] + ns[:-1] + we[1:] + ns[1:]) if rows * cols else link_cells
+    if not 0 <= pocket_cells < shortest:
+        raise ValueError(f"pocket_cells: must be between 0 and the shortest link − 1 = {shortest - 1} "
+                         f"(got {pocket_cells})")
+    col_x = [sum(we[:c + 1]) + 2 * c for c in range(cols)]     # west column of each column's boxes
+    row_y = [sum(ns[:r + 1]) + 2 * r for r in range(rows)]     # north row of each row's boxes
+    width, height = sum(we) + 2 * cols, sum(ns) + 2 * rows
     n_int = rows * cols
 
     edges, approach, leaving = [], {}, {}     # approach[(i, d)] / leaving[(i, d)]: the edge into / out of i
     for d, street, ints in _streets(rows, cols):
+        x0 = (col_x if d in (SOUTHBOUND, NORTHBOUND) else row_y)[street]
+        lengths = {SOUTHBOUND: ns, NORTHBOUND: ns[::-1], EASTBOUND: we, WESTBOUND: we[::-1]}[d]
         for seg in range(len(ints) + 1):
             eid = f"{DIRECTION_LETTER[d]}{street}-{seg}"
-            k0 = seg * (link_cells + 2)
-            shape = (_lane_xy(d, street, k0, pitch, link_cells, width, height),
-                     _lane_xy(d, street, k0 + link_cells - 1, pitch, link_cells, width, height))
+            cells_here = lengths[seg]
+            k0 = sum(lengths[:seg]) + 2 * seg
+            shape = (_lane_xy(d, k0, x0, width, height), _lane_xy(d, k0 + cells_here - 1, x0, width, height))
             into = seg < len(ints)
-            lanes = (Lane(), Lane(link_cells - pocket_cells)) if into and pocket_cells else (Lane(),)
+            lanes = (Lane(), Lane(cells_here - pocket_cells)) if into and pocket_cells else (Lane(),)
             edges.append(Edge(eid, f"J{ints[seg - 1]}" if seg else None, f"J{ints[seg]}" if into else None,
-                              link_cells, lanes, None, tuple(tuple(float(v) for v in p) for p in shape)))
+                              cells_here, lanes, None, tuple(tuple(float(v) for v in p) for p in shape)))
             if into:
                 approach[(ints[seg], d)] = eid
             if seg:
@@ -102,8 +121,8 @@ def grid(rows: int, cols: int, link_cells: int = 40, stages: str = "two-phase", 
     for i in range(n_int):
         r, c = divmod(i, cols)
         jid = f"J{i}"
-        cells = tuple(Cell(f"{jid}:{BOX_CELLS[j]}", (float(link_cells + c * pitch + j % 2),
-                                                      float(link_cells + r * pitch + j // 2))) for j in range(4))
+        cells = tuple(Cell(f"{jid}:{BOX_CELLS[j]}", (float(col_x[c] + j % 2), float(row_y[r] + j // 2)))
+                      for j in range(4))
         x0, y0 = cells[0].position
         mine = {}                                  # (d, τ) → connection
         for d in range(4):
@@ -143,8 +162,10 @@ def grid(rows: int, cols: int, link_cells: int = 40, stages: str = "two-phase", 
     entries = [e for e in edges if e.source is None]
     exits = [e for e in edges if e.target is None]
     return Description(
-        name=f"grid {rows}x{cols}, {link_cells}-cell links, {stages}" + (f", {pocket_cells}-cell pockets"
-                                                                         if pocket_cells else ""),
+        name=(f"grid {rows}x{cols}, " + (f"{link_cells}-cell links" if set(we + ns) == {link_cells} else
+                                          f"links {'-'.join(map(str, we))} west–east, {'-'.join(map(str, ns))} "
+                                          "north–south") + f", {stages}" +
+              (f", {pocket_cells}-cell pockets" if pocket_cells else "")),
         junctions=tuple(junctions), edges=tuple(edges), connections=tuple(connections), signals=tuple(signals),
         sources=tuple(Source(lane_id(e.id, 0), float(q)) for e in entries),
         sinks=tuple(Sink(lane_id(e.id, 0)) for e in exits),

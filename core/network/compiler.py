@@ -24,8 +24,8 @@ How the description maps onto the arrays:
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
 29 lifts these one by one: junction-local tables, junction kinds, multi-lane edges): right-hand
 traffic; signalised four-leg junctions, one signal each, whose cells and connection paths are
-the paper's 2 × 2 box (``movement_paths``) and whose yields are its ranks; every edge the same
-length; lanes that continue straight through every junction they reach; one left-turn pocket
+the paper's 2 × 2 box (``movement_paths``) and whose yields are its ranks (edges of any length:
+the agents view every approach over the longest incoming link, ``appr_origin``); lanes that continue straight through every junction they reach; one left-turn pocket
 of one length on every approach or none; one transition time, one minimum green, the same
 stages at every signal; turn ratios and source rates the same everywhere; no routes. A
 description beyond them is refused with an :class:`UnsupportedNetwork` that names the element
@@ -67,7 +67,7 @@ class Compiled:
 
     arrays: NetArrays
     cell_xy: np.ndarray      # [cell, 2] drawing positions (x east, y south, in cells)
-    link_cells: int
+    link_cells: int          # the longest incoming link: the length of the agents' view of every approach
     action_names: tuple
     stages: str              # the STAGE_SETS entry the signals' stages are, or "custom"
     plan: dict               # q, turn_left, turn_right, setup_time_s, min_green_s, program per junction
@@ -111,6 +111,7 @@ def compile_description(d: Description) -> Compiled:
         _refuse("routing.routes", "routes are not run yet: give turn ratios")
     j_index = {j.id: i for i, j in enumerate(d.junctions)}
     e_name = {e.id: f"edges[{k}] {e.id!r}" for k, e in enumerate(d.edges)}
+    edges = {e.id: e for e in d.edges}
     lanes = d.lanes()
     for k, j in enumerate(d.junctions):
         if j.kind != "signal":
@@ -118,11 +119,7 @@ def compile_description(d: Description) -> Compiled:
         if len(j.cells) != BOX * BOX:
             _refuse(f"junctions[{k}] {j.id!r}.cells", f"the kernels run the paper's {BOX} × {BOX} box: "
                                                       f"{BOX * BOX} cells (got {len(j.cells)})")
-    link_cells = d.edges[0].cells
-    for k, e in enumerate(d.edges):
-        if e.cells != link_cells:
-            _refuse(f"edges[{k}] {e.id!r}.cells", f"every edge as long as the first ({d.edges[0].id!r}: {link_cells} "
-                                                  f"cells) for now: the agents' models read one link length (got {e.cells})")
+    link_cells = max((e.cells for e in d.edges if e.target is not None), default=0)   # the agents' view (detection)
     out_of = {}                                   # from_lane → {direction: connection}
     for c in d.connections:
         out_of.setdefault(c.from_lane, {})[c.direction] = c
@@ -291,6 +288,7 @@ def compile_description(d: Description) -> Compiled:
         _refuse("edges", "a left-turn pocket of one length on every approach, or none, for now (got pockets on "
                          f"{len(pockets)} of {n_appr} approaches, {sorted(pocket_cells)} cells)")
     conflict, rank = four_leg_priority()
+    appr_cells = np.array([edges[appr_edge[a]].cells for a in range(n_appr)], np.int32)
     int_appr = (4 * np.arange(n_int)[:, None] + np.arange(4)[None, :]).astype(np.int32)
     action_names, stage_mv, stages, plan = _signals(d, j_index, mv_of, int_appr)
     arrays = NetArrays(
@@ -299,7 +297,8 @@ def compile_description(d: Description) -> Compiled:
         lane_axis=np.array([AXIS_OF_DIRECTION[x] for x in chain_dir], np.int8), lane_wrap=np.zeros(n_lanes, np.bool_),
         cell_link=cell_link, link_lane=np.array(link_lane, np.int32), link_entry=np.array(link_entry, np.int32),
         appr_int=appr[:, 0].copy(), appr_axis=appr[:, 1].astype(np.int8), appr_lane=appr[:, 2].copy(),
-        appr_stop=appr[:, 3].copy(), appr_first=appr[:, 3] - link_cells, appr_link_in=appr[:, 4].copy(),
+        appr_stop=appr[:, 3].copy(), appr_first=appr[:, 3] - appr_cells, appr_origin=appr[:, 3] - link_cells,
+        appr_link_in=appr[:, 4].copy(),
         appr_link_out=appr[:, 5].copy(),
         int_box=(n_plain + BOX * BOX * np.arange(n_int)[:, None] + np.arange(BOX * BOX)[None, :]).astype(np.int32),
         int_appr=int_appr, **stage_tables_from_mv(int_appr, stage_mv),

@@ -6,6 +6,7 @@ import pytest
 from core.config import Scenario
 from core.controllers import agent
 from core.interval import endpoint_step
+from core.network import Network
 from core.simulation import Simulation
 
 
@@ -17,7 +18,7 @@ def _truth(sim):
     for lane, pos, vel in zip(v["lane"], v["pos"], v["vel"]):  # lane by lane, front to back
         a = net.lane_appr[lane, pos]
         if a >= 0:
-            out[a][0].append(int(pos - net.appr_first[a]))
+            out[a][0].append(int(pos - net.appr_origin[a]))   # the agents' coordinates (the stop cell at obs.stop)
             out[a][1].append(int(vel))
     return out
 
@@ -42,11 +43,20 @@ def test_rvd_upper_endpoint_is_exact_in_a_deterministic_plant(controller):
     assert checked > 5000
 
 
+UNEVEN = {"we_links": (10, 25, 8, 30), "ns_links": (12, 20, 6)}   # blocks of 8 to 25 cells, entries of 10 to 30
+
+
+@pytest.mark.parametrize("uneven", [False, True])
 @pytest.mark.parametrize("detection", ["rvd", "vsn"])
-def test_estimate_counts_match_links_in_random_traffic(detection):
+def test_estimate_counts_match_links_in_random_traffic(detection, uneven):
+    """Also on a grid of uneven blocks: every approach viewed over the longest incoming link,
+    a shorter one starting further along (``appr_origin``), its stop cell where the others' is."""
     scenario = Scenario(grid=(2, 3), q=500, controller="soc2m", detection=detection, duration_s=600, seed=2)
-    sim = Simulation(scenario)
+    sim = Simulation(scenario, network=Network.grid(2, 3, **UNEVEN) if uneven else None)
     obs = sim.controller.state.obs
+    net = sim.network.arrays
+    assert obs.stop == sim.network.link_cells == (30 if uneven else 40)
+    assert np.array_equal(net.appr_stop - net.appr_origin, np.full(len(net.appr_int), obs.stop))
     for _ in range(scenario.duration_s):
         truth = _truth(sim)
         sim.step(1)

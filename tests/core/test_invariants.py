@@ -7,6 +7,7 @@ import pytest
 
 from core.config import Scenario
 from core.controllers import registry
+from core.network import Network
 from core.simulation import Simulation
 
 
@@ -15,8 +16,8 @@ def _state(sim):
     return dict(zip(v["serial"].tolist(), zip(v["lane"].tolist(), v["pos"].tolist()))), v
 
 
-def _check_run(scenario, steps):
-    sim = Simulation(scenario)
+def _check_run(scenario, steps, network=None):
+    sim = Simulation(scenario, network=network)
     net = sim.network.arrays
     occ = sim.world.tr.occ
     sig = sim.world.sig
@@ -78,6 +79,17 @@ def test_invariants_every_step_every_controller(controller, detection):
     sim, crossings = _check_run(scenario, 600)
     assert crossings > 150
     assert sim.world.sig.switches.sum() > 0  # the signals really switched while the checks ran
+
+
+@pytest.mark.parametrize("controller, detection", list(_every_controller()))
+def test_invariants_every_step_on_uneven_blocks(controller, detection):
+    """Every controller on a grid of uneven blocks (links of 6 to 30 cells, a network
+    description compiled, core.network.compiler): every step."""
+    scenario = Scenario(grid=(2, 3), q=600, slow_fraction=0.3, controller=controller, detection=detection,
+                        duration_s=600, seed=3)
+    net = Network.grid(2, 3, we_links=(10, 25, 8, 30), ns_links=(12, 20, 6))
+    sim, crossings = _check_run(scenario, 600, network=net)
+    assert crossings > 150 and sim.world.sig.switches.sum() > 0
 
 
 @pytest.mark.parametrize("controller", ["fixed", "maxpressure"])

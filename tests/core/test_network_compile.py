@@ -6,7 +6,9 @@ and the limit named.
 drawing positions and of the network's sizes, as the grid's own builder made them before the grid
 was built through a description (commit f038152, ``Network.grid`` of ``core/network/__init__.py``),
 for grids 1 × 1, 2 × 3 and 4 × 4, every stage set, pockets 0 and 8 cells, and a 2 × 3 grid of
-12-cell links with 4-cell pockets. The compiled grid must match it field for field.
+12-cell links with 4-cell pockets. The compiled grid must match it field for field; a field added
+since is listed with the digest of the old field it equals on the grid (``appr_origin``: the
+agents' view starts at ``appr_first`` where every link is as long).
 """
 
 from __future__ import annotations
@@ -93,7 +95,6 @@ def _edit(d, path: list, value):
 
 
 REFUSALS = {
-    "longer edge": (["edges", 3, "cells"], 12, "network.edges[3] 'S1-0'.cells", "every edge as long as the first"),
     "priority junction": (["junctions", 1, "kind"], "priority", None, None),
     "unequal rates": (["sources", 2, "rate_veh_h"], 100.0, "network.sources", "rates the same everywhere"),
     "uneven timing": (["signals", 0, "transitions", 0, "time_s"], 3, "network.signals", "transition times"),
@@ -147,3 +148,28 @@ def test_every_synthetic_network_is_refused_for_a_named_limit_until_the_general_
     with pytest.raises(UnsupportedNetwork) as err:
         Network.from_description(synthetic.FIXTURES[name]())
     assert err.value.field.startswith("network.") and err.value.message
+
+
+def test_a_grid_of_uneven_blocks_compiles_with_every_approach_viewed_over_the_longest_link():
+    we, ns = (10, 25, 8, 30), (12, 20, 6)
+    net = Network.grid(2, 3, we_links=we, ns_links=ns, pocket_cells=4)
+    a = net.arrays
+    assert (net.rows, net.cols, net.link_cells, net.pocket_cells) == (2, 3, 30, 4)
+    # every link as long as its edge: southbound links are ns, eastbound we, the others reversed
+    cells = np.bincount(a.cell_link[a.cell_link >= 0])
+    south = [int(cells[link]) for link in np.flatnonzero(a.link_lane == 0)]
+    east = [int(cells[link]) for link in np.flatnonzero(a.link_lane == 2 * 3)]
+    assert south == list(ns) and east == list(we)
+    # an approach's incoming link runs from appr_first to its stop line; the agents' view from appr_origin
+    own = np.array([cells[link] for link in a.appr_link_in])
+    assert np.array_equal(a.appr_stop - a.appr_first, own)
+    assert np.array_equal(a.appr_stop - a.appr_origin, np.full(len(own), 30))
+    assert sorted(set(own.tolist())) == [6, 8, 10, 12, 20, 25, 30]
+    # drawn without overlaps, the boxes where the streets cross
+    assert len({tuple(p) for p in net.cell_xy.tolist()}) == net.n_cells
+    x0 = [sum(we[:c + 1]) + 2 * c for c in range(3)]
+    assert net.cell_xy[a.int_box[2, 0]].tolist() == [x0[2], ns[0]]
+    with pytest.raises(ValueError, match="we_links: 4 link lengths"):
+        Network.grid(2, 3, we_links=(10, 10, 10))
+    with pytest.raises(ValueError, match="pocket_cells: must be between 0 and the shortest link − 1 = 5"):
+        Network.grid(2, 3, we_links=we, ns_links=ns, pocket_cells=6)

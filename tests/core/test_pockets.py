@@ -89,13 +89,13 @@ def test_line_tables_are_the_approach_tables_without_pockets_and_plain_with_them
                 assert all(pk.line_serving[line, act] for line in on)
 
 
-def _check_pocket_run(scenario, steps, each=None):
+def _check_pocket_run(scenario, steps, each=None, network=None):
     """Every step: one vehicle per cell, occupancy agrees, no conflicting movements in a box,
     vehicles conserved; a left turn enters its pocket only from the taper into the pocket's first
     cell, nobody else enters one; every stop line (an approach's or a pocket's) is crossed only on
     a green shown for the vehicle's movement, with its exit free. Returns counts of what
     happened."""
-    sim = Simulation(scenario)
+    sim = Simulation(scenario, network=network)
     net, P = sim.network.arrays, sim.network.pocket_cells
     n_appr = len(net.appr_int)
     tr, sig = sim.world.tr, sim.world.sig
@@ -160,6 +160,16 @@ def test_invariants_with_pockets_every_step(stages, controller):
     assert seen["lane_crossings"] > 100
     if stages != "two-phase":  # lefts wait on red in their pockets while the through stage goes
         assert seen["passed_a_waiting_left"] > 20
+
+
+@pytest.mark.parametrize("controller", ["fixed", "maxpressure", "sotl", "soc2m"])
+def test_invariants_with_pockets_every_step_on_uneven_blocks(controller):
+    """Pockets of 4 cells on a grid of uneven blocks (links of 6 to 30 cells, a compiled description)."""
+    scenario = Scenario(grid=(2, 3), q=360, slow_fraction=0.3, turn_left=0.3, turn_right=0.1, pocket_cells=4,
+                        stages="protected-lefts", controller=controller, duration_s=900, seed=3)
+    net = Network.grid(2, 3, stages="protected-lefts", pocket_cells=4, we_links=(10, 25, 8, 30), ns_links=(12, 20, 6))
+    _, seen = _check_pocket_run(scenario, 900, network=net)
+    assert seen["pocket_entries"] > 50 and seen["pocket_crossings"] > 50 and seen["lane_crossings"] > 100
 
 
 @pytest.mark.parametrize("controller, detection", [("soc2", "vsn"), ("socm", "rvd"), ("soc2m", "rvd")])

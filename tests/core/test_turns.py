@@ -75,9 +75,9 @@ def test_box_paths_and_conflicts():
 
 
 # -- routes ---------------------------------------------------------------------------------
-def _passages(scenario, steps):
+def _passages(scenario, steps, network=None):
     """Step by step: every vehicle's lane changes (turns, by kind) and boxes passed."""
-    sim = Simulation(scenario)
+    sim = Simulation(scenario, network=network)
     net = sim.network.arrays
     last, passed, turns, first_planned, first_done = {}, {}, {LEFT: 0, RIGHT: 0}, {}, {}
     for _ in range(steps):
@@ -99,10 +99,16 @@ def _passages(scenario, steps):
     return sum(passed.values()), turns, first_planned, first_done
 
 
-def test_routes_realise_their_shares_within_the_binomial_interval():
+UNEVEN = {"we_links": (10, 25, 8, 30), "ns_links": (12, 20, 6)}   # a 2 × 3 grid of uneven blocks
+
+
+@pytest.mark.parametrize("uneven", [False, True])
+def test_routes_realise_their_shares_within_the_binomial_interval(uneven):
     left, right = 0.2, 0.1
-    n, turns, planned, done = _passages(Scenario(grid=(3, 3), q=300, turn_left=left, turn_right=right,
-                                                 controller="fixed", duration_s=1800, seed=3), 1800)
+    grid = (2, 3) if uneven else (3, 3)
+    n, turns, planned, done = _passages(Scenario(grid=grid, q=450 if uneven else 300, turn_left=left,
+                                                 turn_right=right, controller="fixed", duration_s=1800, seed=3), 1800,
+                                        Network.grid(*grid, **UNEVEN) if uneven else None)
     assert n > 2000
     for kind, share in ((LEFT, left), (RIGHT, right)):
         # a turn counts when the vehicle is handed over, its passage when it leaves the box: at most
@@ -152,8 +158,8 @@ def check_cells_boxes_and_count(sim, v):
     assert met.generated.sum() == met.completed.sum() + len(v["cell"]) + tr.q_count.sum()
 
 
-def _check_turn_run(scenario, steps):
-    sim = Simulation(scenario)
+def _check_turn_run(scenario, steps, network=None):
+    sim = Simulation(scenario, network=network)
     net = sim.network.arrays
     tr, sig = sim.world.tr, sim.world.sig
     crossings = handed = 0
@@ -202,6 +208,16 @@ def test_invariants_with_turns_every_step_every_controller(controller, detection
                         detection=detection, duration_s=600, seed=5)
     sim, crossings, handed = _check_turn_run(scenario, 600)
     assert crossings > 150 and handed > 40   # the checks really saw traffic cross and turn
+    assert sim.world.sig.switches.sum() > 0
+
+
+@pytest.mark.parametrize("controller, detection", list(_every_controller()))
+def test_invariants_with_turns_every_step_on_uneven_blocks(controller, detection):
+    """Turning traffic on a grid of uneven blocks (a compiled description, links of 6 to 30 cells)."""
+    scenario = Scenario(grid=(2, 3), q=450, slow_fraction=0.3, turn_left=0.2, turn_right=0.1, controller=controller,
+                        detection=detection, duration_s=600, seed=5)
+    sim, crossings, handed = _check_turn_run(scenario, 600, Network.grid(2, 3, **UNEVEN))
+    assert crossings > 150 and handed > 40
     assert sim.world.sig.switches.sum() > 0
 
 
