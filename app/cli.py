@@ -117,6 +117,10 @@ def _scenario_arguments(p: argparse.ArgumentParser, seed_help: str = "random see
     p.add_argument("--seed", type=int, default=1, help=seed_help)
     p.add_argument("--grid", default="4x4", help="ROWSxCOLS intersections (default 4x4)")
     p.add_argument("--link-cells", type=int, default=40, help="cells per link (default 40 = 300 m)")
+    p.add_argument("--we-links", metavar="CELLS,…", help="uneven blocks: the cells of the cols + 1 links along every "
+                                                       "west–east street, west to east (default: link-cells each)")
+    p.add_argument("--ns-links", metavar="CELLS,…", help="uneven blocks: the cells of the rows + 1 links along every "
+                                                       "north–south street, north to south")
     p.add_argument("--detection", default="rvd", choices=DETECTIONS, help="detection system (default rvd)")
     p.add_argument("--entry", default="queue", choices=ENTRIES,
                    help="a vehicle arriving at a blocked entry waits in the entry queue (default) or is not generated")
@@ -192,7 +196,25 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         pocket_cells=args.pocket_cells,
         keep_clear=args.keep_clear,
         record_decisions=bool(getattr(args, "decisions", None)),
+        network=_blocks(args),
     )
+
+
+def _links(text: Optional[str], flag: str) -> Optional[list]:
+    if text is None:
+        return None
+    try:
+        return [int(v) for v in text.split(",")]
+    except ValueError:
+        raise ConfigError(flag, f"expected cells per link separated by commas, e.g. 10,25,8,30 (got {text!r})") from None
+
+
+def _blocks(args: argparse.Namespace) -> Optional[dict]:
+    """``--we-links`` / ``--ns-links``: a grid of uneven blocks (Scenario.network)."""
+    we, ns = _links(getattr(args, "we_links", None), "we-links"), _links(getattr(args, "ns_links", None), "ns-links")
+    if we is None and ns is None:
+        return None
+    return {"kind": "grid", **({"we_links": we} if we else {}), **({"ns_links": ns} if ns else {})}
 
 
 def _progress_bar(total: int):

@@ -85,10 +85,15 @@ def parse_scenario(data: Any, prefix: tuple = ()) -> Scenario:
                          more=[(loc(e), str(e)) for e in errors[1:]]) from None
 
 
+NETWORK_FIELDS = ("grid", "link_cells", "stages", "pocket_cells")
+
+
 def _each_field_error(data: Mapping) -> list[ConfigError]:
     errors = []
     for key, value in data.items():
         single = {key: value}
+        if key == "network":   # a network spec is read with the grid fields it completes
+            single.update({k: data[k] for k in NETWORK_FIELDS if k in data})
         if key == "controller_params":
             controller = data.get("controller", Scenario.controller)
             if controller not in registry.names():
@@ -97,7 +102,8 @@ def _each_field_error(data: Mapping) -> list[ConfigError]:
         try:
             Scenario.from_dict(single)
         except ConfigError as err:
-            errors.append(err)
+            if key != "network" or str(err.field).startswith("network"):   # else the field's own check says it
+                errors.append(err)
     return errors
 
 

@@ -56,6 +56,10 @@ FIELD_NOTES = {
     "controller": "a controller of GET /api/controllers",
     "controller_params": "the controller's parameters (GET /api/controllers); omitted ones take their defaults",
     "record_decisions": "refused by the service: record decisions with the command line",
+    "network": "null: the grid of grid, link_cells, stages and pocket_cells; or {\"kind\": \"grid\", \"we_links\": "
+               "[...], \"ns_links\": [...]}: a grid of uneven blocks, the cells of the cols + 1 links along every "
+               "west–east street and of the rows + 1 along every north–south one (rows, cols, link_cells, stages "
+               "and pocket_cells may be given there too)",
     "keep_clear": "omitted or null: by the defaults rule (cell on the paper's network, room beyond it: turns, stages "
                   "other than two-phase, pockets; core/readings.py)",
 }
@@ -77,6 +81,8 @@ def _scenario_field_type(name: str, hint: Any) -> Any:
         return Optional[Literal[tuple(CHOICES[name])]] if name in FIELD_DEFAULTS else Literal[tuple(CHOICES[name])]
     if name == "controller":
         return Literal[tuple(registry.names())]
+    if name == "network":   # checked by Scenario (core.config._network_spec), which names the key
+        return Optional[dict[str, Any]]
     if typing.get_origin(hint) in (dict, collections.abc.Mapping):
         return dict[str, Union[float, str]]  # numbers, and the named options' strings
     return hint

@@ -50,7 +50,7 @@ LIMITS: dict[str, tuple[float, float, str]] = {
 # Fields added after results were stored under keys without them: at these values a run is the
 # run it was before the field existed, so the run key (core.run.scenario_key) leaves them out.
 KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_cells": 8, "stages": "two-phase",
-                               "pocket_cells": 0, "keep_clear": "cell"}
+                               "pocket_cells": 0, "keep_clear": "cell", "network": None}
 # Controller parameters added the same way (in ``controller_params``): at these values the run key leaves them out.
 KEY_NEUTRAL_PARAMS: dict[str, Any] = {"empty_stage": "hold", "in_min_green": "decide", "pocket_queues": "apart",
                                       "variant": "varaiya"}
@@ -101,10 +101,14 @@ class Scenario:
     pocket_cells: int = 0                    # left-turn pocket before every stop line, cells (0: one shared lane)
     keep_clear: Optional[str] = None         # don't block the box: "cell" (SPEC §1) or "room" (core.turns.exit_has_room);
                                              # None: by the defaults rule (core.readings: cell on the paper's network)
+    network: Optional[Mapping[str, Any]] = None  # the network (issue 29): None, the grid of the fields above; or a
+                                             # spec {"kind": "grid", "rows", "cols", "link_cells", "stages",
+                                             # "pocket_cells", "we_links", "ns_links"} (_network_spec)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "grid", _check_grid(self.grid))
+        set_(self, "network", _network_spec(self))
         for name in ("link_cells", "v_max", "duration_s", "seed", "setup_time_s", "min_green_s", "turn_gap_cells",
                      "pocket_cells"):
             set_(self, name, _check_number(name, getattr(self, name), integer=True))
@@ -125,15 +129,16 @@ class Scenario:
         if self.turn_gap_cells < self.v_max:
             raise ConfigError("turn_gap_cells", f"must be at least v_max = {self.v_max}, or a priority vehicle could "
                                                 f"enter the box with a yielding one (got {self.turn_gap_cells!r})")
-        if self.pocket_cells > 0 and self.pocket_cells > self.link_cells - 2:
+        shortest, link = self.shortest_link, "link_cells" if self.network is None else "the shortest link"
+        if self.pocket_cells > 0 and self.pocket_cells > shortest - 2:
             raise ConfigError("pocket_cells", f"must leave 2 cells of the link before the pocket: at most "
-                                              f"link_cells − 2 = {self.link_cells - 2} (got {self.pocket_cells!r})")
-        if self.keep_clear == "room" and self.link_cells < 4:
+                                              f"{link} − 2 = {shortest - 2} (got {self.pocket_cells!r})")
+        if self.keep_clear == "room" and shortest < 4:
             default = (" ('room' is the default beyond the paper's network; set keep_clear = 'cell' for shorter "
                        "links)") if "keep_clear" in defaulted else ""
             raise ConfigError("keep_clear", f"'room' needs links of at least 4 cells (the exit cell and one for "
-                                            f"each of up to three vehicles in the box; got link_cells = "
-                                            f"{self.link_cells}){default}")
+                                            f"each of up to three vehicles in the box; got {link} = "
+                                            f"{shortest}){default}")
         if not isinstance(self.record_decisions, bool):
             raise ConfigError("record_decisions", f"must be true or false (got {self.record_decisions!r})")
         if self.record_decisions and self.duration_s * self.n_intersections > MAX_DECISION_HISTORY:
@@ -167,6 +172,14 @@ class Scenario:
         return self.grid[1]
 
     @property
+    def shortest_link(self) -> int:
+        """Cells of the shortest link: ``link_cells`` on the paper's grid, the least of
+        ``network``'s ``we_links`` and ``ns_links`` on a grid of uneven blocks."""
+        if self.network is None:
+            return self.link_cells
+        return min(self.network["we_links"] + self.network["ns_links"])
+
+    @property
     def n_intersections(self) -> int:
         return self.grid[0] * self.grid[1]
 
@@ -198,6 +211,8 @@ class Scenario:
         data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         data["grid"] = list(self.grid)
         data["controller_params"] = dict(self.controller_params)
+        if self.network is not None:
+            data["network"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.network.items()}
         return data
 
     @classmethod
@@ -252,6 +267,73 @@ class _FrozenParams(dict):
 
     def __hash__(self) -> int:  # type: ignore[override]
         return hash(tuple(sorted(self.items())))
+
+
+NETWORK_KINDS = ("grid",)   # a file or an uploaded description come with the import step (issue 31)
+_GRID_KEYS = ("rows", "cols", "link_cells", "stages", "pocket_cells", "we_links", "ns_links")
+_FIELD_DEFAULT = {f.name: f.default for f in dataclasses.fields(Scenario)}
+
+
+class _FrozenSpec(_FrozenParams):
+    """A read-only network spec (tuples inside), so that a frozen Scenario stays hashable."""
+
+
+def _network_spec(s: "Scenario") -> Optional[Mapping]:
+    """``s.network`` read into the scenario's grid fields (issue 29, item 8): a grid spec sets
+    ``grid``, ``link_cells``, ``stages`` and ``pocket_cells`` (each must agree with the field where
+    both are given), and what those fields cannot say — links of their own lengths — stays in
+    ``network`` as ``{"kind": "grid", "we_links": [...], "ns_links": [...]}`` (``link_cells`` then
+    the longest). A plain grid's spec is its fields: ``network`` is None and the run key the
+    grid's."""
+    spec = s.network
+    if spec is None:
+        return None
+    if not isinstance(spec, Mapping):
+        raise ConfigError("network", f"must be an object with a 'kind' (got {type(spec).__name__})")
+    kind = spec.get("kind")
+    if kind not in NETWORK_KINDS:
+        raise ConfigError("network.kind", f"must be one of {', '.join(NETWORK_KINDS)} (got {kind!r}; network files "
+                                          "and uploaded descriptions come with the import step)")
+    for key in spec:
+        if key != "kind" and key not in _GRID_KEYS:
+            raise ConfigError(f"network.{key}", f"unknown key; a grid spec has {', '.join(_GRID_KEYS)}")
+    set_ = object.__setattr__
+    given = {"grid": (spec.get("rows", s.grid[0]), spec.get("cols", s.grid[1]))}
+    for key in ("link_cells", "stages", "pocket_cells"):
+        if key in spec:
+            given[key] = spec[key]
+    if "rows" in spec or "cols" in spec:
+        given["grid"] = _check_grid(list(given["grid"]))
+    for name, value in given.items():
+        current = getattr(s, name)
+        if current != _FIELD_DEFAULT[name] and current != value:
+            shown = (f"{value[0]}x{value[1]}", f"{current[0]}x{current[1]}") if name == "grid" else (value, current)
+            raise ConfigError(f"network.{'rows' if name == 'grid' else name}",
+                              f"says {shown[0]!r}, but the scenario's {name} is {shown[1]!r}: give one of them")
+        set_(s, name, value)
+    link = _check_number("link_cells", s.link_cells, integer=True)
+    rows, cols = s.grid
+    links = {}
+    for key, n, along in (("we_links", cols + 1, "west–east"), ("ns_links", rows + 1, "north–south")):
+        value = spec.get(key)
+        if value is None:
+            links[key] = (link,) * n
+            continue
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            raise ConfigError(f"network.{key}", f"must be {n} link lengths, the links along every {along} street "
+                                                f"of a {rows}x{cols} grid (got {value!r})")
+        lo, hi, unit = LIMITS["link_cells"]
+        links[key] = tuple(check_number(f"network.{key}[{k}]", v, lo, hi, unit, True) for k, v in enumerate(value))
+    every = set(links["we_links"] + links["ns_links"])
+    if len(every) == 1:                       # a plain grid: its fields say it all
+        set_(s, "link_cells", every.pop())
+        return None
+    longest = max(every)
+    if "link_cells" in spec and spec["link_cells"] != longest and "we_links" in spec and "ns_links" in spec:
+        raise ConfigError("network.link_cells", f"says {spec['link_cells']!r}, but the longest of we_links and "
+                                                f"ns_links is {longest}: leave it out")
+    set_(s, "link_cells", longest)
+    return _FrozenSpec(kind="grid", **links)
 
 
 def _check_number(name: str, value: Any, integer: bool) -> float | int:

@@ -137,8 +137,10 @@ class Network:
     @classmethod
     def for_scenario(cls, scenario) -> "Network":
         """The network a :class:`core.config.Scenario` describes."""
+        blocks = {} if scenario.network is None else {"we_links": scenario.network["we_links"],
+                                                      "ns_links": scenario.network["ns_links"]}
         return cls.grid(*scenario.grid, scenario.link_cells, stages=scenario.stages,
-                        pocket_cells=scenario.pocket_cells, q=scenario.q, turn_left=scenario.turn_left,
+                        pocket_cells=scenario.pocket_cells, **blocks, q=scenario.q, turn_left=scenario.turn_left,
                         turn_right=scenario.turn_right, setup_time_s=scenario.setup_time_s,
                         min_green_s=scenario.min_green_s)
 

@@ -32,7 +32,7 @@ const HELP = {
   pocket_cells: 'a lane of its own for the left turns, this many cells before each stop line (0: one shared lane)',
   keep_clear: 'cell: a vehicle enters the box if the first cell after it is free (the paper\'s grid); room: also if the vehicles of its movement already in the box leave room for it',
 };
-const SKIP = new Set(['controller_params', 'record_decisions']);
+const SKIP = new Set(['controller_params', 'record_decisions', 'network']);  // network: the API's and CLI's for now
 const INTEGER = new Set(['grid', 'link_cells', 'v_max', 'duration_s', 'seed', 'setup_time_s', 'min_green_s',
   'turn_gap_cells', 'pocket_cells']);
 

@@ -327,6 +327,9 @@ def test_openapi_types_every_scenario_field_of_a_job_with_its_default_and_range(
             assert default is None and fields[f.name].get("default") is None, f.name
             assert "defaults rule" in fields[f.name]["description"], f.name
             continue
+        if default is None:   # OpenAPI leaves a null default out (network: the grid of the grid fields)
+            assert fields[f.name].get("default") is None and "null" in fields[f.name]["description"], f.name
+            continue
         assert fields[f.name]["default"] == (list(default) if isinstance(default, tuple) else default), f.name
     for name, (lo, hi, unit) in LIMITS.items():
         typed = fields[name]["anyOf"][0]["items"] if name == "grid" else fields[name]
@@ -365,6 +368,20 @@ def test_a_job_answers_with_its_normalised_scenario(client):
     assert scenario == Scenario(grid=(1, 1), duration_s=300, q=180).to_dict()
     assert scenario["grid"] == [1, 1] and scenario["q"] == 180.0 and scenario["link_cells"] == 40
     assert client.get(f"/api/jobs/{r.json()['id']}").json()["scenario"] == scenario
+
+
+def test_a_grid_of_uneven_blocks_is_a_scenario_network_and_a_bad_one_names_its_key(client):
+    from core.config import Scenario
+
+    network = {"kind": "grid", "we_links": [10, 25, 8, 30], "ns_links": [12, 20, 6]}
+    r = submit(client, {"scenario": {"grid": "2x3", "duration_s": 120, "network": network}})
+    assert r.status_code == 202, r.text
+    assert r.json()["scenario"]["network"] == network and r.json()["scenario"]["link_cells"] == 30
+    assert r.json()["scenario"] == Scenario(grid=(2, 3), duration_s=120, network=network).to_dict()
+    bad = submit(client, {"scenario": {"grid": "2x3", "network": {**network, "we_links": [10, 25, 8]}}})
+    assert bad.status_code == 422
+    (err,) = bad.json()["detail"]
+    assert err["loc"][:3] == ["body", "scenario", "network"] and "4 link lengths" in err["msg"], err
 
 
 def test_every_bad_field_is_reported_at_once_and_nothing_is_stored(client):

@@ -105,12 +105,22 @@ def test_the_decisions_csv_says_until_when_each_minimum_green_holds(tmp_path, ca
     (["--param", "cycle_s=5"], "controller_params.cycle_s"),
     (["--param", "colour=5"], "controller_params.colour: unknown parameter"),
     (["--threads", "0"], "threads: must be >= 1 (got 0)"),
+    (["--we-links", "10,x"], "we-links: expected cells per link separated by commas"),
+    (["--grid", "2x3", "--ns-links", "12,20"], "network.ns_links: must be 3 link lengths"),
 ])
 def test_bad_input_exits_2_with_the_field_named(args, message):
     proc = subprocess.run([sys.executable, "-m", "app", "run", *args], capture_output=True, text=True)
     assert proc.returncode == 2
     assert message in proc.stderr
     assert proc.stdout == ""
+
+
+def test_a_grid_of_uneven_blocks_from_the_command_line(capsys):
+    assert main(["run", "--grid", "2x3", "--we-links", "10,25,8,30", "--ns-links", "12,20,6", "--hours", "0.05",
+                 "--controller", "maxpressure", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scenario"]["network"] == {"kind": "grid", "we_links": [10, 25, 8, 30], "ns_links": [12, 20, 6]}
+    assert out["scenario"]["link_cells"] == 30 and out["vehicles_completed"] > 0
 
 
 @pytest.mark.parametrize("controller", ["fixed", "maxpressure", "sotl", "soc", "soc2", "socm", "soc2m"])

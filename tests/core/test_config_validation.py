@@ -72,3 +72,56 @@ def test_replace_validates():
         Scenario().replace(q=-3)
     assert Scenario().replace(controller="maxpressure").controller_params == {"slot_s": 10, "upstream": "front_run",
                                                                           "variant": "varaiya"}
+
+
+UNEVEN = {"kind": "grid", "rows": 2, "cols": 3, "we_links": [10, 25, 8, 30], "ns_links": [12, 20, 6]}
+
+
+def test_a_grid_network_spec_is_read_into_the_grid_fields_and_keeps_the_grids_run_key():
+    from core.run import scenario_key
+
+    plain = Scenario(network={"kind": "grid", "rows": 2, "cols": 3, "link_cells": 20, "stages": "lead-lefts"},
+                     controller="fixed")
+    assert (plain.grid, plain.link_cells, plain.stages, plain.network) == ((2, 3), 20, "lead-lefts", None)
+    old = Scenario(grid=(2, 3), link_cells=20, stages="lead-lefts", controller="fixed")
+    assert plain == old and scenario_key(plain.to_dict()) == scenario_key(old.to_dict())
+    assert Scenario(network={"kind": "grid", "we_links": [40] * 5, "ns_links": [40] * 5}).network is None
+
+
+def test_uneven_blocks_stay_in_the_network_field_and_name_their_own_run():
+    from core.run import scenario_key
+
+    s = Scenario(network=UNEVEN, controller="soc2m", q=400)
+    assert s.grid == (2, 3) and s.link_cells == 30 and s.shortest_link == 6
+    assert s.to_dict()["network"] == {"kind": "grid", "we_links": [10, 25, 8, 30], "ns_links": [12, 20, 6]}
+    assert Scenario.from_dict(s.to_dict()) == s and hash(s) == hash(Scenario.from_dict(s.to_dict()))
+    assert s.replace(q=500).network == s.network
+    assert scenario_key(s.to_dict()) != scenario_key(Scenario(grid=(2, 3), link_cells=30, controller="soc2m",
+                                                              q=400).to_dict())
+    assert Scenario.from_stored(Scenario(grid=(2, 3)).to_dict() | {"network": None}).network is None
+    with pytest.raises(TypeError):
+        s.network["we_links"] = (1, 2, 3, 4)
+
+
+@pytest.mark.parametrize("network, field, words", [
+    (5, "network", "an object with a 'kind'"),
+    ({"kind": "sumo"}, "network.kind", "must be one of grid"),
+    ({"kind": "grid", "lanes": 2}, "network.lanes", "unknown key"),
+    ({**UNEVEN, "we_links": [10, 25, 8]}, "network.we_links", "4 link lengths"),
+    ({**UNEVEN, "ns_links": [12, 2, 6]}, "network.ns_links[1]", "between 3 and 1000 cells"),
+    ({**UNEVEN, "link_cells": 40}, "network.link_cells", "the longest of we_links and ns_links is 30"),
+    ({**UNEVEN, "rows": 0}, "grid", "between 1 and 64"),
+])
+def test_a_bad_network_spec_is_refused_naming_the_key(network, field, words):
+    with pytest.raises(ConfigError) as err:
+        Scenario(network=network)
+    assert err.value.field == field and words in str(err.value), str(err.value)
+
+
+def test_a_network_spec_and_a_field_that_disagree_are_refused_and_its_links_bound_the_pockets():
+    with pytest.raises(ConfigError, match=r"network.rows: says '2x3', but the scenario's grid is '3x3'"):
+        Scenario(grid=(3, 3), network={"kind": "grid", "rows": 2, "cols": 3})
+    with pytest.raises(ConfigError, match="at most the shortest link − 2 = 4"):
+        Scenario(network=UNEVEN, pocket_cells=6, turn_left=0.2)
+    with pytest.raises(ConfigError, match="keep_clear: 'room' needs links of at least 4 cells"):
+        Scenario(network={**UNEVEN, "ns_links": [12, 20, 3]}, keep_clear="room")

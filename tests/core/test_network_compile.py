@@ -173,3 +173,16 @@ def test_a_grid_of_uneven_blocks_compiles_with_every_approach_viewed_over_the_lo
         Network.grid(2, 3, we_links=(10, 10, 10))
     with pytest.raises(ValueError, match="pocket_cells: must be between 0 and the shortest link − 1 = 5"):
         Network.grid(2, 3, we_links=we, ns_links=ns, pocket_cells=6)
+
+
+def test_a_scenario_of_uneven_blocks_runs_the_network_it_names():
+    from core.simulation import Simulation
+
+    spec = {"kind": "grid", "we_links": [10, 25, 8, 30], "ns_links": [12, 20, 6]}
+    s = Scenario(grid=(2, 3), network=spec, controller="maxpressure", turn_left=0.2, duration_s=300, seed=4)
+    sim = Simulation(s)
+    assert sim.network.link_cells == 30 and sorted(set(np.bincount(sim.network.arrays.cell_link[sim.network.arrays.cell_link >= 0]).tolist())) == \
+        [6, 8, 10, 12, 20, 25, 30]
+    given = Simulation(s.replace(network=None, link_cells=30), network=Network.grid(2, 3, **{
+        k: v for k, v in spec.items() if k != "kind"}))
+    assert sim.run().measures == given.run().measures
