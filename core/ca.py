@@ -16,8 +16,9 @@ Rules, in the order of one step:
   while the first cell after the box on the movement's way is occupied ("don't block the
   box"; with ``keep_clear = "room"`` also while the vehicles of the movement already in the box
   would fill the exit link's next cells, :func:`core.turns.exit_has_room`), while the box holds
-  a vehicle of a conflicting movement (``mv_conflict``: the box paths share a cell), and, by
-  the gap rule, while a conflicting movement of higher priority (``mv_rank``) may go and its
+  a vehicle of a conflicting movement (``kind_conflict`` of the junction's kind: the box paths
+  share a cell), and, by the gap rule, while a conflicting movement of higher priority
+  (``kind_rank``) may go and its
   front vehicle is within ``turn_gap_cells`` of its stop line
   (:func:`core.turns.apply_gap_rule`); a vehicle already inside the box always continues
   (with turns, it also waits for box cells occupied at the start of the step);
@@ -177,8 +178,8 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
 
 
 @kernel
-def stopline_open(int_box, int_lines, line_dir, line_appr, appr_pocket, stage_mv, mv_exit, mv_conflict, mv_rank,
-                  lane_dir, occ, occ_mv, box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left,
+def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv, mv_exit, int_kind, kind_conflict,
+                  kind_rank, lane_mv, occ, occ_mv, box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left,
                   appr_open, keep_room):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
     docstring): per line (an approach's, or its left-turn pocket's, :mod:`core.network.pockets`), for
@@ -187,26 +188,27 @@ def stopline_open(int_box, int_lines, line_dir, line_appr, appr_pocket, stage_mv
     takes the box cells' occupancy at the start of the step (``box_occ``)."""
     n_appr = appr_pocket.shape[0]
     for i in range(int_box.shape[0]):
+        conflict = kind_conflict[int_kind[i]]   # the junction's own right of way
         for j in range(4):
             box_occ[int_box[i, j]] = occ[int_box[i, j]]
         for k in range(int_lines.shape[1]):
             line = int_lines[i, k]
             a = line_appr[line]
             turn = max(appr_front[line], 0) if turns else 0
-            mu = 3 * line_dir[line] + turn
+            mu = line_mv[line, turn]
             is_open = movement_green(action, setup_left, stage_mv, i, mu) and exit_has_room(
-                occ, occ_mv, lane_dir, int_box, i, mv_exit[a, turn], mu, turns, keep_room)
+                occ, occ_mv, lane_mv, int_box, i, mv_exit[a, turn], mu, turns, keep_room)
             for j in range(4):
                 cell = int_box[i, j]
                 lane = occ[cell]
-                if is_open and lane >= 0 and mv_conflict[mu, occ_mv[cell] if turns else 3 * lane_dir[lane]]:
+                if is_open and lane >= 0 and conflict[mu, occ_mv[cell] if turns else lane_mv[lane]]:
                     is_open = False
             appr_open[line] = is_open
         if turns:
             if int_lines.shape[1] > 4:
                 pocket_yields(n_appr, int_lines, i, appr_front, appr_front_gap, gap_cells, appr_open)
-            apply_gap_rule(i, int_lines, line_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells,
-                           appr_open)
+            apply_gap_rule(i, int_lines, line_mv, conflict, kind_rank[int_kind[i]], appr_front, appr_front_gap,
+                           gap_cells, appr_open)
 
 
 @kernel
@@ -224,8 +226,8 @@ def push_vehicle(tr, env, net, lane, pos, cls, vel, t_gen, serial):
     tr.lv_gen[lane, m] = t_gen
     tr.lv_stopped[lane, m] = 0
     tr.lv_serial[lane, m] = serial
-    mv, merge = plan_turn(env.turns[0], env.keys[3], env.turn_p53, serial, 0, lane, pos, net.lane_dir, net.lane_appr,
-                          net.mv_merge)
+    mv, merge = plan_turn(env.turns[0], env.keys[3], env.turn_p53, serial, 0, lane, pos, net.lane_mv, net.lane_appr,
+                          net.line_mv, net.mv_merge)
     tr.lv_mv[lane, m] = mv
     tr.lv_merge[lane, m] = merge
     tr.lv_origin[lane, m] = 0
@@ -289,8 +291,9 @@ def advance_lane(t, lane, length, wrap, head, n, tr, env, net):
     mvs, merges, hops = tr.lv_mv, tr.lv_merge, tr.lv_hops
     occ, occ_mv, box_occ, appr_open, link_count, link_in = (tr.occ, tr.occ_mv, tr.box_occ, tr.appr_open,
                                                            tr.link_count, tr.link_in)
-    lane_stop, lane_stop_ahead, lane_cell, lane_appr, lane_dir, mv_merge, cell_link = (
-        net.lane_stop, net.lane_stop_ahead, net.lane_cell, net.lane_appr, net.lane_dir, net.mv_merge, net.cell_link)
+    lane_stop, lane_stop_ahead, lane_cell, lane_appr, lane_mv, line_mv, mv_merge, cell_link = (
+        net.lane_stop, net.lane_stop_ahead, net.lane_cell, net.lane_appr, net.lane_mv, net.line_mv, net.mv_merge,
+        net.cell_link)
     brake_key, turn_key, turn_p53, turns, cls_vmax, cls_p53 = (env.keys[2], env.keys[3], env.turn_p53, env.turns[0],
                                                                env.cls_vmax, env.cls_p53)
     cap = pos.shape[1]
@@ -361,7 +364,7 @@ def advance_lane(t, lane, length, wrap, head, n, tr, env, net):
                         hops[lane, slot] = h
                         if turns:
                             mv, merge = plan_turn(turns, turn_key, turn_p53, serial[lane, slot], h, lane, new,
-                                                  lane_dir, lane_appr, mv_merge)
+                                                  lane_mv, lane_appr, line_mv, mv_merge)
                             mvs[lane, slot] = mv
                             merges[lane, slot] = merge
             if turns and new == merges[lane, slot]:

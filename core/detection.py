@@ -81,6 +81,7 @@ Observation = namedtuple(
         "movements",      # True if the agents read each vehicle's turn (a stage shows part of an approach's turns)
         "pocket_link",    # [approach] its pocket's link (left-turn pockets; empty without): rows are stop lines
         "last_out",       # [row] RVD with pockets: vehicles that had crossed the row's stop line by one step earlier
+        "mv_turn",        # [μ] the network's turn of each movement (NetArrays.mv_turn): what a vehicle's turn is
         "taper",          # with pockets, the taper's link cell where the interval estimate couples lane and pocket
                           # (core.interval_pair; 0: each row apart, and VSN places a left turn waiting at the taper
                           # beside a full pocket a cell behind it, as a queue)
@@ -88,7 +89,7 @@ Observation = namedtuple(
 )
 
 
-def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed: float,
+def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed: float, mv_turn,
                      movements: bool = False, pocket_links=(), taper: int = 0) -> Observation:
     """An empty view of ``n_approaches`` incoming links of ``link_cells`` cells. ``vmax`` (the
     interval endpoints' v_max) and ``free_speed`` (the point estimate's speed) come from the
@@ -110,7 +111,7 @@ def make_observation(n_approaches: int, link_cells: int, vmax: tuple, free_speed
         seen_turn=np.zeros(n_approaches, np.int8), epoch=np.zeros(n_approaches, np.int64),
         stop=int(link_cells), vmax_lo=int(vmax[0]), vmax_hi=int(vmax[1]), free_speed=float(free_speed),
         movements=bool(movements), pocket_link=pocket_links, last_out=np.zeros(n_approaches, np.int64),
-        taper=int(taper),
+        mv_turn=np.asarray(mv_turn, np.int8), taper=int(taper),
     )
 
 
@@ -159,7 +160,7 @@ def _observe_vehicle(obs, a, cell, v, lv_mv, lane, r, queue):
         cell = min(cell, obs.xlo[a, k - 1] - 1)
     _put(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, a, k, cell, v, obs.vmax_lo, obs.vmax_hi)
     if obs.movements:
-        obs.turn[a, k] = lv_mv[lane, r] % 3
+        obs.turn[a, k] = obs.mv_turn[lv_mv[lane, r]]
     obs.n[a] = k + 1
 
 
@@ -209,7 +210,7 @@ def vsn_observe_lines(lane_appr, appr_origin, lane_len, lane_head, lane_count, l
             x = lv_pos[lane, r]
             a = lane_appr[lane, x]
             if a >= 0:
-                left = lv_mv[lane, r] % 3 == LEFT  # still on the lane: its pocket line's
+                left = obs.mv_turn[lv_mv[lane, r]] == LEFT  # still on the lane: its pocket line's
                 _observe_vehicle(obs, n_appr + a if left else a, x - appr_origin[a], lv_vel[lane, r], lv_mv, lane, r,
                                  left and obs.taper == 0)
             r = r + 1 if r + 1 < cap else 0
@@ -316,7 +317,7 @@ def count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, lin
                 seen_cell[a] = lv_pos[lane, r] - appr_origin[a]
                 seen_speed[a] = lv_vel[lane, r]
                 if obs.movements or obs.pocket_link.shape[0] > 0:
-                    obs.seen_turn[a] = lv_mv[lane, r] % 3  # a detector with turn indication
+                    obs.seen_turn[a] = obs.mv_turn[lv_mv[lane, r]]  # a detector with turn indication
             behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
 
 

@@ -76,7 +76,7 @@ def wait_for(sim) -> tuple[np.ndarray, np.ndarray]:
             continue
         mv = int(v["movement"][k])
         a = int(net.lane_appr[lane, pos])
-        if a >= 0 and net.appr_pocket[a] >= 0 and mv % 3 == LEFT and pos == int(net.mv_merge[a, LEFT]):
+        if a >= 0 and net.appr_pocket[a] >= 0 and int(net.mv_turn[mv]) == LEFT and pos == int(net.mv_merge[a, LEFT]):
             first = int(net.lane_cell[int(net.appr_pocket[a]), 0])
             if first in at:
                 succ[k], wait[k] = at[first], TAPER
@@ -85,19 +85,19 @@ def wait_for(sim) -> tuple[np.ndarray, np.ndarray]:
         if line < 0:
             continue
         a = line if line < n_appr else int(net.line_appr[line])
-        turn = LEFT if line >= n_appr else mv % 3   # a pocket's line serves its left turn
+        turn = LEFT if line >= n_appr else int(net.mv_turn[mv])   # a pocket's line serves its left turn
         exit_cell = int(net.mv_exit[a, turn])
         if exit_cell in at:
             succ[k], wait[k] = at[exit_cell], EXIT_FULL
             continue
-        mu = 3 * int(net.appr_dir[a]) + turn
+        mu = int(net.line_mv[a, turn])
         for cell in net.int_box[int(net.appr_int[a])]:
             j = at.get(int(cell), -1)
             if j < 0:
                 continue
             # the occupant's movement as the CA reads it (stopline_open): occ_mv with turns, else straight
-            nu = int(occ_mv[int(cell)]) if turns else 3 * int(net.lane_dir[int(v["lane"][j])])
-            if net.mv_conflict[mu, nu]:
+            nu = int(occ_mv[int(cell)]) if turns else int(net.lane_mv[int(v["lane"][j])])
+            if net.kind_conflict[int(net.int_kind[int(net.appr_int[a])]), mu, nu]:
                 succ[k], wait[k] = j, BOX_HELD
                 break
     return succ, wait
@@ -151,7 +151,7 @@ def _describe(members, v, wait, net, box_of, pocket_of) -> Cycle:
             else:
                 a = int(net.lane_appr[lane, pos]) if lane not in pocket_of else pocket_of[lane]
                 where = int(net.appr_int[a]) if a >= 0 else -1
-            steps.append((where, DIRECTION_NAMES[int(net.lane_dir[lane])], TURN_NAMES[int(v["movement"][k]) % 3],
+            steps.append((where, DIRECTION_NAMES[int(net.lane_dir[lane])], TURN_NAMES[int(net.mv_turn[int(v["movement"][k])])],
                           "in box" if cell in box_of and wait[k] == QUEUE else WAITS[int(wait[k])]))
     kind = "box" if any(wait[k] == BOX_HELD for k in members) else "block"
     return Cycle(vehicles=tuple(int(k) for k in members), links=tuple(links), kind=kind, steps=tuple(steps))

@@ -231,8 +231,8 @@ class Simulation:
             "cls": tr.lv_cls[lane, ring],
             "serial": tr.lv_serial[lane, ring],
             "generated_s": tr.lv_gen[lane, ring],
-            "movement": tr.lv_mv[lane, ring].astype(np.int64),  # 3 d + τ at its next (or current) box
-            "turn": tr.lv_mv[lane, ring].astype(np.int64) % 3,  # 0 straight, 1 left, 2 right there
+            "movement": tr.lv_mv[lane, ring].astype(np.int64),  # its movement at its next (or current) box
+            "turn": self.network.arrays.mv_turn[tr.lv_mv[lane, ring]].astype(np.int64),  # 0 straight, 1 left, 2 right
             "travelled": pos - tr.lv_origin[lane, ring],        # cells along its route so far
             "boxes_passed": tr.lv_hops[lane, ring],              # intersections it has driven through
         }
@@ -313,11 +313,12 @@ class Simulation:
             # the turning machinery on (with shares 0 every draw is straight); it keeps the box
             # vehicles' movements in occ_mv, which without turns is each lane's straight one
             occupied = tr.occ >= 0
-            tr.occ_mv[occupied] = 3 * net.lane_dir[tr.occ[occupied]]
+            tr.occ_mv[occupied] = net.lane_mv[tr.occ[occupied]]
             self.world.env.turns[0] = True
         if turn is not None:
             k = TURN_NAMES.index(turn)
-            tr.lv_mv[lane, m] = 3 * int(net.lane_dir[lane]) + k
+            line = net.lane_stop[lane, pos + net.lane_stop_ahead[lane, pos]]   # its stop line ahead
+            tr.lv_mv[lane, m] = net.line_mv[line, k]
             # in a pocket it leaves at the second box cell, as a left turn handed over from the taper
             tr.lv_merge[lane, m] = net.lane_len[lane] - 1 if pocket else net.mv_merge[net.lane_appr[lane, pos], k]
 

@@ -16,41 +16,43 @@ from core.rng import draw53
 
 
 @inline_kernel
-def apply_gap_rule(i, int_lines, line_dir, mv_conflict, mv_rank, appr_front, appr_front_gap, gap_cells, appr_open):
+def apply_gap_rule(i, int_lines, line_mv, conflict, rank, appr_front, appr_front_gap, gap_cells, appr_open):
     """The gap rule at intersection ``i``, highest-priority front movement first: an open stop
     line closes while another approach's front vehicle with a conflicting movement of higher
     priority is within ``gap_cells`` of its stop line and that stop line stays open (a priority
     vehicle that cannot go, its exit blocked or its own way not clear, holds nobody up).
     ``gap_cells`` ≥ v_max: a priority vehicle farther away cannot reach the box this step.
     Lines are the approaches' and their pockets' (:mod:`core.network.pockets`; a pocket's movements
-    conflict with no movement of its own approach, which :func:`pocket_yields` orders)."""
+    conflict with no movement of its own approach, which :func:`pocket_yields` orders).
+    ``conflict[μ, ν]`` and ``rank[μ]``: the tables of the intersection's kind (``kind_conflict``,
+    ``kind_rank``)."""
     n = int_lines.shape[1]
     done = 0  # bit k: line k's state is final
     for _ in range(n):
         best, best_rank = -1, 1 << 30
         for k in range(n):
             a = int_lines[i, k]
-            rank = mv_rank[3 * line_dir[a] + max(appr_front[a], 0)]
-            if not (done >> k) & 1 and rank < best_rank:
-                best, best_rank = k, rank
+            r = rank[line_mv[a, max(appr_front[a], 0)]]
+            if not (done >> k) & 1 and r < best_rank:
+                best, best_rank = k, r
         done |= 1 << best
         a = int_lines[i, best]
         if not appr_open[a] or appr_front[a] < 0:
             continue
-        mu = 3 * line_dir[a] + appr_front[a]
+        mu = line_mv[a, appr_front[a]]
         for k in range(n):
             b = int_lines[i, k]
             if b == a or appr_front[b] < 0 or appr_front_gap[b] > gap_cells or not appr_open[b]:
                 continue
-            nu = 3 * line_dir[b] + appr_front[b]
-            if mv_conflict[mu, nu] and mv_rank[nu] < mv_rank[mu]:
+            nu = line_mv[b, appr_front[b]]
+            if conflict[mu, nu] and rank[nu] < rank[mu]:
                 appr_open[a] = False
                 break
 
 
 @kernel
 def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lane_len, link_count, occ, lane_head,
-                lane_count, lv_pos, lv_mv, appr_front, appr_front_gap):
+                lane_count, lv_pos, lv_mv, mv_turn, appr_front, appr_front_gap):
     """The front vehicle of every incoming link: its turn and its distance to the stop line
     (with turns; read by :func:`core.ca.stopline_open`); and of every pocket
     (:func:`pocket_fronts`). A lane's queue holds, from its back, the vehicles of
@@ -67,7 +69,7 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lan
             c = link_count[appr_link_in[a]]
             if c > 0:
                 r = (lane_head[lane] + n - behind - c) % cap
-                appr_front[a] = lv_mv[lane, r] % 3
+                appr_front[a] = mv_turn[lv_mv[lane, r]]
                 appr_front_gap[a] = appr_stop[a] - lv_pos[lane, r]
             else:
                 appr_front[a] = -1
@@ -76,7 +78,7 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lan
 
 
 @inline_kernel
-def exit_has_room(occ, occ_mv, lane_dir, int_box, i, exit_cell, mu, turns, room):
+def exit_has_room(occ, occ_mv, lane_mv, int_box, i, exit_cell, mu, turns, room):
     """Don't block the box, for a vehicle of movement ``mu`` at intersection ``i``'s line: the
     first cell after the box on its way (``exit_cell``) is free (SPEC §1); with ``room``
     (``Scenario.keep_clear = "room"``) also one more cell of the exit link for each vehicle of
@@ -90,7 +92,7 @@ def exit_has_room(occ, occ_mv, lane_dir, int_box, i, exit_cell, mu, turns, room)
     ahead = 0
     for j in range(4):
         lane = occ[int_box[i, j]]
-        if lane >= 0 and (occ_mv[int_box[i, j]] if turns else 3 * lane_dir[lane]) == mu:
+        if lane >= 0 and (occ_mv[int_box[i, j]] if turns else lane_mv[lane]) == mu:
             ahead += 1
     for k in range(1, min(ahead, 3) + 1):
         if occ[exit_cell + k] >= 0:
@@ -99,7 +101,7 @@ def exit_has_room(occ, occ_mv, lane_dir, int_box, i, exit_cell, mu, turns, room)
 
 
 @inline_kernel
-def plan_turn(turns, turn_key, turn_p53, serial, hops, lane, pos, lane_dir, lane_appr, mv_merge):
+def plan_turn(turns, turn_key, turn_p53, serial, hops, lane, pos, lane_mv, lane_appr, line_mv, mv_merge):
     """A vehicle's movement at the next box of its lane from ``pos`` on, and the lane index of
     its merge cell there: its route's draw number ``hops`` (module docstring); straight past
     the last box, and always without turns (no draw)."""
@@ -108,8 +110,9 @@ def plan_turn(turns, turn_key, turn_p53, serial, hops, lane, pos, lane_dir, lane
     if turns and a >= 0:
         k = draw53(turn_key, serial, hops)
         turn = LEFT if k < turn_p53[0] else (RIGHT if k < turn_p53[1] else STRAIGHT)
+    mv = line_mv[nonneg(a), turn] if a >= 0 else lane_mv[lane]   # past the last box: straight (turn is)
     merge = mv_merge[nonneg(a), turn] if a >= 0 else NO_MERGE
-    return np.int8(3 * lane_dir[lane] + turn), merge
+    return np.int8(mv), merge
 
 
 @inline_kernel
@@ -141,7 +144,7 @@ def hand_over(lane, tr, net):
         if x != tr.lv_merge[lane, r]:
             k += 1
             continue
-        turn = tr.lv_mv[lane, r] % 3
+        turn = net.mv_turn[tr.lv_mv[lane, r]]
         taper = net.lane_appr[lane, x]   # a merge cell on a link: the taper of the approach's pocket
         if taper >= 0:
             lane2, join, merge2 = net.appr_pocket[taper], 0, net.lane_len[net.appr_pocket[taper]] - 1

@@ -141,7 +141,7 @@ def make_observation_for(controller, interval_estimate: bool):
                             vmax=(value(v, VMAX_LO), value(v, VMAX_HI)), free_speed=value(v, FREE_SPEED),
                             movements=not bool(np.all(arrays.line_plain)),
                             pocket_links=arrays.cell_link[arrays.lane_cell[pockets, 0]],
-                            taper=coupled_taper(controller) if interval_estimate else 0)
+                            taper=coupled_taper(controller) if interval_estimate else 0, mv_turn=arrays.mv_turn)
 
 
 def make_agent_state(controller, interval_estimate: bool, reuse_red_runs: bool) -> AgentState:

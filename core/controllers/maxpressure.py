@@ -130,7 +130,7 @@ def upstream_runs(w, run, broken, front_run, front, pocket_n):
         for _ in range(tr.lane_count[lane]):
             a = net.lane_appr[lane, tr.lv_pos[lane, r]]
             if a >= 0:
-                turn = tr.lv_mv[lane, r] % 3
+                turn = net.mv_turn[tr.lv_mv[lane, r]]
                 leaves = pockets and turn == LEFT
                 _count_vehicle(run, broken, a, turn, front_run, leaves)
                 if front[a] < 0 and not leaves:
@@ -144,11 +144,12 @@ def upstream_runs(w, run, broken, front_run, front, pocket_n):
         for k in range(tr.q_count[e]):
             t_gen = tr.q_gen[e, (tr.q_head[e] + k) % qcap]
             mv, _ = plan_turn(True, w.env.keys[3], w.env.turn_p53, vehicle_serial(t_gen, e, n_entries), 0, e, 0,
-                              net.lane_dir, net.lane_appr, net.mv_merge)
-            leaves = pockets and mv % 3 == LEFT
-            _count_vehicle(run, broken, a, mv % 3, front_run, leaves)
+                              net.lane_mv, net.lane_appr, net.line_mv, net.mv_merge)
+            turn = net.mv_turn[mv]
+            leaves = pockets and turn == LEFT
+            _count_vehicle(run, broken, a, turn, front_run, leaves)
             if front[a] < 0 and not leaves:
-                front[a] = mv % 3
+                front[a] = turn
 
 
 @inline_kernel
@@ -161,7 +162,7 @@ def stage_pressure(i, act, net, link_count, run, exists):
         a = net.int_appr[i, d]
         mask = 0
         for turn in range(3):
-            if exists[turn] and net.stage_mv[i, act, 3 * net.appr_dir[a] + turn]:
+            if exists[turn] and net.stage_mv[i, act, net.line_mv[a, turn]]:
                 mask |= 1 << turn
                 p -= link_count[net.cell_link[net.mv_exit[a, turn]]]
         p += run[a, mask]
@@ -183,7 +184,7 @@ def capacity_pressure(i, act, net, link_count, run, s):
         mask = 0
         can_go = False
         for turn in range(3):
-            if s.exists[turn] and net.stage_mv[i, act, 3 * net.appr_dir[a] + turn]:
+            if s.exists[turn] and net.stage_mv[i, act, net.line_mv[a, turn]]:
                 mask |= 1 << turn
                 out = net.cell_link[net.mv_exit[a, turn]]
                 p -= link_count[out] * s.weight[out]

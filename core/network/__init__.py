@@ -63,6 +63,7 @@ from core.network.arrays import (  # noqa: F401
 )
 from core.network.compass import (  # noqa: F401
     four_leg_priority,
+    movement_ids,
     AXIS_OF_DIRECTION,
     BOX_PATH,
     EASTBOUND,
@@ -176,16 +177,18 @@ class Network:
             cell_link=np.repeat(np.arange(lanes, dtype=np.int32), length),
             link_lane=np.arange(lanes, dtype=np.int32),
             link_entry=np.full(lanes, -1, np.int32),
-            appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty, appr_first=empty,
+            appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty, appr_first=empty, appr_origin=empty,
             appr_link_in=empty, appr_link_out=empty,
             int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
             **stage_tables(np.zeros((0, 4), np.int32), "two-phase"),
             lane_dir=np.zeros(lanes, np.int8), appr_dir=empty.astype(np.int8),
             mv_lane=np.zeros((0, 3), np.int32), mv_merge=np.zeros((0, 3), np.int32), mv_join=np.zeros((0, 3), np.int32),
-            mv_exit=np.zeros((0, 3), np.int32), mv_conflict=conflict, mv_rank=rank,
+            mv_exit=np.zeros((0, 3), np.int32), int_kind=np.zeros(0, np.int32), kind_conflict=conflict[None],
+            kind_rank=rank[None],
             **identity_lines(np.zeros((0, 4), np.int32)),
         )
         arrays = arrays._replace(**line_stage_tables(arrays))
+        arrays = arrays._replace(**movement_ids(arrays))
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
 

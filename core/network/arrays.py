@@ -74,8 +74,11 @@ NetArrays = namedtuple(
                           # pockets a left turn's is its taper, core.network.pockets)
         "mv_join",        # [approach, τ] index of the merge cell on the new lane
         "mv_exit",        # [approach, τ] global id of the first cell after the box (don't block the box)
-        "mv_conflict",    # [μ, ν] True if the movements' box paths share a cell (different approaches only)
-        "mv_rank",        # [μ] priority of a movement at a conflict, 0 highest (straight, right, left)
+        # Right of way, junction-local (issue 29): each junction is of a kind, each kind has its tables.
+        "int_kind",       # [intersection] its kind: which of kind_conflict / kind_rank it reads
+        "kind_conflict",  # [kind, μ, ν] True if the movements are foes there (their paths share a cell; different approaches)
+        "kind_rank",      # [kind, μ] a movement's priority among its foes there, 0 highest (the paper's box:
+                          # straight, then right, then left gives way; core.network.compass.four_leg_priority)
         "stage_mv",       # [intersection, action, μ] True if the action (stage) shows the movement green
         "appr_green",     # [approach, action] bit τ set if the action shows the approach's turn τ green (7: all)
         "appr_plain",     # [approach] True if each action shows all of its movements or none, and one action at most
@@ -92,8 +95,12 @@ NetArrays = namedtuple(
         "line_plain",     # [line] appr_plain of the line
         "act_line",       # [intersection, action, k] lines green under the action, -1 padded
         "act_line_wait",  # [intersection, action, k] lines red under the action, -1 padded
+        # Movement ids (issue 29: the kernels read them, no compass arithmetic; core.network.compass.movement_ids):
+        "line_mv",        # [line, τ] the movement of turn τ at the line (the grid's 3 d + τ)
+        "lane_mv",        # [lane] the movement of the lane's vehicles that keep it through a box (without turns)
+        "mv_turn",        # [μ] the turn τ of movement μ (0 straight, 1 left, 2 right)
     ],
-    defaults=(None,) * 5,  # filled in by Network.grid / ring from the other tables
+    defaults=(None,) * 8,  # filled in by Network.grid / ring from the other tables
 )
 
 

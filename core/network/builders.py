@@ -8,7 +8,7 @@ drawing positions, every street cut into edges between boxes (``S<c>-<k>`` the k
 column c southbound, ``N`` northbound, ``E<r>-<k>`` eastbound, ``W`` westbound; ``link_cells``
 each), every movement a connection whose path is the box cells it crosses
 (:func:`core.network.movement_paths`), the foes' priority (straight, then right, then left:
-``mv_rank``) as yields, each stage set of :data:`core.network.STAGE_SETS` as each junction's
+``kind_rank``) as yields, each stage set of :data:`core.network.STAGE_SETS` as each junction's
 signal, and with pockets a second lane (lane 1, the left-turn pocket) on the last
 ``pocket_cells`` cells of every approach.
 """

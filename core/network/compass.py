@@ -52,3 +52,13 @@ def four_leg_priority() -> tuple:
     rank = np.zeros(n, np.int32)
     rank[order] = np.arange(n)
     return conflict, rank
+
+
+def movement_ids(arrays) -> dict:
+    """The grid's movement numbering μ = 3 d + τ as the tables the kernels read: per stop line
+    and turn (``line_mv``), per lane the movement that keeps it (``lane_mv``), per movement its
+    turn (``mv_turn``)."""
+    line_dir = np.asarray(arrays.line_dir, np.int64)
+    return {"line_mv": (3 * line_dir[:, None] + np.arange(3)[None, :]).astype(np.int8),
+            "lane_mv": (3 * np.asarray(arrays.lane_dir, np.int64)).astype(np.int8),
+            "mv_turn": (np.arange(4 * 3) % 3).astype(np.int8)}

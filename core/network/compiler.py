@@ -24,7 +24,8 @@ How the description maps onto the arrays:
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
 29 lifts these one by one: junction-local tables, junction kinds, multi-lane edges): right-hand
 traffic; signalised four-leg junctions, one signal each, whose cells and connection paths are
-the paper's 2 × 2 box (``movement_paths``) and whose yields are its ranks (edges of any length:
+the paper's 2 × 2 box (``movement_paths``), whose yields order every two foes (each junction's
+own right of way: ``int_kind``, ``kind_conflict``, ``kind_rank``; edges of any length:
 the agents view every approach over the longest incoming link, ``appr_origin``); lanes that continue straight through every junction they reach; one left-turn pocket
 of one length on every approach or none; one transition time, one minimum green, the same
 stages at every signal; turn ratios and source rates the same everywhere; no routes. A
@@ -39,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.network.arrays import LEFT, NO_MERGE, STRAIGHT, TURN_NAMES, NetArrays, identity_lines, stop_distances
-from core.network.compass import AXIS_OF_DIRECTION, four_leg_priority, movement_paths
+from core.network.compass import AXIS_OF_DIRECTION, four_leg_priority, movement_ids, movement_paths
 from core.network.description import Description
 from core.network.pockets import add_pockets
 from core.network.stages import STAGE_SETS, line_stage_tables, stage_tables, stage_tables_from_mv
@@ -194,20 +195,21 @@ def compile_description(d: Description) -> Compiled:
             _refuse(where, "a pocket (lane 1) carries the left turn only")
         mv_of[c.id] = (a, turn)
         by_junction[c.junction].append((a, turn))
-    rank = four_leg_priority()[1]
     conn_at = {j.id: [] for j in d.junctions}
     for c in d.connections:
         conn_at[c.junction].append(c.id)
+    kinds, int_kind = [], []                      # distinct (conflict, rank) tables; each junction's
     for k, j in enumerate(d.junctions):
         mine = {c: 3 * (mv_of[c][0] % 4) + mv_of[c][1] for c in conn_at[j.id]}
         if len(mine) != 12:
             _refuse(f"junctions[{k}] {j.id!r}", f"{len(mine)} connections: the kernels run every straight, left and "
                                                  "right movement of a four-leg junction (12)")
-        want = {(x, y) for x in mine for y in mine
-                if mv_of[x][0] != mv_of[y][0] and set(paths[mine[x]]) & set(paths[mine[y]]) and rank[mine[x]] > rank[mine[y]]}
-        if {(y.connection, y.to) for y in j.yields} != want:
-            _refuse(f"junctions[{k}] {j.id!r}.yields", "other yields than the paper's box has (straight, then right, "
-                                                        "then left gives way): junction-local rules come next")
+        tables = _right_of_way(j, f"junctions[{k}] {j.id!r}", mine, mv_of, paths)
+        known = next((n for n, t in enumerate(kinds) if all(np.array_equal(x, y) for x, y in zip(t, tables))), None)
+        if known is None:
+            kinds.append(tables)
+            known = len(kinds) - 1
+        int_kind.append(known)
 
     # -- cells, lanes, links ---------------------------------------------------------------
     n_lanes = len(chains)
@@ -287,7 +289,8 @@ def compile_description(d: Description) -> Compiled:
     if pockets and (len(pockets) != n_appr or len(pocket_cells) > 1):
         _refuse("edges", "a left-turn pocket of one length on every approach, or none, for now (got pockets on "
                          f"{len(pockets)} of {n_appr} approaches, {sorted(pocket_cells)} cells)")
-    conflict, rank = four_leg_priority()
+    if not kinds:
+        kinds.append(four_leg_priority())
     appr_cells = np.array([edges[appr_edge[a]].cells for a in range(n_appr)], np.int32)
     int_appr = (4 * np.arange(n_int)[:, None] + np.arange(4)[None, :]).astype(np.int32)
     action_names, stage_mv, stages, plan = _signals(d, j_index, mv_of, int_appr)
@@ -303,13 +306,59 @@ def compile_description(d: Description) -> Compiled:
         int_box=(n_plain + BOX * BOX * np.arange(n_int)[:, None] + np.arange(BOX * BOX)[None, :]).astype(np.int32),
         int_appr=int_appr, **stage_tables_from_mv(int_appr, stage_mv),
         lane_dir=np.array(chain_dir, np.int8), appr_dir=(np.arange(n_appr) % 4).astype(np.int8),
-        mv_lane=mv_lane, mv_merge=mv_merge, mv_join=mv_join, mv_exit=mv_exit, mv_conflict=conflict, mv_rank=rank,
+        mv_lane=mv_lane, mv_merge=mv_merge, mv_join=mv_join, mv_exit=mv_exit,
+        int_kind=np.array(int_kind, np.int32), kind_conflict=np.stack([t[0] for t in kinds]),
+        kind_rank=np.stack([t[1] for t in kinds]),
         **identity_lines(int_appr),
     )
     if pockets:
         arrays, cell_xy = add_pockets(arrays, cell_xy, pocket_cells.pop())
     arrays = arrays._replace(**line_stage_tables(arrays))
+    arrays = arrays._replace(**movement_ids(arrays))
     return Compiled(arrays, cell_xy, link_cells, action_names, stages, {**plan, **_demand(d, mv_of)})
+
+
+def _right_of_way(j, where: str, mine: dict, mv_of: dict, paths: list) -> tuple:
+    """A junction's right of way as the kernels read it: ``conflict[μ, ν]`` (foes: their paths
+    share a cell, from different approaches) and ``rank[μ]``, an order in which every foe that
+    gives way (``yields``) comes after the one it gives way to. Between two foes exactly one
+    gives way (the gap rule orders every pair); the order is the paper's box's (straight, then
+    right, then left gives way) wherever the yields leave it free, so the paper's grid keeps its
+    ranks."""
+    default = four_leg_priority()[1]
+    n = len(default)
+    conflict = np.zeros((n, n), np.bool_)
+    for x, mu in mine.items():
+        for y, nu in mine.items():
+            conflict[mu, nu] = mv_of[x][0] != mv_of[y][0] and bool(set(paths[mu]) & set(paths[nu]))
+    after = {mu: set() for mu in range(n)}        # μ → the movements that give way to it
+    ways = set()
+    for y in j.yields:
+        after[mine[y.to]].add(mine[y.connection])
+        ways.add((mine[y.connection], mine[y.to]))
+    for mu in range(n):
+        for nu in range(mu + 1, n):
+            if conflict[mu, nu] and (mu, nu) not in ways and (nu, mu) not in ways:
+                names = {m: c for c, m in mine.items()}
+                _refuse(f"{where}.yields", f"foes {names[mu]!r} and {names[nu]!r}: neither gives way to the other "
+                                           "(the kernels need one rule between every two foes)")
+    indegree = {mu: 0 for mu in range(n)}
+    for mu in after:
+        for nu in after[mu]:
+            indegree[nu] += 1
+    order = []
+    ready = sorted((mu for mu in range(n) if indegree[mu] == 0), key=lambda m: default[m])
+    while ready:                                  # Kahn's order, ties by the paper's ranks
+        mu = ready.pop(0)
+        order.append(mu)
+        for nu in after[mu]:
+            indegree[nu] -= 1
+            if indegree[nu] == 0:
+                ready.append(nu)
+        ready.sort(key=lambda m: default[m])
+    rank = np.zeros(n, np.int32)
+    rank[order] = np.arange(n)
+    return conflict, rank
 
 
 def _same(values: dict, where: str, what: str):

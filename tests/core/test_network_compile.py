@@ -8,7 +8,8 @@ was built through a description (commit f038152, ``Network.grid`` of ``core/netw
 for grids 1 × 1, 2 × 3 and 4 × 4, every stage set, pockets 0 and 8 cells, and a 2 × 3 grid of
 12-cell links with 4-cell pockets. The compiled grid must match it field for field; a field added
 since is listed with the digest of the old field it equals on the grid (``appr_origin``: the
-agents' view starts at ``appr_first`` where every link is as long).
+agents' view starts at ``appr_first`` where every link is as long; ``line_mv``, ``lane_mv``,
+``mv_turn``: the movement numbering the kernels computed as 3 d + τ before they read it as tables).
 """
 
 from __future__ import annotations
@@ -32,6 +33,10 @@ from core.network.validate import DescriptionError, load
 REFERENCE = json.loads((Path(__file__).resolve().parents[1] / "data" / "grid_arrays.json").read_text())
 
 
+# fields of before that are junction-local now: the grid's one table is each junction's (kind 0)
+JUNCTION_LOCAL = {"mv_conflict": "kind_conflict", "mv_rank": "kind_rank"}
+
+
 def _digest(a) -> str:
     a = np.ascontiguousarray(a)
     return hashlib.sha256(f"{a.dtype.str}{a.shape}".encode() + a.tobytes()).hexdigest()[:20]
@@ -47,12 +52,18 @@ def _case(key: str) -> tuple:
 def test_the_compiled_grid_is_the_grid_the_old_builder_made_array_for_array(key):
     rows, cols, link, stages, pockets = _case(key)
     ref = REFERENCE[key]
-    assert set(ref) == set(NetArrays._fields) | {"cell_xy", "meta"}   # every field the kernels read, no more
+    now = set(NetArrays._fields)
+    assert set(ref) - set(JUNCTION_LOCAL) == (now - {"int_kind", "kind_conflict", "kind_rank"}) | {"cell_xy", "meta"}
     for shares in ((0.0, 0.0), (0.2, 0.1)):
         net = Network.from_description(grid(rows, cols, link, stages, pockets, turn_left=shares[0],
                                             turn_right=shares[1]))
-        differ = [f for f in NetArrays._fields if _digest(getattr(net.arrays, f)) != ref[f]]
+        differ = [f for f in now & set(ref) if _digest(getattr(net.arrays, f)) != ref[f]]
         assert not differ, differ
+        # the one global table of before is every junction's own now: one kind, the grid's
+        a = net.arrays
+        assert a.int_kind.tolist() == [0] * (rows * cols) and len(a.kind_conflict) == len(a.kind_rank) == 1
+        for old, new in JUNCTION_LOCAL.items():
+            assert _digest(getattr(a, new)[0]) == ref[old], old
         assert _digest(net.cell_xy) == ref["cell_xy"]
         net = replace(net, rows=rows, cols=cols)
         assert [net.rows, net.cols, net.link_cells, list(net.action_names), net.stages, net.n_entries,
@@ -119,12 +130,58 @@ def test_a_description_beyond_the_kernels_is_refused_naming_the_element_and_the_
     assert err.value.field == where and limit in err.value.message, str(err.value)
 
 
-def test_other_yields_or_box_paths_are_refused_at_their_junction():
-    d = grid(1, 2, 10)
-    j = d.junctions[1]
+def _swapped(d, k: int):
+    """``d`` with every yield at junction ``k`` turned round (its minor movements major)."""
+    j = d.junctions[k]
     swapped = replace(j, yields=tuple(replace(y, connection=y.to, to=y.connection) for y in j.yields))
-    with pytest.raises(UnsupportedNetwork, match=r"junctions\[1\] 'J1'.yields"):
-        Network.from_description(replace(d, junctions=(d.junctions[0], swapped)))
+    return replace(d, junctions=d.junctions[:k] + (swapped,) + d.junctions[k + 1:])
+
+
+def test_each_junction_has_its_own_right_of_way_and_foes_need_a_rule():
+    d = grid(1, 2, 10)
+    net = Network.from_description(_swapped(d, 1))
+    a, grid_net = net.arrays, Network.from_description(d).arrays
+    assert a.int_kind.tolist() == [0, 1] and len(a.kind_rank) == 2
+    assert np.array_equal(a.kind_conflict[1], a.kind_conflict[0])            # the same foes
+    assert np.array_equal(a.kind_rank[0], grid_net.kind_rank[0])
+    c = a.kind_conflict[1]
+    foes = [(mu, nu) for mu in range(12) for nu in range(12) if c[mu, nu]]
+    assert all((a.kind_rank[1][mu] < a.kind_rank[1][nu]) == (a.kind_rank[0][mu] > a.kind_rank[0][nu])
+               for mu, nu in foes)                                             # every foe pair the other way round
+    j = d.junctions[0]
+    without = replace(j, yields=j.yields[1:])
+    with pytest.raises(UnsupportedNetwork, match=r"junctions\[0\] 'J0'.yields: foes .* neither gives way"):
+        Network.from_description(replace(d, junctions=(without, d.junctions[1])))
+
+
+def test_a_left_turn_with_the_right_of_way_goes_ahead_of_the_oncoming_traffic():
+    """The junction's own rank in the CA's gap rule: with every yield turned round, the oncoming
+    straight vehicle within the gap gives way to the left turner (on the paper's box it is the
+    other way round: tests/core/test_turns.py)."""
+    from core.simulation import Simulation
+
+    firsts = {}
+    for name, d in (("paper", grid(1, 1, 40)), ("swapped", _swapped(grid(1, 1, 40), 0))):
+        sim = Simulation(Scenario(grid=(1, 1), q=0, turn_gap_cells=8, controller="fixed",
+                                  controller_params={"cycle_s": 600}, duration_s=60), network=Network.grid(1, 1)
+                         if name == "paper" else replace(Network.from_description(d), rows=1, cols=1))
+        a = sim.network.arrays
+        sim.place_vehicle(0, int(a.appr_stop[0]) - 1, vel=0, turn="left")    # from the north, turning left
+        sim.place_vehicle(1, int(a.appr_stop[1]) - 6, vel=2)                 # oncoming from the south, straight
+        turner, oncoming = sim.vehicles()["serial"].tolist()
+        box, entered = set(a.int_box[0].tolist()), {}
+        for t in range(40):
+            sim.step(1)
+            v = sim.vehicles()
+            for serial, cell in zip(v["serial"].tolist(), v["cell"].tolist()):
+                if cell in box:
+                    entered.setdefault(serial, t)
+        firsts[name] = entered[turner] < entered[oncoming]
+    assert firsts == {"paper": False, "swapped": True}
+
+
+def test_other_box_paths_are_refused_at_their_connection():
+    d = grid(1, 2, 10)
     k, c = next((k, c) for k, c in enumerate(d.connections) if c.direction == "right")
     other = next(x.id for x in d.junctions[0].cells if x.id not in c.path)
     bent = d.connections[:k] + (replace(c, path=(other,)),) + d.connections[k + 1:]
@@ -186,3 +243,16 @@ def test_a_scenario_of_uneven_blocks_runs_the_network_it_names():
     given = Simulation(s.replace(network=None, link_cells=30), network=Network.grid(2, 3, **{
         k: v for k, v in spec.items() if k != "kind"}))
     assert sim.run().measures == given.run().measures
+
+
+@pytest.mark.parametrize("key", sorted(REFERENCE)[:6])
+def test_the_movement_tables_are_the_grids_numbering(key):
+    """The tables that replaced the kernels' compass arithmetic (issue 29, review B.1) say what
+    the arithmetic said: turn τ at line ℓ is movement 3 d + τ with d the line's direction, a
+    lane's through movement is 3 d, and a movement's turn is μ mod 3."""
+    rows, cols, link, stages, pockets = _case(key)
+    a = Network.grid(rows, cols, link, stages=stages, pocket_cells=pockets).arrays
+    for line in range(len(a.line_dir)):
+        assert a.line_mv[line].tolist() == [3 * int(a.line_dir[line]) + t for t in range(3)]
+    assert a.lane_mv.tolist() == [3 * int(d) for d in a.lane_dir]
+    assert a.mv_turn.tolist() == [mu % 3 for mu in range(12)]

@@ -74,12 +74,13 @@ def test_the_grid_description_is_the_network_that_network_grid_builds(rows, cols
         for a in mine:
             for b in mine:
                 foes = bool(set(a.path) & set(b.path)) and mu_of[a.id] // 3 != mu_of[b.id] // 3
-                assert foes == bool(arr.mv_conflict[mu_of[a.id], mu_of[b.id]]), (a.id, b.id)
+                assert foes == bool(arr.kind_conflict[arr.int_kind[i], mu_of[a.id], mu_of[b.id]]), (a.id, b.id)
         gives_way = {(y.connection, y.to) for y in j.yields}
         for a in mine:
             for b in mine:
-                if arr.mv_conflict[mu_of[a.id], mu_of[b.id]]:
-                    assert ((a.id, b.id) in gives_way) == (arr.mv_rank[mu_of[a.id]] > arr.mv_rank[mu_of[b.id]])
+                if arr.kind_conflict[arr.int_kind[i], mu_of[a.id], mu_of[b.id]]:
+                    rank = arr.kind_rank[arr.int_kind[i]]
+                    assert ((a.id, b.id) in gives_way) == (rank[mu_of[a.id]] > rank[mu_of[b.id]])
     for i, s in enumerate(d.signals):
         assert s.junctions == (f"J{i}",) and [st.name for st in s.stages] == list(net.action_names)
         for act, st in enumerate(s.stages):

@@ -247,7 +247,7 @@ def test_a_left_turn_on_the_lane_is_no_front_of_its_lanes_line():
     sim.place_vehicle(south, L - 1, vel=0, turn="straight")
     sim.place_vehicle(int(net.appr_pocket[south]), P - 3, vel=0)
     find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, net.appr_pocket, net.lane_len,
-                tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, tr.appr_front,
+                tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, net.mv_turn, tr.appr_front,
                 tr.appr_front_gap)
     assert tr.appr_front[north] == -1 and tr.appr_front[n_appr + north] == -1
     assert tr.appr_front[south] == 0 and tr.appr_front_gap[south] == 1

@@ -43,17 +43,19 @@ def test_bad_turn_fields_are_refused_by_name(fields, name):
 def test_box_paths_and_conflicts():
     paths = movement_paths()
     net = Network.grid(3, 3).arrays
+    assert net.int_kind.tolist() == [0] * 9      # one kind of junction: the paper's box
+    conflict = net.kind_conflict[0]
     for d in range(4):
         assert paths[3 * d + STRAIGHT] == BOX_PATH[d]
         assert len(paths[3 * d + LEFT]) == 3 and len(paths[3 * d + RIGHT]) == 1
         opposite = {0: 1, 1: 0, 2: 3, 3: 2}[d]
         # a left turn crosses the opposing through stream; a right turn does not
-        assert net.mv_conflict[3 * d + LEFT, 3 * opposite + STRAIGHT]
-        assert not net.mv_conflict[3 * d + RIGHT, 3 * opposite + STRAIGHT]
-        assert not net.mv_conflict[3 * d + STRAIGHT, 3 * opposite + STRAIGHT]
+        assert conflict[3 * d + LEFT, 3 * opposite + STRAIGHT]
+        assert not conflict[3 * d + RIGHT, 3 * opposite + STRAIGHT]
+        assert not conflict[3 * d + STRAIGHT, 3 * opposite + STRAIGHT]
         # movements of one approach never conflict (one lane: they are ordered)
-        assert not net.mv_conflict[3 * d:3 * d + 3, 3 * d:3 * d + 3].any()
-    assert (net.mv_conflict == net.mv_conflict.T).all()
+        assert not conflict[3 * d:3 * d + 3, 3 * d:3 * d + 3].any()
+    assert (conflict == conflict.T).all()
     # every two movements of different approaches that leave into the same link conflict
     for i in range(9):
         appr = net.int_appr[i]
@@ -64,7 +66,7 @@ def test_box_paths_and_conflicts():
                 for s in range(3):
                     for u in range(3):
                         if net.mv_exit[a, s] == net.mv_exit[b, u]:
-                            assert net.mv_conflict[3 * (a % 4) + s, 3 * (b % 4) + u]
+                            assert conflict[3 * (a % 4) + s, 3 * (b % 4) + u]
     # the merge cell is one global cell on both lanes, and the new lane is the turned direction's
     for a in range(len(net.appr_int)):
         for turn in (LEFT, RIGHT):
@@ -151,7 +153,8 @@ def check_cells_boxes_and_count(sim, v):
     present = tr.occ[net.int_box] >= 0                       # [box, cell]
     mv = np.where(present, tr.occ_mv[net.int_box], 0)
     both = present[:, :, None] & present[:, None, :]          # every pair of occupied cells of a box
-    clash = net.mv_conflict[mv[:, :, None], mv[:, None, :]] & both
+    kind = net.int_kind[:, None, None]
+    clash = net.kind_conflict[kind, mv[:, :, None], mv[:, None, :]] & both
     if clash.any():
         i, j, k = np.argwhere(clash)[0]
         raise AssertionError(f"box {i}: movements {mv[i, j]} and {mv[i, k]} at once")
@@ -255,7 +258,7 @@ def test_stage_sets_are_movement_sets():
     p = prot.arrays
     for act in range(4):
         green = np.flatnonzero(p.stage_mv[0, act])
-        clashes = {(int(x), int(y)) for x in green for y in green if p.mv_conflict[x, y]}
+        clashes = {(int(x), int(y)) for x in green for y in green if p.kind_conflict[0, x, y]}
         if act in (0, 2):
             assert not clashes
         else:
