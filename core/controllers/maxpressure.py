@@ -161,8 +161,9 @@ def stage_pressure(i, act, net, link_count, run, exists):
     for d in range(4):
         a = net.int_appr[i, d]
         mask = 0
+        green = net.appr_green[a, act]   # bit τ: the stage shows turn τ green
         for turn in range(3):
-            if exists[turn] and net.stage_mv[i, act, net.line_mv[a, turn]]:
+            if exists[turn] and (green >> turn) & 1:
                 mask |= 1 << turn
                 p -= link_count[net.cell_link[net.mv_exit[a, turn]]]
         p += run[a, mask]
@@ -183,8 +184,9 @@ def capacity_pressure(i, act, net, link_count, run, s):
         a = net.int_appr[i, d]
         mask = 0
         can_go = False
+        green = net.appr_green[a, act]   # bit τ: the stage shows turn τ green
         for turn in range(3):
-            if s.exists[turn] and net.stage_mv[i, act, net.line_mv[a, turn]]:
+            if s.exists[turn] and (green >> turn) & 1:
                 mask |= 1 << turn
                 out = net.cell_link[net.mv_exit[a, turn]]
                 p -= link_count[out] * s.weight[out]

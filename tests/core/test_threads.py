@@ -61,3 +61,15 @@ def test_a_process_that_loads_the_kernels_from_the_cache_runs():
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stderr[-2000:]
         assert int(done.stdout.split()[-1]) > 0
+
+
+@pytest.mark.parametrize("controller", ["maxpressure", "soc2m"])
+def test_two_threads_give_the_serial_run_on_uneven_blocks_with_turns(controller):
+    """A grid of uneven blocks (links of 6 to 30 cells; Scenario.network) with turning traffic."""
+    scenario = Scenario(grid=(2, 3), network={"kind": "grid", "we_links": [10, 25, 8, 30], "ns_links": [12, 20, 6]},
+                        q=450, turn_left=0.2, turn_right=0.1, duration_s=900, seed=3, controller=controller,
+                        record_decisions=True)
+    serial, parallel = _run(scenario, 1), _run(scenario, 2)
+    assert parallel[0] == serial[0] and serial[0]["vehicles_completed"] > 0
+    for field, values in serial[1].items():
+        assert np.array_equal(parallel[1][field], values, equal_nan=True), field
