@@ -53,6 +53,8 @@ HELLO_FIELDS = (
     Field("int_xy", "array", "[intersection][2]: the centre of each intersection's box, in cells"),
     Field("int_cells", "array", "[intersection][k]: the cells of each intersection (drawn as its junction; the "
                                 "grid's box: four)"),
+    Field("glyph_room", "array", "[intersection][2]: the free block north-east of each intersection, in cells: the "
+                                 "lengths of the links leaving it eastwards and northwards (where its glyph is drawn)"),
     Field("appr_cell", "i4", "[intersection × 4]: the cell just before each approach's stop line, by travel "
                              "direction S, N, E, W-bound (deprecated: the heads' `head_cell`)"),
     Field("appr_axis", "array", "per approach: its street's axis (0 NS, 1 WE; on the two-phase grid the action that "

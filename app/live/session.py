@@ -36,7 +36,7 @@ from app.live.frames import Frame, encode, history_columns, layout
 from app.live.run import LiveRun
 from core.config import ConfigError, Scenario
 from core.demand import CLASS_NAMES
-from core.network.drawing import junction_cells, junction_centres, signal_heads, stop_cells
+from core.network.drawing import glyph_room, junction_cells, junction_centres, signal_heads, stop_cells
 
 log = logging.getLogger("socsim.live")
 
@@ -380,6 +380,7 @@ class LiveSession:
             "cell_xy": net.cell_xy.ravel(),
             "int_xy": [[round(float(x), 2), round(float(y), 2)] for x, y in centre],
             "int_cells": junction_cells(net),
+            "glyph_room": [[round(float(w), 2), round(float(h), 2)] for w, h in glyph_room(net)],
             "appr_cell": stop_cells(net), "appr_axis": [int(a) for a in np.asarray(arrays.appr_axis)],
             "appr_serving": np.asarray(arrays.appr_serving).astype(int).tolist(),
             "stage_mv": np.asarray(arrays.stage_mv, np.uint8).ravel(),

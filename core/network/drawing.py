@@ -3,6 +3,7 @@ draw, so that no view computes geometry from travel directions of its own.
 
 * :func:`stop_cells` — per approach, the cell just before its stop line;
 * :func:`junction_cells`, :func:`junction_centres` — per intersection, its cells and their centre;
+* :func:`glyph_room` — per intersection, the free block north-east of it (where its glyph goes);
 * :func:`signal_heads` — one head per movement some stage of its intersection shows green:
   where it stands (beside its approach's stop line, on the side of the road away from the
   oncoming traffic, from the road outwards left turn, straight, right turn) and which way its
@@ -60,11 +61,11 @@ def signal_heads(net) -> dict:
     cells = stop_cells(net)
     rows, vectors = [], []
     for appr, cell in enumerate(cells):
-        i, d = int(a.appr_int[appr]), int(a.appr_dir[appr])
+        i = int(a.appr_int[appr])
         travel = _lane_heading(net, int(a.appr_lane[appr]), int(a.appr_stop[appr]) - 2)
         outward = np.array([-travel[1], travel[0]])           # the right of travel (x east, y south)
         for rank, turn in enumerate(HEAD_ORDER):
-            mu = 3 * d + turn
+            mu = int(a.line_mv[appr, turn])
             if stage_mv[i, :, mu].any():
                 exit_ = _lane_heading(net, int(a.mv_lane[appr, turn]), 0)
                 rows.append((i, appr, mu, turn, rank, int(cell)))
@@ -74,3 +75,27 @@ def signal_heads(net) -> dict:
     return {"intersection": table[:, 0], "approach": table[:, 1], "movement": table[:, 2], "turn": table[:, 3],
             "rank": table[:, 4], "cell": table[:, 5], "outward": vec[:, 0:2], "travel": vec[:, 2:4],
             "exit": vec[:, 4:6]}
+
+
+def glyph_room(net) -> np.ndarray:
+    """[intersection, 2] the free block north-east of its cells, in cells: the lengths of the
+    links leaving it eastwards and northwards (straight on; the nearest headings), where a view
+    draws the intersection's glyph. ``Network.link_cells`` where no link leaves that way."""
+    a = net.arrays
+    n_int = int(a.int_box.shape[0])
+    room = np.full((n_int, 2), float(net.link_cells))
+    if n_int == 0:
+        return room
+    link_len = np.bincount(a.cell_link[a.cell_link >= 0], minlength=len(a.link_lane))
+    best = np.full((n_int, 2), -np.inf)
+    for appr in range(len(a.appr_int)):
+        i, first = int(a.appr_int[appr]), int(a.mv_exit[appr, STRAIGHT])
+        n = int(link_len[a.cell_link[first]])
+        heading = _unit(net.cell_xy[first + n - 1].astype(np.float64) - net.cell_xy[first]) if n > 1 else None
+        if heading is None:
+            continue
+        for k, want in enumerate(((1.0, 0.0), (0.0, -1.0))):        # east, north (y runs south)
+            score = float(heading @ np.array(want))
+            if score > 0.7 and score > best[i, k]:
+                best[i, k], room[i, k] = score, float(n)
+    return room

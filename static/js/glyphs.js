@@ -89,9 +89,10 @@ export const fmtNum = (x) => {
 export function glyphFrame(hello, i, px) {
   const [cx, cy] = hello.int_xy[i];
   const half = hello.actions.length / 2;
-  const room = (hello.link_cells - 4) * px;           // the free block between two streets
-  const w = Math.min(room, Math.max(28, Math.min(84 * half, 0.5 * half * hello.link_cells * px)));
-  const h = Math.min(room, Math.max(28, Math.min(66, 0.45 * hello.link_cells * px)));
+  // the free block north-east of the box (its links eastwards and northwards: uneven blocks differ)
+  const [rw, rh] = hello.glyph_room ? hello.glyph_room[i] : [hello.link_cells, hello.link_cells];
+  const w = Math.min((rw - 4) * px, Math.max(28, Math.min(84 * half, 0.5 * half * rw * px)));
+  const h = Math.min((rh - 4) * px, Math.max(28, Math.min(66, 0.45 * rh * px)));
   if (w < 18 || h < 18) return null;                  // too small to read: no glyph
   return [cx * px + 2.5 * px + 2, cy * px - 2.5 * px - 2 - h, w, h];
 }

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from core.network import STAGE_SETS, TURNED, Network
-from core.network.drawing import junction_centres, signal_heads, stop_cells
+from core.network.drawing import glyph_room, junction_centres, signal_heads, stop_cells
 
 TRAVEL = {0: (0, 1), 1: (0, -1), 2: (1, 0), 3: (-1, 0)}           # S-, N-, E-, W-bound: x east, y south
 RIGHT_OF_TRAVEL = {0: (-1, 0), 1: (1, 0), 2: (0, 1), 3: (0, -1)}
@@ -42,3 +42,13 @@ def test_junction_cells_are_the_boxes():
 
     net = Network.grid(2, 3, 10, pocket_cells=4)
     assert junction_cells(net) == [list(map(int, row)) for row in net.arrays.int_box]
+
+
+def test_the_glyph_room_is_the_block_north_east_of_each_junction():
+    plain = glyph_room(Network.grid(2, 3, 20))
+    assert plain.tolist() == [[20.0, 20.0]] * 6
+    we, ns = (10, 25, 8, 30), (12, 20, 6)
+    room = glyph_room(Network.grid(2, 3, we_links=we, ns_links=ns))
+    for i in range(6):
+        r, c = divmod(i, 3)
+        assert room[i].tolist() == [we[c + 1], ns[r]], i   # the link east of it, the link north of it
