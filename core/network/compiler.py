@@ -24,7 +24,7 @@ How the description maps onto the arrays:
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
 29 lifts these one by one: junction-local tables, junction kinds, multi-lane edges): right-hand
 traffic; signalised four-leg junctions, one signal each, whose cells and connection paths are
-the paper's 2 × 2 box (``movement_paths``), whose yields order every two foes (each junction's
+the paper's 2 × 2 box (``movement_paths``; the cells in any order, placed by the straight paths), whose yields order every two foes (each junction's
 own right of way: ``int_kind``, ``kind_conflict``, ``kind_rank``; edges of any length:
 the agents view every approach over the longest incoming link, ``appr_origin``); lanes that continue straight through every junction they reach; one left-turn pocket
 of one length on every approach or none; one transition time, one minimum green, the same
@@ -177,7 +177,7 @@ def compile_description(d: Description) -> Compiled:
         if missing:
             _refuse(f"junctions[{k}] {j.id!r}", f"{4 - len(missing)} approaches: the kernels run four-leg junctions, "
                                                  "one approach from each compass direction")
-    cell_at = {c.id: (j_index[j.id], n) for j in d.junctions for n, c in enumerate(j.cells)}
+    cell_at = _box_cells(d, j_index, lanes, appr_of, paths)     # cell id → (junction, its place in the box)
     mv_of = {}                                    # connection id → (approach, turn)
     by_junction = {j.id: [] for j in d.junctions}
     for k, c in enumerate(d.connections):
@@ -225,8 +225,8 @@ def compile_description(d: Description) -> Compiled:
     cell_link = np.full(n_cells, -1, np.int32)
     cell_xy = np.zeros((n_cells, 2), np.float32)
     for j in d.junctions:
-        for n, c in enumerate(j.cells):
-            cell_xy[n_plain + BOX * BOX * j_index[j.id] + n] = c.position
+        for c in j.cells:
+            cell_xy[n_plain + BOX * BOX * j_index[j.id] + cell_at[c.id][1]] = c.position
     n_appr = 4 * n_int
     appr = np.zeros((n_appr, 6), np.int32)        # int, axis, lane, stop, link_in, link_out
     link_lane, link_entry, chain_dir = [], [], []
@@ -316,6 +316,33 @@ def compile_description(d: Description) -> Compiled:
     arrays = arrays._replace(**line_stage_tables(arrays))
     arrays = arrays._replace(**movement_ids(arrays))
     return Compiled(arrays, cell_xy, link_cells, action_names, stages, {**plan, **_demand(d, mv_of)})
+
+
+def _box_cells(d: Description, j_index: dict, lanes: dict, appr_of: dict, paths: list) -> dict:
+    """Each junction cell's place in the paper's 2 × 2 box (0 NW, 1 NE, 2 SW, 3 SE), read from the
+    straight connections: the straight path of the approach heading ``d`` crosses the box cells
+    ``movement_paths()[3 d]``, so a junction may list its cells in any order."""
+    place = {}
+    for k, c in enumerate(d.connections):
+        if c.direction != "straight" or lanes[c.from_lane][1] != 0:
+            continue
+        want = paths[3 * (appr_of[lanes[c.from_lane][0].id] % 4)]
+        if len(c.path) != len(want):
+            _refuse(f"connections[{k}] {c.id!r}.path", f"a straight movement crosses {len(want)} cells of the "
+                                                       f"paper's box (got {len(c.path)})")
+        for cell, box in zip(c.path, want):
+            if place.setdefault(cell, box) != box:
+                _refuse(f"connections[{k}] {c.id!r}.path", f"cell {cell!r} lies on two straight paths at places "
+                                                           "the paper's box does not have")
+    out = {}
+    for k, j in enumerate(d.junctions):
+        boxes = sorted(place.get(c.id, -1) for c in j.cells)
+        if boxes != list(range(BOX * BOX)):
+            _refuse(f"junctions[{k}] {j.id!r}.cells", "its straight paths do not cross its cells as the paper's "
+                                                       "2 × 2 box (each cell on one north–south and one west–east path)")
+        for c in j.cells:
+            out[c.id] = (j_index[j.id], place[c.id])
+    return out
 
 
 def _right_of_way(j, where: str, mine: dict, mv_of: dict, paths: list) -> tuple:

@@ -198,12 +198,25 @@ def test_a_description_that_breaks_a_rule_is_refused_as_a_bad_description_first(
     assert not isinstance(err.value, UnsupportedNetwork) and "to_lane: no lane 'nowhere_0'" in str(err.value)
 
 
+RUN_TODAY = {"mixed_lengths"}   # four-arm signals in a corridor: cells in ring order, links of 12 to 40 cells
+
+
 @pytest.mark.parametrize("name", sorted(synthetic.FIXTURES))
-def test_every_synthetic_network_is_refused_for_a_named_limit_until_the_general_kernels(name):
-    """The fixtures are what the general kernels of issue 29 will run; today each is refused,
-    naming the element (never a crash, never a wrong network)."""
+def test_every_synthetic_network_compiles_or_is_refused_for_a_named_limit(name):
+    """The fixtures are what the general kernels of issue 29 will run; today the corridor of
+    four-arm signals runs (its junctions' cells listed round the ring, not in the box's order:
+    the compiler places them by their straight paths) and every other is refused, naming the
+    element (never a crash, never a wrong network)."""
+    d = synthetic.FIXTURES[name]()
+    if name in RUN_TODAY:
+        net = Network.from_description(d)
+        assert net.n_intersections == len(d.junctions) and net.stages == "custom"
+        # every junction cell drawn where the description puts it
+        at = sorted(tuple(np.float32(v) for v in c.position) for j in d.junctions for c in j.cells)
+        assert sorted(tuple(p) for p in net.cell_xy[net.arrays.int_box.ravel()]) == at
+        return
     with pytest.raises(UnsupportedNetwork) as err:
-        Network.from_description(synthetic.FIXTURES[name]())
+        Network.from_description(d)
     assert err.value.field.startswith("network.") and err.value.message
 
 

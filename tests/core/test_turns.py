@@ -192,7 +192,7 @@ def _check_turn_run(scenario, steps, network=None):
                 continue
             crossings += 1
             i = net.appr_int[a]
-            assert green_during[i] and net.stage_mv[i, sig.action[i], 3 * (a % 4) + turn0], "crossed on red"
+            assert green_during[i] and net.stage_mv[i, sig.action[i], net.line_mv[a, turn0]], "crossed on red"
             movements[turn0] += 1
             assert occupied_before[net.mv_exit[a, turn0]] < 0, "entered a blocked box"
     sim.movements_seen = movements
@@ -221,6 +221,20 @@ def test_invariants_with_turns_every_step_on_uneven_blocks(controller, detection
                         detection=detection, duration_s=600, seed=5)
     sim, crossings, handed = _check_turn_run(scenario, 600, Network.grid(2, 3, **UNEVEN))
     assert crossings > 150 and handed > 40
+    assert sim.world.sig.switches.sum() > 0
+
+
+@pytest.mark.parametrize("controller, detection", list(_every_controller()))
+def test_invariants_with_turns_every_step_on_a_synthetic_corridor(controller, detection):
+    """The first synthetic network that is not a grid (core.network.synthetic.mixed_lengths: three
+    four-arm signals in a corridor, links of 12 to 40 cells, cells listed round each junction)."""
+    from core.network import synthetic
+
+    scenario = Scenario(q=450, slow_fraction=0.3, turn_left=0.2, turn_right=0.1, controller=controller,
+                        detection=detection, duration_s=600, seed=5)
+    net = Network.from_description(synthetic.FIXTURES["mixed_lengths"]())
+    sim, crossings, handed = _check_turn_run(scenario, 600, net)
+    assert crossings > 150 and handed > 25   # the checks saw traffic cross and turn (SOTL serves the fewest)
     assert sim.world.sig.switches.sum() > 0
 
 
