@@ -154,32 +154,6 @@ def test_each_junction_has_its_own_right_of_way_and_foes_need_a_rule():
         Network.from_description(replace(d, junctions=(without, d.junctions[1])))
 
 
-def test_a_left_turn_with_the_right_of_way_goes_ahead_of_the_oncoming_traffic():
-    """The junction's own rank in the CA's gap rule: with every yield turned round, the oncoming
-    straight vehicle within the gap gives way to the left turner (on the paper's box it is the
-    other way round: tests/core/test_turns.py)."""
-    from core.simulation import Simulation
-
-    firsts = {}
-    for name, d in (("paper", grid(1, 1, 40)), ("swapped", _swapped(grid(1, 1, 40), 0))):
-        sim = Simulation(Scenario(grid=(1, 1), q=0, turn_gap_cells=8, controller="fixed",
-                                  controller_params={"cycle_s": 600}, duration_s=60), network=Network.grid(1, 1)
-                         if name == "paper" else replace(Network.from_description(d), rows=1, cols=1))
-        a = sim.network.arrays
-        sim.place_vehicle(0, int(a.appr_stop[0]) - 1, vel=0, turn="left")    # from the north, turning left
-        sim.place_vehicle(1, int(a.appr_stop[1]) - 6, vel=2)                 # oncoming from the south, straight
-        turner, oncoming = sim.vehicles()["serial"].tolist()
-        box, entered = set(a.int_box[0].tolist()), {}
-        for t in range(40):
-            sim.step(1)
-            v = sim.vehicles()
-            for serial, cell in zip(v["serial"].tolist(), v["cell"].tolist()):
-                if cell in box:
-                    entered.setdefault(serial, t)
-        firsts[name] = entered[turner] < entered[oncoming]
-    assert firsts == {"paper": False, "swapped": True}
-
-
 def test_other_box_paths_are_refused_at_their_connection():
     d = grid(1, 2, 10)
     k, c = next((k, c) for k, c in enumerate(d.connections) if c.direction == "right")

@@ -309,12 +309,12 @@ def test_no_gridlock_with_turns(controller, detection):
 
 
 # -- the gap rule, worked ---------------------------------------------------------------------
-def _yield_example(gap_cells, oncoming_at):
+def _yield_example(gap_cells, oncoming_at, network=None):
     """One intersection, NS green: a left turner from the north at its stop line, an oncoming
     straight vehicle from the south ``oncoming_at`` cells before its line. Returns the seconds
     at which each first stood in the box."""
     sim = Simulation(Scenario(grid=(1, 1), q=0, turn_left=0.0, turn_gap_cells=gap_cells, controller="fixed",
-                              controller_params={"cycle_s": 600}, duration_s=60))
+                              controller_params={"cycle_s": 600}, duration_s=60), network=network)
     net = sim.network.arrays
     south_in, north_in = 0, 1                      # southbound lane (from the north), northbound lane
     a_s, a_n = net.int_appr[0, 0], net.int_appr[0, 1]
@@ -346,6 +346,23 @@ def test_a_left_turn_yields_to_an_oncoming_vehicle_within_the_gap():
     turner, oncoming = _yield_example(gap_cells=8, oncoming_at=6)
     assert oncoming is not None and turner is not None
     assert oncoming < turner            # the oncoming vehicle goes first, then the turner
+
+
+def test_a_left_turn_with_the_right_of_way_goes_ahead_of_the_oncoming_vehicle():
+    """The junction's own rank in the gap rule (core.network.compiler: each junction's yields
+    compile to its kind_rank): with every yield of the box turned round, the oncoming straight
+    vehicle within the gap gives way to the left turner."""
+    from dataclasses import replace
+
+    from core.network.builders import grid
+
+    d = grid(1, 1, 40)
+    j = d.junctions[0]
+    d = replace(d, junctions=(replace(j, yields=tuple(replace(y, connection=y.to, to=y.connection)
+                                                      for y in j.yields)),))
+    turner, oncoming = _yield_example(gap_cells=8, oncoming_at=6, network=replace(Network.from_description(d),
+                                                                                  rows=1, cols=1))
+    assert turner is not None and oncoming is not None and turner < oncoming
 
 
 def test_a_left_turn_goes_ahead_of_an_oncoming_vehicle_beyond_the_gap():
