@@ -24,7 +24,7 @@ How the description maps onto the arrays:
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
 29 lifts these one by one: junction-local tables, junction kinds, multi-lane edges): right-hand
 traffic; signalised four-leg junctions, one signal each, whose cells and connection paths are
-the paper's 2 × 2 box (``movement_paths``; the cells in any order, placed by the straight paths), whose yields order every two foes (each junction's
+the paper's 2 × 2 box (``movement_paths``; the cells in any order, placed by the straight paths: :mod:`core.network.junctions`), whose yields order every two foes (each junction's
 own right of way: ``int_kind``, ``kind_conflict``, ``kind_rank``; edges of any length:
 the agents view every approach over the longest incoming link, ``appr_origin``); lanes that continue straight through every junction they reach; one left-turn pocket
 of one length on every approach or none; one transition time, one minimum green, the same
@@ -44,22 +44,11 @@ from core.network.compass import AXIS_OF_DIRECTION, four_leg_priority, movement_
 from core.network.description import Description
 from core.network.pockets import add_pockets
 from core.network.stages import STAGE_SETS, line_stage_tables, stage_tables, stage_tables_from_mv
-from core.network.validate import DescriptionError, check
+from core.network.junctions import BOX, box_cells, right_of_way
+from core.network.validate import UnsupportedNetwork, check
+from core.network.validate import unsupported as _refuse
 
 TURN_OF = {name: t for t, name in enumerate(TURN_NAMES)}
-BOX = len(movement_paths()[0])  # cells a straight movement crosses in the box: the box's side
-
-
-class UnsupportedNetwork(DescriptionError):
-    """A valid description that today's kernels cannot run; ``field`` names the element, the
-    message the limit."""
-
-    def __reduce__(self):
-        return (UnsupportedNetwork, (self.field, self.message))
-
-
-def _refuse(where: str, message: str):
-    raise UnsupportedNetwork(f"network.{where}" if where else "network", message)
 
 
 @dataclass(frozen=True)
@@ -177,7 +166,7 @@ def compile_description(d: Description) -> Compiled:
         if missing:
             _refuse(f"junctions[{k}] {j.id!r}", f"{4 - len(missing)} approaches: the kernels run four-leg junctions, "
                                                  "one approach from each compass direction")
-    cell_at = _box_cells(d, j_index, lanes, appr_of, paths)     # cell id → (junction, its place in the box)
+    cell_at = box_cells(d, j_index, lanes, appr_of, paths)     # cell id → (junction, its place in the box)
     mv_of = {}                                    # connection id → (approach, turn)
     by_junction = {j.id: [] for j in d.junctions}
     for k, c in enumerate(d.connections):
@@ -204,7 +193,7 @@ def compile_description(d: Description) -> Compiled:
         if len(mine) != 12:
             _refuse(f"junctions[{k}] {j.id!r}", f"{len(mine)} connections: the kernels run every straight, left and "
                                                  "right movement of a four-leg junction (12)")
-        tables = _right_of_way(j, f"junctions[{k}] {j.id!r}", mine, mv_of, paths)
+        tables = right_of_way(j, f"junctions[{k}] {j.id!r}", mine, mv_of, paths)
         known = next((n for n, t in enumerate(kinds) if all(np.array_equal(x, y) for x, y in zip(t, tables))), None)
         if known is None:
             kinds.append(tables)
@@ -316,76 +305,6 @@ def compile_description(d: Description) -> Compiled:
     arrays = arrays._replace(**line_stage_tables(arrays))
     arrays = arrays._replace(**movement_ids(arrays))
     return Compiled(arrays, cell_xy, link_cells, action_names, stages, {**plan, **_demand(d, mv_of)})
-
-
-def _box_cells(d: Description, j_index: dict, lanes: dict, appr_of: dict, paths: list) -> dict:
-    """Each junction cell's place in the paper's 2 × 2 box (0 NW, 1 NE, 2 SW, 3 SE), read from the
-    straight connections: the straight path of the approach heading ``d`` crosses the box cells
-    ``movement_paths()[3 d]``, so a junction may list its cells in any order."""
-    place = {}
-    for k, c in enumerate(d.connections):
-        if c.direction != "straight" or lanes[c.from_lane][1] != 0:
-            continue
-        want = paths[3 * (appr_of[lanes[c.from_lane][0].id] % 4)]
-        if len(c.path) != len(want):
-            _refuse(f"connections[{k}] {c.id!r}.path", f"a straight movement crosses {len(want)} cells of the "
-                                                       f"paper's box (got {len(c.path)})")
-        for cell, box in zip(c.path, want):
-            if place.setdefault(cell, box) != box:
-                _refuse(f"connections[{k}] {c.id!r}.path", f"cell {cell!r} lies on two straight paths at places "
-                                                           "the paper's box does not have")
-    out = {}
-    for k, j in enumerate(d.junctions):
-        boxes = sorted(place.get(c.id, -1) for c in j.cells)
-        if boxes != list(range(BOX * BOX)):
-            _refuse(f"junctions[{k}] {j.id!r}.cells", "its straight paths do not cross its cells as the paper's "
-                                                       "2 × 2 box (each cell on one north–south and one west–east path)")
-        for c in j.cells:
-            out[c.id] = (j_index[j.id], place[c.id])
-    return out
-
-
-def _right_of_way(j, where: str, mine: dict, mv_of: dict, paths: list) -> tuple:
-    """A junction's right of way as the kernels read it: ``conflict[μ, ν]`` (foes: their paths
-    share a cell, from different approaches) and ``rank[μ]``, an order in which every foe that
-    gives way (``yields``) comes after the one it gives way to. Between two foes exactly one
-    gives way (the gap rule orders every pair); the order is the paper's box's (straight, then
-    right, then left gives way) wherever the yields leave it free, so the paper's grid keeps its
-    ranks."""
-    default = four_leg_priority()[1]
-    n = len(default)
-    conflict = np.zeros((n, n), np.bool_)
-    for x, mu in mine.items():
-        for y, nu in mine.items():
-            conflict[mu, nu] = mv_of[x][0] != mv_of[y][0] and bool(set(paths[mu]) & set(paths[nu]))
-    after = {mu: set() for mu in range(n)}        # μ → the movements that give way to it
-    ways = set()
-    for y in j.yields:
-        after[mine[y.to]].add(mine[y.connection])
-        ways.add((mine[y.connection], mine[y.to]))
-    for mu in range(n):
-        for nu in range(mu + 1, n):
-            if conflict[mu, nu] and (mu, nu) not in ways and (nu, mu) not in ways:
-                names = {m: c for c, m in mine.items()}
-                _refuse(f"{where}.yields", f"foes {names[mu]!r} and {names[nu]!r}: neither gives way to the other "
-                                           "(the kernels need one rule between every two foes)")
-    indegree = {mu: 0 for mu in range(n)}
-    for mu in after:
-        for nu in after[mu]:
-            indegree[nu] += 1
-    order = []
-    ready = sorted((mu for mu in range(n) if indegree[mu] == 0), key=lambda m: default[m])
-    while ready:                                  # Kahn's order, ties by the paper's ranks
-        mu = ready.pop(0)
-        order.append(mu)
-        for nu in after[mu]:
-            indegree[nu] -= 1
-            if indegree[nu] == 0:
-                ready.append(nu)
-        ready.sort(key=lambda m: default[m])
-    rank = np.zeros(n, np.int32)
-    rank[order] = np.arange(n)
-    return conflict, rank
 
 
 def _same(values: dict, where: str, what: str):

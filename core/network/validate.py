@@ -55,6 +55,19 @@ def _fail(where: str, message: str):
     raise DescriptionError(f"network.{where}" if where else "network", message)
 
 
+class UnsupportedNetwork(DescriptionError):
+    """A valid description that today's kernels cannot run (:mod:`core.network.compiler`);
+    ``field`` names the element, the message the limit."""
+
+    def __reduce__(self):
+        return (UnsupportedNetwork, (self.field, self.message))
+
+
+def unsupported(where: str, message: str):
+    """Refuse a valid description beyond today's kernels, naming the element ``where``."""
+    raise UnsupportedNetwork(f"network.{where}" if where else "network", message)
+
+
 # -- parse: the JSON form → dataclasses (the schema's rules) -----------------------------------
 def _obj(value, where, required, optional=()):
     if not isinstance(value, dict):
