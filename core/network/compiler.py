@@ -22,15 +22,16 @@ How the description maps onto the arrays:
   permissive in each), :func:`core.network.stages.stage_tables_from_mv` derives the rest.
 
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
-29 lifts these one by one: junction-local tables, junction kinds, multi-lane edges): right-hand
-traffic; signalised four-leg junctions, one signal each, whose cells and connection paths are
-the paper's 2 × 2 box (``movement_paths``; the cells in any order, placed by the straight paths: :mod:`core.network.junctions`), whose yields order every two foes (each junction's
-own right of way: ``int_kind``, ``kind_conflict``, ``kind_rank``; edges of any length:
-the agents view every approach over the longest incoming link, ``appr_origin``); lanes that continue straight through every junction they reach; one left-turn pocket
-of one length on every approach or none; one transition time, one minimum green, the same
-stages at every signal; turn ratios and source rates the same everywhere; no routes. A
-description beyond them is refused with an :class:`UnsupportedNetwork` that names the element
-and the limit.
+29 lifts these one by one: junction-local tables, junction kinds, multi-lane edges):
+right-hand traffic; signalised four-leg junctions, one signal each, whose cells and connection
+paths are the paper's 2 × 2 box (``movement_paths``; the cells in any order, placed by the
+straight paths: :mod:`core.network.junctions`) and whose yields order every two foes (each
+junction's own right of way: ``int_kind``, ``kind_conflict``, ``kind_rank``); edges of any
+length (the agents view every approach over the longest incoming link, ``appr_origin``); lanes
+that continue straight through every junction they reach; one left-turn pocket of one length on
+every approach or none; one transition time, one minimum green, the same stages at every
+signal; turn ratios and source rates the same everywhere; no routes. A description beyond
+them is refused with an :class:`UnsupportedNetwork` that names the element and the limit.
 """
 
 from __future__ import annotations
