@@ -39,7 +39,9 @@ third is the opposing stream's), a right turn one, a straight movement two.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Optional
 
 import numpy as np
@@ -154,9 +156,16 @@ class Network:
         many cells on every approach (:mod:`core.network.pockets`). Built as a description
         (:func:`core.network.builders.grid`; ``plan``: its demand and timing keywords) and
         compiled, array for array the network the grid's own builder made before issue 29
-        (``tests/core/test_network_compile.py``)."""
-        net = cls.from_description(builders.grid(rows, cols, link_cells, stages, pocket_cells, **plan))
-        return replace(net, rows=rows, cols=cols)
+        (``tests/core/test_network_compile.py``). The compiled grids of the last few argument
+        sets are kept (:func:`_compiled_grid`): every run of a sweep's point builds the same
+        network, and each gets its own copy of the arrays."""
+        key = tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in plan.items()))
+        return _compiled_grid(rows, cols, link_cells, stages, pocket_cells, key).copy()
+
+    def copy(self) -> "Network":
+        """The same network with arrays of its own (nothing shared with this one)."""
+        return replace(self, arrays=NetArrays(*(np.array(a, copy=True) for a in self.arrays)),
+                       cell_xy=self.cell_xy.copy(), plan=copy.deepcopy(self.plan))
 
     @classmethod
     def ring(cls, length: int, lanes: int = 1) -> "Network":
@@ -192,3 +201,9 @@ class Network:
         xy = np.stack([np.tile(np.arange(length), lanes), np.repeat(np.arange(lanes), length)], 1)
         return cls(0, 0, length, arrays, xy.astype(np.float32))
 
+
+@lru_cache(maxsize=8)
+def _compiled_grid(rows: int, cols: int, link_cells: int, stages: str, pocket_cells: int, plan: tuple) -> Network:
+    """:meth:`Network.grid`, compiled once per argument set (callers copy it: :meth:`Network.copy`)."""
+    net = Network.from_description(builders.grid(rows, cols, link_cells, stages, pocket_cells, **dict(plan)))
+    return replace(net, rows=rows, cols=cols)

@@ -243,3 +243,13 @@ def test_the_movement_tables_are_the_grids_numbering(key):
         assert a.line_mv[line].tolist() == [3 * int(a.line_dir[line]) + t for t in range(3)]
     assert a.lane_mv.tolist() == [3 * int(d) for d in a.lane_dir]
     assert a.mv_turn.tolist() == [mu % 3 for mu in range(12)]
+
+
+def test_a_grid_is_compiled_once_and_every_network_has_arrays_of_its_own():
+    a = Network.grid(2, 2, 12, turn_left=0.1)
+    a.arrays.lane_cell[0, 0] = -7
+    a.plan["programs"][0]["offset_s"] = 99
+    b = Network.grid(2, 2, 12, turn_left=0.1)
+    assert b.arrays.lane_cell[0, 0] != -7 and b.plan["programs"][0]["offset_s"] == 0
+    assert all(_digest(x) == _digest(y) for x, y in zip(b.arrays, Network.from_description(
+        grid(2, 2, 12, turn_left=0.1)).arrays))
