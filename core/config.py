@@ -274,10 +274,6 @@ _GRID_KEYS = ("rows", "cols", "link_cells", "stages", "pocket_cells", "we_links"
 _FIELD_DEFAULT = {f.name: f.default for f in dataclasses.fields(Scenario)}
 
 
-class _FrozenSpec(_FrozenParams):
-    """A read-only network spec (tuples inside), so that a frozen Scenario stays hashable."""
-
-
 def _network_spec(s: "Scenario") -> Optional[Mapping]:
     """``s.network`` read into the scenario's grid fields (issue 29, item 8): a grid spec sets
     ``grid``, ``link_cells``, ``stages`` and ``pocket_cells`` (each must agree with the field where
@@ -333,7 +329,7 @@ def _network_spec(s: "Scenario") -> Optional[Mapping]:
         raise ConfigError("network.link_cells", f"says {spec['link_cells']!r}, but the longest of we_links and "
                                                 f"ns_links is {longest}: leave it out")
     set_(s, "link_cells", longest)
-    return _FrozenSpec(kind="grid", **links)
+    return _FrozenParams(kind="grid", **links)   # read-only, tuples inside: the Scenario stays hashable
 
 
 def _check_number(name: str, value: Any, integer: bool) -> float | int:
