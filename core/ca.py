@@ -187,25 +187,31 @@ def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv,
     its lane's straight one, so ``occ_mv`` is kept with turns only; a pocket's: left). Also
     takes the box cells' occupancy at the start of the step (``box_occ``)."""
     n_appr = appr_pocket.shape[0]
+    pockets = line_appr.shape[0] > n_appr
     for i in range(int_box.shape[0]):
         conflict = kind_conflict[int_kind[i]]   # the junction's own right of way
-        for j in range(4):
-            box_occ[int_box[i, j]] = occ[int_box[i, j]]
+        for j in range(int_box.shape[1]):
+            if int_box[i, j] >= 0:
+                box_occ[int_box[i, j]] = occ[int_box[i, j]]
         for k in range(int_lines.shape[1]):
             line = int_lines[i, k]
+            if line < 0:
+                continue
             a = line_appr[line]
             turn = max(appr_front[line], 0) if turns else 0
             mu = line_mv[line, turn]
             is_open = movement_green(action, setup_left, stage_mv, i, mu) and exit_has_room(
                 occ, occ_mv, lane_mv, int_box, i, mv_exit[a, turn], mu, turns, keep_room)
-            for j in range(4):
+            for j in range(int_box.shape[1]):
                 cell = int_box[i, j]
+                if not is_open or cell < 0:
+                    continue
                 lane = occ[cell]
-                if is_open and lane >= 0 and conflict[mu, occ_mv[cell] if turns else lane_mv[lane]]:
+                if lane >= 0 and conflict[mu, occ_mv[cell] if turns else lane_mv[lane]]:
                     is_open = False
             appr_open[line] = is_open
         if turns:
-            if int_lines.shape[1] > 4:
+            if pockets:
                 pocket_yields(n_appr, int_lines, i, appr_front, appr_front_gap, gap_cells, appr_open)
             apply_gap_rule(i, int_lines, line_mv, conflict, kind_rank[int_kind[i]], appr_front, appr_front_gap,
                            gap_cells, appr_open)

@@ -128,14 +128,16 @@ def observe(net, tr, obs, vsn, interval, threads):
     elif vsn:
         vsn_observe(net.lane_appr, net.appr_origin, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, obs)
     elif threads is not None and obs.pocket_link.shape[0] == 0:  # compiled only where ON
-        count_links(net.lane_cell, net.lane_apprs, net.appr_origin, net.appr_stop, net.appr_link_in, tr.link_count,
-                    tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs)
+        count_links(net.lane_cell, net.lane_apprs, net.appr_origin, net.appr_stop, net.appr_box, net.appr_first,
+                    net.appr_link_in, tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv,
+                    tr.link_in, obs)
         rvd_parallel(obs.xlo, obs.xhi, obs.vlo, obs.vhi, obs.xp, obs.vp, obs.turn, obs.n, obs.last_n, obs.last_in,
                      obs.epoch, obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed, obs.seen_turn, obs.stop,
                      obs.vmax_lo, obs.vmax_hi, obs.free_speed, interval, obs.movements)
     else:
-        rvd_update(net.lane_cell, net.lane_apprs, net.appr_origin, net.appr_stop, net.appr_link_in, tr.link_count,
-                   tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, tr.link_in, obs, interval)
+        rvd_update(net.lane_cell, net.lane_apprs, net.appr_origin, net.appr_stop, net.appr_box, net.appr_first,
+                   net.appr_link_in, tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv,
+                   tr.link_in, obs, interval)
 
 
 @inline_kernel
@@ -278,30 +280,41 @@ def _append(xlo, xhi, vlo, vhi, xp, vp, turn, a, n, cell, speed, turn_seen, vmax
 
 
 @inline_kernel
-def lane_in_box(occ, lane_cell, lane, stop):
-    """How many of ``lane``'s own vehicles are in the box whose first cell is lane index
-    ``stop`` (its two box cells; a crossing or handed-over vehicle there is another lane's)."""
+def lane_in_box(occ, lane_cell, lane, stop, cells):
+    """How many of ``lane``'s own vehicles are in the ``cells`` junction cells from lane index
+    ``stop`` on (an approach's box: ``appr_stop``, ``appr_box``; a crossing or handed-over
+    vehicle there is another lane's)."""
     n = 0
-    for b in range(2):
+    for b in range(cells):
         if occ[lane_cell[lane, stop + b]] == lane:
             n += 1
     return n
 
 
+@inline_kernel
+def lane_lead_count(occ, lane_cell, lane_apprs, appr_first, lane):
+    """How many of ``lane``'s own vehicles are on the junction cells it starts with, before
+    its first link (a lane that starts inside a junction; none on the grid): the back of its
+    queue."""
+    a = lane_apprs[lane, 0]
+    return lane_in_box(occ, lane_cell, lane, 0, appr_first[a]) if a >= 0 else 0
+
+
 @kernel
-def count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, link_count, occ, lane_head,
-                lane_count, lv_pos, lv_vel, lv_mv, link_in, obs):
+def count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_box, appr_first, appr_link_in, link_count, occ,
+                lane_head, lane_count, lv_pos, lv_vel, lv_mv, link_in, obs):
     """What the road-side detectors see, per approach: the vehicles on its incoming link and
     the newest of them (and how many have entered the link so far, ``link_in``: turning
     vehicles join a link whatever their age), without walking every vehicle. A lane's queue
-    holds, from its back, the vehicles of its first link, of its first box, of its second
-    link, …; the link counts and the box cells' occupancy (:func:`lane_in_box`) give where
+    holds, from its back, the vehicles of the junction cells it starts with (a lane that starts
+    inside a junction), of its first link, of its first box, of its second link, …; the link
+    counts and the box cells' occupancy (:func:`lane_in_box`) give where
     each link's newest vehicle sits (and its turn at the link's box, which a detector with turn
     indication reports)."""
     cap = lv_pos.shape[1]
     seen_n, seen_in, seen_cell, seen_speed = obs.seen_n, obs.seen_in, obs.seen_cell, obs.seen_speed
     for lane in range(lane_count.shape[0]):
-        behind = 0  # vehicles of the lane upstream of the link being looked at
+        behind = lane_lead_count(occ, lane_cell, lane_apprs, appr_first, lane)  # upstream of the link looked at
         n = lane_count[lane]
         for j in range(lane_apprs.shape[1]):
             a = lane_apprs[lane, j]
@@ -318,7 +331,7 @@ def count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, lin
                 seen_speed[a] = lv_vel[lane, r]
                 if obs.movements or obs.pocket_link.shape[0] > 0:
                     obs.seen_turn[a] = obs.mv_turn[lv_mv[lane, r]]  # a detector with turn indication
-            behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
+            behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a], appr_box[a])
 
 
 @inline_kernel
@@ -394,11 +407,11 @@ def rvd_pocket_approach(a, n_appr, lane_link, link_count, link_in, obs, interval
 
 
 @kernel
-def rvd_update(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
-               lv_pos, lv_vel, lv_mv, link_in, obs, interval):
+def rvd_update(lane_cell, lane_apprs, appr_origin, appr_stop, appr_box, appr_first, appr_link_in, link_count, occ,
+               lane_head, lane_count, lv_pos, lv_vel, lv_mv, link_in, obs, interval):
     """RVD: advance the estimate by the second just simulated, then apply its events."""
-    count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_link_in, link_count, occ, lane_head, lane_count,
-                lv_pos, lv_vel, lv_mv, link_in, obs)
+    count_links(lane_cell, lane_apprs, appr_origin, appr_stop, appr_box, appr_first, appr_link_in, link_count, occ,
+                lane_head, lane_count, lv_pos, lv_vel, lv_mv, link_in, obs)
     n_appr = appr_link_in.shape[0]
     if obs.pocket_link.shape[0] > 0:
         for a in range(n_appr):

@@ -44,9 +44,9 @@ def end_step(w, threads):
     signals.apply_requests(sig.action, sig.setup_left, sig.green_time, sig.request, sig.switches,
                            sig.deciding, sig.timing)
     if env.turns[0]:
-        turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, net.appr_pocket,
-                          net.lane_len, tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv,
-                          net.mv_turn, tr.appr_front, tr.appr_front_gap)
+        turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_box, net.appr_first,
+                          net.appr_link_in, net.appr_pocket, net.lane_len, tr.link_count, tr.occ, tr.lane_head,
+                          tr.lane_count, tr.lv_pos, tr.lv_mv, net.mv_turn, tr.appr_front, tr.appr_front_gap)
     ca.stopline_open(net.int_box, net.int_lines, net.line_mv, net.line_appr, net.appr_pocket, net.stage_mv,
                      net.mv_exit, net.int_kind, net.kind_conflict, net.kind_rank, net.lane_mv, tr.occ, tr.occ_mv, tr.box_occ,
                      tr.appr_front, tr.appr_front_gap, env.turns[0], env.gap_cells[0], sig.action, sig.setup_left,

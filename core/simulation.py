@@ -71,12 +71,25 @@ def _check_network(scenario: Scenario, net: Network) -> None:
     if net.pocket_cells != scenario.pocket_cells:
         raise ConfigError("pocket_cells", f"the network has {net.pocket_cells}-cell pockets, the scenario says "
                                           f"{scenario.pocket_cells}")
+    if net.own_turn_shares() is not None and (scenario.turn_left or scenario.turn_right):
+        raise ConfigError("turn_left", "the network gives each approach its own turn shares (its description's turn "
+                                       "ratios); leave the scenario's turn_left and turn_right at 0")
     if scenario.keep_clear == "room" and net.n_intersections:
         exits = np.bincount(net.arrays.cell_link[net.arrays.cell_link >= 0])[
             net.arrays.cell_link[net.arrays.mv_exit.ravel()]]
-        if exits.min() < 4:
-            raise ConfigError("keep_clear", f"'room' needs links of at least 4 cells after every junction (the "
+        need = net.arrays.int_box.shape[1]     # one more cell than the longest path through a junction
+        if exits.min() < need:
+            raise ConfigError("keep_clear", f"'room' needs links of at least {need} cells after every junction (the "
                                             f"network has one of {int(exits.min())})")
+
+
+def _turns_on(shares: np.ndarray, net: Network) -> bool:
+    """Whether a run keeps the turning machinery on (``Env.turns``): some movement but straight
+    has a share, or a lane's straight movement differs from junction to junction (the movement
+    numbering is each junction's own), so a box vehicle's movement is not its lane's one."""
+    a = net.arrays
+    same = np.array_equal(a.line_mv[np.arange(len(a.appr_int)), 0], a.lane_mv[a.appr_lane])
+    return bool(shares[:, 1:].sum() > 0) or not same
 
 
 class Simulation:
@@ -105,6 +118,7 @@ class Simulation:
                          for s in (rng.STREAM_ARRIVAL, rng.STREAM_CLASS, rng.STREAM_BRAKE, rng.STREAM_TURN)],
                         np.uint64)
         cls_p = np.array([scenario.p_fast, scenario.p_slow])
+        shares = net.turn_shares(scenario)
         env = Env(
             keys=keys,
             demand_prob=np.full(net.n_entries, entry_probability(scenario, net)),
@@ -114,9 +128,9 @@ class Simulation:
             ff_speed=scenario.v_max - cls_p,
             entry_drop=np.array([scenario.entry == "drop"], np.bool_),
             threads=np.array([self.threads], np.int64),
-            turns=np.array([scenario.turn_left + scenario.turn_right > 0], np.bool_),
-            turn_p53=np.array([rng.threshold53(scenario.turn_left),
-                               rng.threshold53(scenario.turn_left + scenario.turn_right)], np.int64),
+            turns=np.array([_turns_on(shares, net)], np.bool_),
+            turn_p53=np.array([[rng.threshold53(left), rng.threshold53(left + right)]
+                               for _, left, right in shares.tolist()], np.int64).reshape(-1, 2),
             gap_cells=np.array([scenario.turn_gap_cells], np.int64),
             keep_room=np.array([scenario.keep_clear == "room"], np.bool_),
         )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.detection import lane_in_box
+from core.detection import lane_in_box, lane_lead_count
 from core.jit import inline_kernel, kernel, nonneg
 from core.network import LEFT, NO_MERGE, RIGHT, STRAIGHT
 from core.rng import draw53
@@ -27,14 +27,21 @@ def apply_gap_rule(i, int_lines, line_mv, conflict, rank, appr_front, appr_front
     ``conflict[μ, ν]`` and ``rank[μ]``: the tables of the intersection's kind (``kind_conflict``,
     ``kind_rank``)."""
     n = int_lines.shape[1]
-    done = 0  # bit k: line k's state is final
+    done = 0  # bit k: line k's state is final (a padding column's from the start)
+    for k in range(n):
+        if int_lines[i, k] < 0:
+            done |= 1 << k
     for _ in range(n):
         best, best_rank = -1, 1 << 30
         for k in range(n):
             a = int_lines[i, k]
+            if (done >> k) & 1:
+                continue
             r = rank[line_mv[a, max(appr_front[a], 0)]]
-            if not (done >> k) & 1 and r < best_rank:
+            if r < best_rank:
                 best, best_rank = k, r
+        if best < 0:
+            break
         done |= 1 << best
         a = int_lines[i, best]
         if not appr_open[a] or appr_front[a] < 0:
@@ -42,7 +49,7 @@ def apply_gap_rule(i, int_lines, line_mv, conflict, rank, appr_front, appr_front
         mu = line_mv[a, appr_front[a]]
         for k in range(n):
             b = int_lines[i, k]
-            if b == a or appr_front[b] < 0 or appr_front_gap[b] > gap_cells or not appr_open[b]:
+            if b < 0 or b == a or appr_front[b] < 0 or appr_front_gap[b] > gap_cells or not appr_open[b]:
                 continue
             nu = line_mv[b, appr_front[b]]
             if conflict[mu, nu] and rank[nu] < rank[mu]:
@@ -51,8 +58,8 @@ def apply_gap_rule(i, int_lines, line_mv, conflict, rank, appr_front, appr_front
 
 
 @kernel
-def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lane_len, link_count, occ, lane_head,
-                lane_count, lv_pos, lv_mv, mv_turn, appr_front, appr_front_gap):
+def find_fronts(lane_cell, lane_apprs, appr_stop, appr_box, appr_first, appr_link_in, appr_pocket, lane_len, link_count,
+                occ, lane_head, lane_count, lv_pos, lv_mv, mv_turn, appr_front, appr_front_gap):
     """The front vehicle of every incoming link: its turn and its distance to the stop line
     (with turns; read by :func:`core.ca.stopline_open`); and of every pocket
     (:func:`pocket_fronts`). A lane's queue holds, from its back, the vehicles of
@@ -60,7 +67,7 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lan
     :func:`core.detection.count_links`), so the link counts say where each one sits."""
     cap = lv_pos.shape[1]
     for lane in range(lane_count.shape[0]):
-        behind = 0
+        behind = lane_lead_count(occ, lane_cell, lane_apprs, appr_first, lane)
         n = lane_count[lane]
         for j in range(lane_apprs.shape[1]):
             a = lane_apprs[lane, j]
@@ -73,7 +80,7 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_link_in, appr_pocket, lan
                 appr_front_gap[a] = appr_stop[a] - lv_pos[lane, r]
             else:
                 appr_front[a] = -1
-            behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a])
+            behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a], appr_box[a])
     pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap)
 
 
@@ -83,18 +90,22 @@ def exit_has_room(occ, occ_mv, lane_mv, int_box, i, exit_cell, mu, turns, room):
     first cell after the box on its way (``exit_cell``) is free (SPEC §1); with ``room``
     (``Scenario.keep_clear = "room"``) also one more cell of the exit link for each vehicle of
     the same movement already in the box (at most three: a left turn's path), which will take
-    those cells first (``Scenario`` asks links of at least 4 cells for it). The movement of a
+    those cells first (:class:`core.simulation.Simulation` asks the exit links to be longer than any
+    path through the junction for it). The movement of a
     box vehicle is ``occ_mv`` with turns, its lane's straight one without."""
     if occ[exit_cell] >= 0:
         return False
     if not room:
         return True
     ahead = 0
-    for j in range(4):
-        lane = occ[int_box[i, j]]
-        if lane >= 0 and (occ_mv[int_box[i, j]] if turns else lane_mv[lane]) == mu:
+    for j in range(int_box.shape[1]):
+        cell = int_box[i, j]
+        if cell < 0:
+            continue
+        lane = occ[cell]
+        if lane >= 0 and (occ_mv[cell] if turns else lane_mv[lane]) == mu:
             ahead += 1
-    for k in range(1, min(ahead, 3) + 1):
+    for k in range(1, ahead + 1):
         if occ[exit_cell + k] >= 0:
             return False
     return True
@@ -103,13 +114,14 @@ def exit_has_room(occ, occ_mv, lane_mv, int_box, i, exit_cell, mu, turns, room):
 @inline_kernel
 def plan_turn(turns, turn_key, turn_p53, serial, hops, lane, pos, lane_mv, lane_appr, line_mv, mv_merge):
     """A vehicle's movement at the next box of its lane from ``pos`` on, and the lane index of
-    its merge cell there: its route's draw number ``hops`` (module docstring); straight past
-    the last box, and always without turns (no draw)."""
+    its merge cell there: its route's draw number ``hops`` (module docstring) against the
+    approach's thresholds (``turn_p53[a]``: left below the first, right below the second);
+    straight past the last box, and always without turns (no draw)."""
     turn = STRAIGHT
     a = lane_appr[lane, nonneg(pos)]
     if turns and a >= 0:
         k = draw53(turn_key, serial, hops)
-        turn = LEFT if k < turn_p53[0] else (RIGHT if k < turn_p53[1] else STRAIGHT)
+        turn = LEFT if k < turn_p53[a, 0] else (RIGHT if k < turn_p53[a, 1] else STRAIGHT)
     mv = line_mv[nonneg(a), turn] if a >= 0 else lane_mv[lane]   # past the last box: straight (turn is)
     merge = mv_merge[nonneg(a), turn] if a >= 0 else NO_MERGE
     return np.int8(mv), merge
@@ -152,7 +164,7 @@ def hand_over(lane, tr, net):
                 k += 1
                 continue
         else:
-            a = net.line_appr[net.lane_stop[lane, x - (1 if turn == LEFT else 0)]]   # whose box it is in
+            a = box_approach(net.lane_stop, net.line_appr, lane, x)   # whose box it is in
             lane2, join, merge2 = net.mv_lane[a, turn], net.mv_join[a, turn], NO_MERGE
         old_cell, new_cell = net.lane_cell[lane, x], net.lane_cell[lane2, join]
         # take it out of this lane (the vehicles behind it close up by one slot)
@@ -189,6 +201,16 @@ def hand_over(lane, tr, net):
             tr.link_count[old_link] -= 1
             tr.link_count[new_link] += 1
             tr.link_in[new_link] += 1
+
+
+@inline_kernel
+def box_approach(lane_stop, line_appr, lane, x):
+    """The approach whose junction cells hold lane index ``x`` of ``lane``: the one whose stop
+    line the lane last crossed (a merge cell lies on the path from that line on)."""
+    k = x
+    while lane_stop[lane, k] < 0:
+        k -= 1
+    return line_appr[lane_stop[lane, k]]
 
 
 @inline_kernel

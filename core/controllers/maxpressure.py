@@ -49,11 +49,11 @@ MaxPressureState = namedtuple("MaxPressureState", ["slot", "next_decision", "run
                                                    "capacity", "front", "pocket_n", "link_cap", "weight", "unit",
                                                    "pocket_link"])
 # run = [approach, turn mask] scratch: vehicles of the approach whose turn is in the mask (with front_run: from the
-# front, up to the first whose turn is not); broken = [approach, mask] scratch; exists = [τ] the turn has a share > 0;
-# capacity = [1] variant = capacity; front = [approach] scratch: turn of the front vehicle of the approach's lane line
-# (-1: none); pocket_n = [approach] scratch: vehicles in its pocket before the line; link_cap = [link] cells;
-# weight = [link] unit // link_cap (a vehicle's share of its link, in units of 1 / unit); unit = [1] lcm of the
-# capacities; pocket_link = [approach] its pocket's link (-1: none)
+# front, up to the first whose turn is not); broken = [approach, mask] scratch; exists = [approach, τ] the turn has
+# a share > 0 there (Network.turn_shares); capacity = [1] variant = capacity; front = [approach] scratch: turn of
+# the front vehicle of the approach's lane line (-1: none); pocket_n = [approach] scratch: vehicles in its pocket
+# before the line; link_cap = [link] cells; weight = [link] unit // link_cap (a vehicle's share of its link, in
+# units of 1 / unit); unit = [1] lcm of the capacities; pocket_link = [approach] its pocket's link (-1: none)
 
 UPSTREAM = Choice("upstream", "front_run", ("front_run", "movement"),
                   "a stage's upstream vehicles on an approach: the front run its green can serve now (a held vehicle "
@@ -158,12 +158,14 @@ def stage_pressure(i, act, net, link_count, run, exists):
     (:func:`upstream_runs`) minus, per green movement with traffic (``exists``), the vehicles
     on the link it leaves the box into."""
     p = 0
-    for d in range(4):
+    for d in range(net.int_appr.shape[1]):
         a = net.int_appr[i, d]
+        if a < 0:
+            continue
         mask = 0
         green = net.appr_green[a, act]   # bit τ: the stage shows turn τ green
         for turn in range(3):
-            if exists[turn] and (green >> turn) & 1:
+            if exists[a, turn] and (green >> turn) & 1:
                 mask |= 1 << turn
                 p -= link_count[net.cell_link[net.mv_exit[a, turn]]]
         p += run[a, mask]
@@ -180,13 +182,15 @@ def capacity_pressure(i, act, net, link_count, run, s):
     movement with traffic, the occupancy of the link it leaves the box into."""
     p = 0
     serves = False
-    for d in range(4):
+    for d in range(net.int_appr.shape[1]):
         a = net.int_appr[i, d]
+        if a < 0:
+            continue
         mask = 0
         can_go = False
         green = net.appr_green[a, act]   # bit τ: the stage shows turn τ green
         for turn in range(3):
-            if s.exists[turn] and (green >> turn) & 1:
+            if s.exists[a, turn] and (green >> turn) & 1:
                 mask |= 1 << turn
                 out = net.cell_link[net.mv_exit[a, turn]]
                 p -= link_count[out] * s.weight[out]
@@ -272,8 +276,7 @@ class MaxPressure(Controller):
                                 next_decision=np.zeros(self.network.n_intersections, np.int64),
                                 run=np.zeros((len(self.network.arrays.appr_int), 8), np.int64),
                                 broken=np.zeros((len(self.network.arrays.appr_int), 8), np.bool_),
-                                exists=np.array([sc.turn_left + sc.turn_right < 1, sc.turn_left > 0,
-                                                 sc.turn_right > 0], np.bool_),
+                                exists=self.network.turn_shares(sc) > 0,
                                 front_run=np.array([self.values["upstream"] == "front_run"]),
                                 capacity=np.array([self.values["variant"] == "capacity"]),
                                 front=np.full(len(arrays.appr_int), -1, np.int64),

@@ -118,14 +118,36 @@ class Network:
 
     @property
     def n_entries(self) -> int:
-        """Network entries: every lane but the pockets'."""
-        return self.n_lanes - int((self.arrays.appr_pocket >= 0).sum())
+        """Network entries: the lanes from a source (lanes ``0 … n_entries - 1``; the lanes that
+        start inside a junction and the pockets come after them)."""
+        return int((self.arrays.link_entry >= 0).sum()) if not self.arrays.lane_wrap.any() else self.n_lanes
 
     @property
     def pocket_cells(self) -> int:
         """Cells of each left-turn pocket (0: none)."""
         pockets = self.arrays.appr_pocket
         return int(self.arrays.lane_len[pockets[0]] - 2) if len(pockets) and pockets[0] >= 0 else 0
+
+    def own_turn_shares(self) -> Optional[np.ndarray]:
+        """The network's own turn shares, ``[approach, τ]`` (straight, left, right), where its
+        description's turn ratios differ between approaches or leave a movement out (a T's stem
+        has no straight); None where one pair of shares describes every approach (the grid)."""
+        shares = (self.plan or {}).get("appr_shares")
+        if shares is None or not len(shares):
+            return None
+        shares = np.asarray(shares, np.float64)
+        every = bool((self.arrays.mv_lane >= 0).all())       # every approach has all three movements
+        return None if every and np.all(shares == shares[0]) else shares
+
+    def turn_shares(self, scenario) -> np.ndarray:
+        """The turn shares a run of ``scenario`` draws, ``[approach, τ]`` (straight, left, right):
+        the network's own (:meth:`own_turn_shares`), else the scenario's ``turn_left`` and
+        ``turn_right`` at every approach."""
+        own = self.own_turn_shares()
+        if own is not None:
+            return own
+        left, right = scenario.turn_left, scenario.turn_right
+        return np.tile(np.array([1.0 - left - right, left, right]), (len(self.arrays.appr_int), 1))
 
     # ----------------------------------------------------------------------------------
     @classmethod
@@ -187,14 +209,14 @@ class Network:
             link_lane=np.arange(lanes, dtype=np.int32),
             link_entry=np.full(lanes, -1, np.int32),
             appr_int=empty, appr_axis=empty.astype(np.int8), appr_lane=empty, appr_stop=empty, appr_first=empty, appr_origin=empty,
-            appr_link_in=empty, appr_link_out=empty,
+            appr_link_in=empty, appr_link_out=empty, appr_box=empty,
             int_box=np.zeros((0, 4), np.int32), int_appr=np.zeros((0, 4), np.int32),
             **stage_tables(np.zeros((0, 4), np.int32), "two-phase"),
             lane_dir=np.zeros(lanes, np.int8), appr_dir=empty.astype(np.int8),
             mv_lane=np.zeros((0, 3), np.int32), mv_merge=np.zeros((0, 3), np.int32), mv_join=np.zeros((0, 3), np.int32),
             mv_exit=np.zeros((0, 3), np.int32), int_kind=np.zeros(0, np.int32), kind_conflict=conflict[None],
             kind_rank=rank[None],
-            **identity_lines(np.zeros((0, 4), np.int32)),
+            **identity_lines(np.zeros((0, 4), np.int32), empty.astype(np.int8)),
         )
         arrays = arrays._replace(**line_stage_tables(arrays))
         arrays = arrays._replace(**movement_ids(arrays))

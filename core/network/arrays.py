@@ -53,13 +53,15 @@ NetArrays = namedtuple(
         "appr_axis",      # [approach] 0 NS, 1 WE
         "appr_lane",      # [approach] lane
         "appr_stop",      # [approach] lane index of the first box cell (stop line just before it)
+        "appr_box",       # [approach] junction cells its lane crosses after the stop line (the grid's box: 2)
         "appr_first",     # [approach] lane index of the first cell of its incoming link
         "appr_origin",    # [approach] lane index of cell 0 of the agents' view of it (core.detection): its stop line
                           # less the longest incoming link (Network.link_cells); appr_first where all are as long
         "appr_link_in",   # [approach] incoming link
         "appr_link_out",  # [approach] link right after the box
-        "int_box",        # [intersection, 4] global ids of the box cells (NW, NE, SW, SE)
-        "int_appr",       # [intersection, 4] approach ids by direction
+        "int_box",        # [intersection, k] global ids of its junction cells, -1 padded (the grid: NW, NE, SW, SE)
+        "int_appr",       # [intersection, k] its approach ids, -1 padded; column k numbers its movements 3 k + τ
+                          # (the grid: by direction, 4 i + d)
         # The actions of each intersection and what they serve (network data, so that a network
         # with more actions per intersection changes no kernel's shape):
         "int_n_actions",  # [intersection] number of actions m_i (the grid: 2, NS and WE)
@@ -76,7 +78,8 @@ NetArrays = namedtuple(
         "mv_exit",        # [approach, τ] global id of the first cell after the box (don't block the box)
         # Right of way, junction-local (issue 29): each junction is of a kind, each kind has its tables.
         "int_kind",       # [intersection] its kind: which of kind_conflict / kind_rank it reads
-        "kind_conflict",  # [kind, μ, ν] True if the movements are foes there (their paths share a cell; different approaches)
+        "kind_conflict",  # [kind, μ, ν] True if the movements are foes there (their paths share a cell; different
+                          # approaches); μ = 3 k + τ junction-local, k the approach's column in int_appr
         "kind_rank",      # [kind, μ] a movement's priority among its foes there, 0 highest (the paper's box:
                           # straight, then right, then left gives way; core.network.compass.four_leg_priority)
         "stage_mv",       # [intersection, action, μ] True if the action (stage) shows the movement green
@@ -104,8 +107,8 @@ NetArrays = namedtuple(
 )
 
 
-def identity_lines(int_appr: np.ndarray) -> dict:
+def identity_lines(int_appr: np.ndarray, appr_dir: np.ndarray) -> dict:
     """The stop-line tables of a network without pockets: one line per approach."""
-    n_appr = int(int_appr.size)
-    return {"appr_pocket": np.full(n_appr, -1, np.int32), "int_lines": int_appr.astype(np.int32),
-            "line_dir": (np.arange(n_appr) % 4).astype(np.int8), "line_appr": np.arange(n_appr, dtype=np.int32)}
+    n_appr = int((np.asarray(int_appr) >= 0).sum())
+    return {"appr_pocket": np.full(n_appr, -1, np.int32), "int_lines": np.asarray(int_appr).astype(np.int32),
+            "line_dir": np.asarray(appr_dir).astype(np.int8), "line_appr": np.arange(n_appr, dtype=np.int32)}

@@ -55,10 +55,24 @@ def four_leg_priority() -> tuple:
 
 
 def movement_ids(arrays) -> dict:
-    """The grid's movement numbering μ = 3 d + τ as the tables the kernels read: per stop line
-    and turn (``line_mv``), per lane the movement that keeps it (``lane_mv``), per movement its
-    turn (``mv_turn``)."""
-    line_dir = np.asarray(arrays.line_dir, np.int64)
-    return {"line_mv": (3 * line_dir[:, None] + np.arange(3)[None, :]).astype(np.int8),
-            "lane_mv": (3 * np.asarray(arrays.lane_dir, np.int64)).astype(np.int8),
-            "mv_turn": (np.arange(4 * 3) % 3).astype(np.int8)}
+    """The movement numbering as the tables the kernels read: movement μ = 3 k + τ of the
+    approach in column k of its junction's ``int_appr`` row (on the grid k = d, so μ = 3 d + τ),
+    per stop line and turn (``line_mv``), per lane the movement that keeps it through the
+    junction of its first stop line (``lane_mv``; the same at every junction on the grid), per movement its turn
+    (``mv_turn``)."""
+    int_appr = np.asarray(arrays.int_appr)
+    col = np.zeros(len(arrays.appr_int), np.int64)
+    for i in range(int_appr.shape[0]):
+        for k, a in enumerate(int_appr[i]):
+            if a >= 0:
+                col[a] = k
+    line_col = col[np.asarray(arrays.line_appr, np.int64)]
+    lane_col = np.zeros(len(arrays.lane_len), np.int64)
+    lane_stop = np.asarray(arrays.lane_stop)
+    for lane in range(lane_stop.shape[0]):          # the lane's first stop line (a pocket's: its own line)
+        lines = lane_stop[lane][lane_stop[lane] >= 0]
+        if len(lines):
+            lane_col[lane] = col[int(arrays.line_appr[lines[0]])]
+    return {"line_mv": (3 * line_col[:, None] + np.arange(3)[None, :]).astype(np.int8),
+            "lane_mv": (3 * lane_col).astype(np.int8),
+            "mv_turn": (np.arange(3 * max(int_appr.shape[1], 4)) % 3).astype(np.int8)}

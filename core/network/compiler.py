@@ -41,11 +41,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.network.arrays import LEFT, NO_MERGE, STRAIGHT, TURN_NAMES, NetArrays, identity_lines, stop_distances
-from core.network.compass import AXIS_OF_DIRECTION, four_leg_priority, movement_ids, movement_paths
+from core.network.compass import AXIS_OF_DIRECTION, four_leg_priority, movement_ids
 from core.network.description import Description
 from core.network.pockets import add_pockets
 from core.network.stages import STAGE_SETS, line_stage_tables, stage_tables, stage_tables_from_mv
-from core.network.junctions import BOX, box_cells, right_of_way
+from core.network.junctions import right_of_way
 from core.network.validate import UnsupportedNetwork, check
 from core.network.validate import unsupported as _refuse
 
@@ -107,69 +107,22 @@ def compile_description(d: Description) -> Compiled:
     for k, j in enumerate(d.junctions):
         if j.kind != "signal":
             _refuse(f"junctions[{k}] {j.id!r}.kind", f"the kernels run signalised junctions only (got {j.kind!r})")
-        if len(j.cells) != BOX * BOX:
-            _refuse(f"junctions[{k}] {j.id!r}.cells", f"the kernels run the paper's {BOX} × {BOX} box: "
-                                                      f"{BOX * BOX} cells (got {len(j.cells)})")
     link_cells = max((e.cells for e in d.edges if e.target is not None), default=0)   # the agents' view (detection)
-    out_of = {}                                   # from_lane → {direction: connection}
-    for c in d.connections:
-        out_of.setdefault(c.from_lane, {})[c.direction] = c
+    chains = _chains(d, lanes, e_name)
 
-    # -- chains: CA lanes from each source along the straight connections ------------------
-    sinks = {s.lane for s in d.sinks if s.position is None}
-    chains = []                                   # per CA lane: [(edge, straight connection or None)]
-    seen_edges = {}
-    for k, src in enumerate(d.sources):
-        edge, n = lanes[src.lane]
-        if n != 0 or src.position != 0 or edge.source is not None:
-            _refuse(f"sources[{k}]", "a source enters at cell 0 of lane 0 of an edge from the border")
-        chain = []
-        while True:
-            if edge.id in seen_edges:
-                _refuse(e_name[edge.id], f"on two lanes' straight paths (sources {seen_edges[edge.id]} and {k}) "
-                                              "or on a loop: the kernels run lanes from the border to the border")
-            seen_edges[edge.id] = k
-            if len(edge.lanes) > 2 or (len(edge.lanes) == 2 and (edge.lanes[1].start == 0 or edge.target is None)):
-                _refuse(f"{e_name[edge.id]}.lanes", "one lane, or one lane and a left-turn pocket before a junction, "
-                                                    "for now (multi-lane edges come next)")
-            if edge.target is None:
-                if f"{edge.id}_0" not in sinks:
-                    _refuse(e_name[edge.id], "leaves the network without a sink at the end of its lane 0")
-                chain.append((edge, None))
-                break
-            straight = out_of.get(f"{edge.id}_0", {}).get("straight")
-            if straight is None:
-                _refuse(e_name[edge.id], f"lane 0 has no straight connection at junction {edge.target!r}: "
-                                              "the kernels run lanes that continue straight through every junction")
-            chain.append((edge, straight))
-            edge = lanes[straight.to_lane][0]
-        chains.append(chain)
-    for e in d.edges:
-        if e.id not in seen_edges:
-            _refuse(e_name[e.id], "on no lane from a source: every edge lies on a source's straight path")
-
-    # -- approaches and the four-leg box ---------------------------------------------------
+    # -- junction cells, approaches, movements -----------------------------------------------
     n_int = len(d.junctions)
-    paths = movement_paths()
-    appr_edge = {}                                # approach id → edge id
-    appr_of = {}                                  # edge id → approach id
-    for e in d.edges:
-        if e.target is None:
-            continue
-        i = j_index[e.target]
-        a = 4 * i + _edge_heading(e, e_name[e.id])
-        if a in appr_edge:
-            _refuse(e_name[e.id], f"reaches junction {e.target!r} with the same heading as edge "
-                                       f"{appr_edge[a]!r}: the kernels run four-leg junctions, one approach each way")
-        appr_edge[a], appr_of[e.id] = e.id, a
-    for k, j in enumerate(d.junctions):
-        missing = [a for a in range(4 * k, 4 * k + 4) if a not in appr_edge]
-        if missing:
-            _refuse(f"junctions[{k}] {j.id!r}", f"{4 - len(missing)} approaches: the kernels run four-leg junctions, "
-                                                 "one approach from each compass direction")
-    cell_at = box_cells(d, j_index, lanes, appr_of, paths)     # cell id → (junction, its place in the box)
+    n_plain = sum(e.cells for ch in chains for e, _, _ in ch.segs)
+    jcell, n_cells = {}, n_plain                  # junction cell id → global cell id
+    for j in d.junctions:
+        for c in j.cells:
+            jcell[c.id], n_cells = n_cells, n_cells + 1
+    int_box = np.full((n_int, max((len(j.cells) for j in d.junctions), default=1)), -1, np.int32)
+    for i, j in enumerate(d.junctions):
+        int_box[i, :len(j.cells)] = [jcell[c.id] for c in j.cells]
+    appr_edge, appr_of, int_appr = _approaches(d, j_index, e_name)
+    n_appr = len(appr_edge)
     mv_of = {}                                    # connection id → (approach, turn)
-    by_junction = {j.id: [] for j in d.junctions}
     for k, c in enumerate(d.connections):
         edge, n = lanes[c.from_lane]
         a = appr_of[edge.id]
@@ -177,62 +130,47 @@ def compile_description(d: Description) -> Compiled:
         where = f"connections[{k}] {c.id!r}"
         if turn is None:
             _refuse(f"{where}.direction", f"the kernels run straight, left and right turns (got {c.direction!r})")
-        if (a, turn) in by_junction[c.junction]:
+        if (a, turn) in mv_of.values():
             _refuse(where, f"a second {c.direction} movement from edge {edge.id!r}: one per approach for now")
-        if tuple(cell_at[p][1] for p in c.path) != paths[3 * (a % 4) + turn]:
-            _refuse(f"{where}.path", "crosses other cells than the paper's box has this movement cross")
         if n == 1 and turn != LEFT:
             _refuse(where, "a pocket (lane 1) carries the left turn only")
         mv_of[c.id] = (a, turn)
-        by_junction[c.junction].append((a, turn))
-    conn_at = {j.id: [] for j in d.junctions}
-    for c in d.connections:
-        conn_at[c.junction].append(c.id)
-    kinds, int_kind = [], []                      # distinct (conflict, rank) tables; each junction's
-    for k, j in enumerate(d.junctions):
-        mine = {c: 3 * (mv_of[c][0] % 4) + mv_of[c][1] for c in conn_at[j.id]}
-        if len(mine) != 12:
-            _refuse(f"junctions[{k}] {j.id!r}", f"{len(mine)} connections: the kernels run every straight, left and "
-                                                 "right movement of a four-leg junction (12)")
-        tables = right_of_way(j, f"junctions[{k}] {j.id!r}", mine, mv_of, paths)
-        known = next((n for n, t in enumerate(kinds) if all(np.array_equal(x, y) for x, y in zip(t, tables))), None)
-        if known is None:
-            kinds.append(tables)
-            known = len(kinds) - 1
-        int_kind.append(known)
-
+    col = {int(a): k for i in range(n_int) for k, a in enumerate(int_appr[i]) if a >= 0}
+    mu_of = {c: 3 * col[a] + turn for c, (a, turn) in mv_of.items()}
+    n_mv = 3 * max(int_appr.shape[1], 4)
     # -- cells, lanes, links ---------------------------------------------------------------
     n_lanes = len(chains)
-    lane_lens = [sum(e.cells for e, _ in ch) + BOX * sum(1 for _, s in ch if s is not None) for ch in chains]
-    n_plain = sum(e.cells for ch in chains for e, _ in ch)
-    n_cells = n_plain + BOX * BOX * n_int
+    lane_lens = [len(ch.lead) + sum(e.cells + len(through) for e, _, through in ch.segs) for ch in chains]
     max_len = max(lane_lens, default=1)
     lane_cell = np.full((n_lanes, max_len), -1, np.int32)
     lane_stop = np.full((n_lanes, max_len), -1, np.int32)
     lane_appr = np.full((n_lanes, max_len), -1, np.int32)
-    lane_apprs = np.full((n_lanes, max([sum(1 for _, s in ch if s is not None) for ch in chains], default=1)),
-                         -1, np.int32)
+    lane_apprs = np.full((n_lanes, max([sum(1 for e, _, _ in ch.segs if e.target is not None) for ch in chains],
+                                       default=1)), -1, np.int32)
     cell_link = np.full(n_cells, -1, np.int32)
     cell_xy = np.zeros((n_cells, 2), np.float32)
     for j in d.junctions:
         for c in j.cells:
-            cell_xy[n_plain + BOX * BOX * j_index[j.id] + cell_at[c.id][1]] = c.position
-    n_appr = 4 * n_int
-    appr = np.zeros((n_appr, 6), np.int32)        # int, axis, lane, stop, link_in, link_out
+            cell_xy[jcell[c.id]] = c.position
+    appr = np.zeros((n_appr, 7), np.int32)        # int, axis, lane, stop, link_in, link_out, box cells
     link_lane, link_entry, chain_dir = [], [], []
     lane_at = {}                                  # edge id → (CA lane, index of its first cell)
-    box_at = {}                                   # (CA lane, junction cell) → its index on the lane
+    box_at = {}                                   # (CA lane, global junction cell) → its index on the lane
     next_cell = 0
     for lane, chain in enumerate(chains):
-        k = 0
-        dirs = {_edge_heading(e, e_name[e.id]) for e, _ in chain}
+        dirs = {_edge_heading(e, e_name[e.id]) for e, _, _ in chain.segs}
         if len(dirs) > 1:
-            _refuse(f"sources[{lane}]", "its lane turns: the kernels run lanes that keep one compass heading")
+            _refuse(chain.where, "its lane turns: the kernels run lanes that keep one compass heading")
         chain_dir.append(dirs.pop())
-        for seg, (edge, straight) in enumerate(chain):
+        k = 0
+        for cell in chain.lead:
+            lane_cell[lane, k] = jcell[cell]
+            box_at[(lane, jcell[cell])] = k
+            k += 1
+        for seg, (edge, straight, through) in enumerate(chain.segs):
             link = len(link_lane)
             link_lane.append(lane)
-            link_entry.append(lane if seg == 0 else -1)
+            link_entry.append(chain.entry if seg == 0 else -1)
             lane_at[edge.id] = (lane, k)
             cell_xy[next_cell:next_cell + edge.cells] = _cells_along(edge, edge.cells)
             for _ in range(edge.cells):
@@ -240,26 +178,177 @@ def compile_description(d: Description) -> Compiled:
                 cell_link[next_cell] = link
                 next_cell += 1
                 k += 1
-            if straight is not None:
+            if edge.target is not None:
                 a = appr_of[edge.id]
-                i = a // 4
-                appr[a] = (i, AXIS_OF_DIRECTION[a % 4], lane, k, link, link + 1)
+                appr[a] = (j_index[edge.target], AXIS_OF_DIRECTION[_edge_heading(edge, e_name[edge.id])], lane, k,
+                           link, link + 1 if straight is not None else -1, len(through))
                 lane_stop[lane, k] = a
                 lane_appr[lane, k - edge.cells:k] = a
-                lane_apprs[lane, seg] = a
-                for cell in straight.path:
-                    i2, n = cell_at[cell]
-                    lane_cell[lane, k] = n_plain + BOX * BOX * i2 + n
-                    box_at[(lane, int(lane_cell[lane, k]))] = k
+                lane_apprs[lane, int((lane_apprs[lane] >= 0).sum())] = a
+                for cell in through:
+                    lane_cell[lane, k] = jcell[cell]
+                    box_at[(lane, jcell[cell])] = k
                     k += 1
+    mv_lane, mv_merge, mv_join, mv_exit, pockets = _movements(d, lanes, mv_of, appr, lane_at, box_at, lane_cell,
+                                                              jcell, n_appr)
+    kinds, int_kind = [], []                      # distinct (conflict, rank) tables; each junction's
+    cells_of = {c.id: {jcell[p] for p in c.path} for c in d.connections}
+    for k, j in enumerate(d.junctions):
+        mine = {c.id: mu_of[c.id] for c in d.connections if c.junction == j.id}
+        tables = right_of_way(j, f"junctions[{k}] {j.id!r}", mine, mv_of, cells_of, n_mv)
+        known = next((n for n, t in enumerate(kinds) if all(np.array_equal(x, y) for x, y in zip(t, tables))), None)
+        if known is None:
+            kinds.append(tables)
+            known = len(kinds) - 1
+        int_kind.append(known)
 
-    # -- movements: where each turn merges, joins and leaves the box -------------------------
-    mv_lane = np.zeros((n_appr, 3), np.int32)
+    if pockets and (len(pockets) != n_appr or len(set(pockets.values())) > 1):
+        _refuse("edges", "a left-turn pocket of one length on every approach, or none, for now (got pockets on "
+                         f"{len(pockets)} of {n_appr} approaches, {sorted(set(pockets.values()))} cells)")
+    if not kinds:
+        kinds.append(four_leg_priority())
+    appr_cells = np.array([edges[appr_edge[a]].cells for a in range(n_appr)], np.int32)
+    appr_dir = np.array([_edge_heading(edges[appr_edge[a]], "") for a in range(n_appr)], np.int8)
+    action_names, stage_mv, stages, plan = _signals(d, j_index, mu_of, int_appr, appr_dir, n_mv)
+    arrays = NetArrays(
+        lane_cell=lane_cell, lane_len=np.array(lane_lens, np.int32), lane_stop=lane_stop,
+        lane_stop_ahead=stop_distances(lane_stop), lane_appr=lane_appr, lane_apprs=lane_apprs,
+        lane_axis=np.array([AXIS_OF_DIRECTION[x] for x in chain_dir], np.int8), lane_wrap=np.zeros(n_lanes, np.bool_),
+        cell_link=cell_link, link_lane=np.array(link_lane, np.int32), link_entry=np.array(link_entry, np.int32),
+        appr_int=appr[:, 0].copy(), appr_axis=appr[:, 1].astype(np.int8), appr_lane=appr[:, 2].copy(),
+        appr_stop=appr[:, 3].copy(), appr_box=appr[:, 6].copy(), appr_first=appr[:, 3] - appr_cells,
+        appr_origin=appr[:, 3] - link_cells, appr_link_in=appr[:, 4].copy(), appr_link_out=appr[:, 5].copy(),
+        int_box=int_box, int_appr=int_appr, **stage_tables_from_mv(int_appr, stage_mv),
+        lane_dir=np.array(chain_dir, np.int8), appr_dir=appr_dir,
+        mv_lane=mv_lane, mv_merge=mv_merge, mv_join=mv_join, mv_exit=mv_exit,
+        int_kind=np.array(int_kind, np.int32), kind_conflict=np.stack([t[0] for t in kinds]),
+        kind_rank=np.stack([t[1] for t in kinds]),
+        **identity_lines(int_appr, appr_dir),
+    )
+    if pockets:
+        arrays, cell_xy = add_pockets(arrays, cell_xy, set(pockets.values()).pop())
+    arrays = arrays._replace(**line_stage_tables(arrays))
+    arrays = arrays._replace(**movement_ids(arrays))
+    return Compiled(arrays, cell_xy, link_cells, action_names, stages, {**plan, **_demand(d, mv_of, n_appr)})
+
+
+@dataclass
+class _Chain:
+    """A CA lane while it is compiled: the junction cells it starts with (``lead``: a lane that
+    starts inside a junction), then per edge ``(edge, its straight connection or None, the
+    junction cells after it)``; ``entry``: its network entry (-1: none)."""
+
+    where: str
+    entry: int
+    lead: tuple
+    segs: list
+
+
+def _nested(paths: list, where: str, what: str, suffix: bool = False) -> tuple:
+    """The longest of ``paths`` (junction cell ids), each of which must be a prefix of it (a
+    suffix, with ``suffix``): the cells a lane that ends (starts) inside a junction crosses there."""
+    longest = max(paths, key=len)
+    for p in paths:
+        if tuple(longest[len(longest) - len(p):] if suffix else longest[:len(p)]) != tuple(p):
+            _refuse(where, f"{what} whose paths are not nested (each a {'suffix' if suffix else 'prefix'} of the "
+                           "longest): the kernels run a lane on one path through the junction")
+    return tuple(longest)
+
+
+def _chains(d: Description, lanes: dict, e_name: dict) -> list:
+    """The CA lanes (module docstring): from each source along the straight connections; a lane
+    with no straight connection at a junction ends inside it, on the cells its turns cross (a
+    T's stem: every vehicle turns there); an edge that only turns reach starts a lane inside
+    its junction, on the cells the turns into it cross. Entries first (lane ``l`` = entry
+    ``l``), then the lanes that start inside a junction."""
+    out_of, into = {}, {}
+    for k, c in enumerate(d.connections):
+        if c.direction in out_of.get(c.from_lane, {}):
+            _refuse(f"connections[{k}] {c.id!r}", f"a second {c.direction} movement from lane {c.from_lane!r}: one "
+                                                  "per direction and lane for now")
+        out_of.setdefault(c.from_lane, {})[c.direction] = c
+        into.setdefault(c.to_lane, []).append(c)
+    sinks = {s.lane for s in d.sinks if s.position is None}
+    seen = {}
+
+    def follow(edge, owner):
+        segs = []
+        while True:
+            if edge.id in seen:
+                _refuse(e_name[edge.id], f"on two lanes' straight paths ({seen[edge.id]} and {owner}) or on a loop: "
+                                         "the kernels run lanes from the border to the border")
+            seen[edge.id] = owner
+            if len(edge.lanes) > 2 or (len(edge.lanes) == 2 and (edge.lanes[1].start == 0 or edge.target is None)):
+                _refuse(f"{e_name[edge.id]}.lanes", "one lane, or one lane and a left-turn pocket before a junction, "
+                                                    "for now (multi-lane edges come next)")
+            if edge.target is None:
+                if f"{edge.id}_0" not in sinks:
+                    _refuse(e_name[edge.id], "leaves the network without a sink at the end of its lane 0")
+                segs.append((edge, None, ()))
+                return segs
+            turns = out_of.get(f"{edge.id}_0", {})
+            straight = turns.get("straight")
+            if straight is None:
+                if not turns:
+                    _refuse(e_name[edge.id], f"lane 0 has no connection at junction {edge.target!r}")
+                segs.append((edge, None, _nested([c.path for c in turns.values()], e_name[edge.id],
+                                                 f"lane 0 ends at junction {edge.target!r} with turns")))
+                return segs
+            segs.append((edge, straight, tuple(straight.path)))
+            edge = lanes[straight.to_lane][0]
+
+    chains = []
+    for k, src in enumerate(d.sources):
+        edge, n = lanes[src.lane]
+        if n != 0 or src.position != 0 or edge.source is not None:
+            _refuse(f"sources[{k}]", "a source enters at cell 0 of lane 0 of an edge from the border")
+        chains.append(_Chain(f"sources[{k}]", k, (), follow(edge, f"sources[{k}]")))
+    for e in d.edges:
+        if e.id in seen:
+            continue
+        turns_in = into.get(f"{e.id}_0", [])
+        if e.source is None or not turns_in or any(c.direction == "straight" for c in turns_in):
+            _refuse(e_name[e.id], "on no lane from a source: every edge lies on a source's straight path or "
+                                  "leaves a junction that only turns reach")
+        lead = _nested([c.path for c in turns_in], e_name[e.id], "reached by turns", suffix=True)
+        chains.append(_Chain(e_name[e.id], -1, lead, follow(e, e_name[e.id])))
+    return chains
+
+
+def _approaches(d: Description, j_index: dict, e_name: dict) -> tuple:
+    """The approaches (edges that reach a junction), numbered junction by junction, each
+    junction's by compass heading (then by the angle they come from): on the paper's grid
+    approach ``4 i + d``. Returns approach → edge id, edge id → approach, and ``int_appr``
+    (a junction's approaches by column, -1 padded)."""
+    per = [[] for _ in d.junctions]
+    for e in d.edges:
+        if e.target is not None:
+            (x0, y0), (x1, y1) = e.shape[0], e.shape[-1]
+            per[j_index[e.target]].append((_edge_heading(e, e_name[e.id]), np.arctan2(y1 - y0, x1 - x0), e.id))
+    width = max((len(p) for p in per), default=1)
+    int_appr = np.full((len(d.junctions), max(width, 1)), -1, np.int32)
+    appr_edge, appr_of = {}, {}
+    for i, p in enumerate(per):
+        for k, (_, _, eid) in enumerate(sorted(p)):
+            a = len(appr_edge)
+            appr_edge[a], appr_of[eid] = eid, a
+            int_appr[i, k] = a
+    return appr_edge, appr_of, int_appr
+
+
+def _movements(d: Description, lanes: dict, mv_of: dict, appr: np.ndarray, lane_at: dict, box_at: dict,
+               lane_cell: np.ndarray, jcell: dict, n_appr: int) -> tuple:
+    """Per approach and turn: the lane after the junction (-1: no such movement), the merge cell
+    (the first of its path on the new lane, as a lane index of the approach's lane; NO_MERGE
+    straight), its index on the new lane, and the first cell after the junction (a movement
+    the approach lacks keeps one of the approach's own, never read: nobody makes it); and the
+    pocket lengths by approach."""
+    mv_lane = np.full((n_appr, 3), -1, np.int32)
     mv_merge = np.full((n_appr, 3), NO_MERGE, np.int32)
     mv_join = np.full((n_appr, 3), -1, np.int32)
     mv_exit = np.zeros((n_appr, 3), np.int32)
     pockets = {}
-    for c in d.connections:
+    for k, c in enumerate(d.connections):
         a, turn = mv_of[c.id]
         to_edge = lanes[c.to_lane][0]
         lane2, first = lane_at[to_edge.id]
@@ -269,43 +358,17 @@ def compile_description(d: Description) -> Compiled:
             edge = lanes[c.from_lane][0]
             pockets[a] = edge.cells - edge.lanes[1].start
         if turn != STRAIGHT:   # the merge cell: the first of its path on the new lane (before the new edge)
-            path = [n_plain + BOX * BOX * cell_at[p][0] + cell_at[p][1] for p in c.path]
+            path = [jcell[p] for p in c.path]
             merge_cell = next((x for x in path if box_at.get((lane2, x), first) < first), None)
             if merge_cell is None or (appr[a, 2], merge_cell) not in box_at:
-                _refuse(f"connections {c.id!r}.path", "shares no cell with both its lanes' straight paths")
+                _refuse(f"connections[{k}] {c.id!r}.path", "shares no cell with both its lanes' paths through the "
+                                                           "junction: the kernels hand a turning vehicle over there")
             mv_merge[a, turn] = box_at[(appr[a, 2], merge_cell)]
             mv_join[a, turn] = box_at[(lane2, merge_cell)]
-    pocket_cells = set(pockets.values())
-    if pockets and (len(pockets) != n_appr or len(pocket_cells) > 1):
-        _refuse("edges", "a left-turn pocket of one length on every approach, or none, for now (got pockets on "
-                         f"{len(pockets)} of {n_appr} approaches, {sorted(pocket_cells)} cells)")
-    if not kinds:
-        kinds.append(four_leg_priority())
-    appr_cells = np.array([edges[appr_edge[a]].cells for a in range(n_appr)], np.int32)
-    int_appr = (4 * np.arange(n_int)[:, None] + np.arange(4)[None, :]).astype(np.int32)
-    action_names, stage_mv, stages, plan = _signals(d, j_index, mv_of, int_appr)
-    arrays = NetArrays(
-        lane_cell=lane_cell, lane_len=np.array(lane_lens, np.int32), lane_stop=lane_stop,
-        lane_stop_ahead=stop_distances(lane_stop), lane_appr=lane_appr, lane_apprs=lane_apprs,
-        lane_axis=np.array([AXIS_OF_DIRECTION[x] for x in chain_dir], np.int8), lane_wrap=np.zeros(n_lanes, np.bool_),
-        cell_link=cell_link, link_lane=np.array(link_lane, np.int32), link_entry=np.array(link_entry, np.int32),
-        appr_int=appr[:, 0].copy(), appr_axis=appr[:, 1].astype(np.int8), appr_lane=appr[:, 2].copy(),
-        appr_stop=appr[:, 3].copy(), appr_first=appr[:, 3] - appr_cells, appr_origin=appr[:, 3] - link_cells,
-        appr_link_in=appr[:, 4].copy(),
-        appr_link_out=appr[:, 5].copy(),
-        int_box=(n_plain + BOX * BOX * np.arange(n_int)[:, None] + np.arange(BOX * BOX)[None, :]).astype(np.int32),
-        int_appr=int_appr, **stage_tables_from_mv(int_appr, stage_mv),
-        lane_dir=np.array(chain_dir, np.int8), appr_dir=(np.arange(n_appr) % 4).astype(np.int8),
-        mv_lane=mv_lane, mv_merge=mv_merge, mv_join=mv_join, mv_exit=mv_exit,
-        int_kind=np.array(int_kind, np.int32), kind_conflict=np.stack([t[0] for t in kinds]),
-        kind_rank=np.stack([t[1] for t in kinds]),
-        **identity_lines(int_appr),
-    )
-    if pockets:
-        arrays, cell_xy = add_pockets(arrays, cell_xy, pocket_cells.pop())
-    arrays = arrays._replace(**line_stage_tables(arrays))
-    arrays = arrays._replace(**movement_ids(arrays))
-    return Compiled(arrays, cell_xy, link_cells, action_names, stages, {**plan, **_demand(d, mv_of)})
+    for a in range(n_appr):
+        have = np.flatnonzero(mv_lane[a] >= 0)
+        mv_exit[a, mv_lane[a] < 0] = mv_exit[a, have[0]] if len(have) else 0
+    return mv_lane, mv_merge, mv_join, mv_exit, pockets
 
 
 def _same(values: dict, where: str, what: str):
@@ -318,12 +381,13 @@ def _same(values: dict, where: str, what: str):
     return distinct[0] if distinct else None
 
 
-def _signals(d: Description, j_index: dict, mv_of: dict, int_appr: np.ndarray) -> tuple:
+def _signals(d: Description, j_index: dict, mu_of: dict, int_appr: np.ndarray, appr_dir: np.ndarray,
+             n_mv: int) -> tuple:
     """The actions (stages) of every junction, the STAGE_SETS entry they are, and the signals'
     timing: one transition time, one minimum green, each junction's fixed-time program."""
     n_int = len(d.junctions)
     names = _same({s.id: tuple(st.name for st in s.stages) for s in d.signals}, "signals", "stage names")
-    stage_mv = np.zeros((n_int, len(names or ()), 12), np.bool_)
+    stage_mv = np.zeros((n_int, len(names or ()), n_mv), np.bool_)
     programs = [None] * n_int
     for k, s in enumerate(d.signals):
         if len(s.junctions) != 1:
@@ -332,8 +396,7 @@ def _signals(d: Description, j_index: dict, mv_of: dict, int_appr: np.ndarray) -
         i = j_index[s.junctions[0]]
         for act, st in enumerate(s.stages):
             for c in st.green + st.permissive:
-                a, turn = mv_of[c]
-                stage_mv[i, act, 3 * (a % 4) + turn] = True
+                stage_mv[i, act, mu_of[c]] = True
         if any(t.kept_green for t in s.transitions):
             _refuse(f"signals[{k}] {s.id!r}.transitions", "links kept green through a transition come next")
         if len(s.transitions) != len(s.stages) * (len(s.stages) - 1):
@@ -346,27 +409,34 @@ def _signals(d: Description, j_index: dict, mv_of: dict, int_appr: np.ndarray) -
     min_green = _same({f"{s.id} {st.name}": st.min_green_s for s in d.signals for st in s.stages}, "signals",
                       "minimum greens")
     stages = "custom"
+    compass = int_appr.shape[1] == 4 and (int_appr >= 0).all() and all(   # every junction four-leg, by heading
+        appr_dir[int_appr[i, k]] == k for i in range(n_int) for k in range(4))
     for key, table in STAGE_SETS.items():
-        if names == tuple(n for n, _, _ in table) and np.array_equal(stage_tables(int_appr, key)["stage_mv"], stage_mv):
+        if compass and names == tuple(n for n, _, _ in table) and np.array_equal(
+                stage_tables(int_appr, key)["stage_mv"], stage_mv):
             stages = key
     return names or (), stage_mv, stages, {"setup_time_s": setup, "min_green_s": min_green, "programs": programs}
 
 
-def _demand(d: Description, mv_of: dict) -> dict:
-    """One entry rate and one pair of turn shares, as the scenario's ``q``, ``turn_left`` and ``turn_right``."""
+def _demand(d: Description, mv_of: dict, n_appr: int) -> dict:
+    """One entry rate (the scenario's ``q``) and each approach's turn shares (``appr_shares``:
+    straight, left, right; None without turn ratios), with ``turn_left`` and ``turn_right``
+    where every approach has the same."""
     q = _same({f"sources[{k}]": s.rate_veh_h for k, s in enumerate(d.sources)}, "sources", "rates")
-    shares = {}
+    shares = np.zeros((n_appr, 3))
     for r in d.routing.turn_ratios:
-        by_turn = [0.0, 0.0, 0.0]
         for c, share in r.shares:
-            by_turn[mv_of[c][1]] += share
-        shares[f"edge {r.edge!r}"] = (by_turn[LEFT], by_turn[2])
-    approaches = {a for a, _ in mv_of.values()}
-    if len(shares) not in (0, len(approaches)):
-        _refuse("routing.turn_ratios", f"turn ratios on every approach or none, for now (got {len(shares)} of "
-                                       f"{len(approaches)})")
-    left, right = _same(shares, "routing.turn_ratios", "turn shares") or (0.0, 0.0)
-    return {"q": q, "turn_left": left, "turn_right": right}
+            a, turn = mv_of[c]
+            shares[a, turn] += share
+    given = {mv_of[c][0] for r in d.routing.turn_ratios for c, _ in r.shares}
+    if len(given) not in (0, n_appr):
+        _refuse("routing.turn_ratios", f"turn ratios on every approach or none, for now (got {len(given)} of "
+                                       f"{n_appr})")
+    if not given:
+        return {"q": q, "turn_left": 0.0, "turn_right": 0.0, "appr_shares": None}
+    same = bool(np.all(shares == shares[0]))
+    return {"q": q, "turn_left": float(shares[0, LEFT]) if same else None,
+            "turn_right": float(shares[0, 2]) if same else None, "appr_shares": shares.tolist()}
 
 
 def runnable(d: Description) -> dict:

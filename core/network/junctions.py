@@ -1,59 +1,29 @@
-"""Each junction as today's kernels read it (:mod:`core.network.compiler`): where its cells lie in
-the paper's 2 × 2 box (:func:`box_cells`) and its own right of way (:func:`right_of_way`: the
-foes and the rank the CA's gap rule reads, ``kind_conflict`` and ``kind_rank``). A new junction
-shape or kind starts here."""
+"""Each junction's own right of way as the kernels read it (:mod:`core.network.compiler`;
+:func:`right_of_way`: the foes and the rank the CA's gap rule reads, ``kind_conflict`` and
+``kind_rank``), from its connections' paths of cells (any number, any shape) and its yields. A
+new junction kind starts here."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from core.network.compass import four_leg_priority, movement_paths
-from core.network.description import Description
 from core.network.validate import unsupported
 
-BOX = len(movement_paths()[0])  # cells a straight movement crosses in the box: the box's side
 
-
-def box_cells(d: Description, j_index: dict, lanes: dict, appr_of: dict, paths: list) -> dict:
-    """Each junction cell's place in the paper's 2 × 2 box (0 NW, 1 NE, 2 SW, 3 SE), read from the
-    straight connections: the straight path of the approach heading ``d`` crosses the box cells
-    ``movement_paths()[3 d]``, so a junction may list its cells in any order."""
-    place = {}
-    for k, c in enumerate(d.connections):
-        if c.direction != "straight" or lanes[c.from_lane][1] != 0:
-            continue
-        want = paths[3 * (appr_of[lanes[c.from_lane][0].id] % 4)]
-        if len(c.path) != len(want):
-            unsupported(f"connections[{k}] {c.id!r}.path", f"a straight movement crosses {len(want)} cells of the "
-                                                       f"paper's box (got {len(c.path)})")
-        for cell, box in zip(c.path, want):
-            if place.setdefault(cell, box) != box:
-                unsupported(f"connections[{k}] {c.id!r}.path", f"cell {cell!r} lies on two straight paths at places "
-                                                           "the paper's box does not have")
-    out = {}
-    for k, j in enumerate(d.junctions):
-        boxes = sorted(place.get(c.id, -1) for c in j.cells)
-        if boxes != list(range(BOX * BOX)):
-            unsupported(f"junctions[{k}] {j.id!r}.cells", "its straight paths do not cross its cells as the paper's "
-                                                       "2 × 2 box (each cell on one north–south and one west–east path)")
-        for c in j.cells:
-            out[c.id] = (j_index[j.id], place[c.id])
-    return out
-
-
-def right_of_way(j, where: str, mine: dict, mv_of: dict, paths: list) -> tuple:
-    """A junction's right of way as the kernels read it: ``conflict[μ, ν]`` (foes: their paths
-    share a cell, from different approaches) and ``rank[μ]``, an order in which every foe that
-    gives way (``yields``) comes after the one it gives way to. Between two foes exactly one
-    gives way (the gap rule orders every pair); the order is the paper's box's (straight, then
-    right, then left gives way) wherever the yields leave it free, so the paper's grid keeps its
-    ranks."""
-    default = four_leg_priority()[1]
-    n = len(default)
+def right_of_way(j, where: str, mine: dict, mv_of: dict, cells_of: dict, n_mv: int) -> tuple:
+    """A junction's right of way as the kernels read it, over its movements ``mine``
+    (connection id → movement μ = 3 k + τ, junction-local; ``n_mv`` the tables' width):
+    ``conflict[μ, ν]`` (foes: their paths, ``cells_of``, share a cell, from different
+    approaches) and ``rank[μ]``, an order in which every foe that gives way (``yields``) comes
+    after the one it gives way to. Between two foes exactly one gives way (the gap rule orders
+    every pair); the order is the paper's box's (straight, then right, then left gives way;
+    then by approach) wherever the yields leave it free, so the paper's grid keeps its ranks."""
+    default = _default_rank(n_mv)
+    n = n_mv
     conflict = np.zeros((n, n), np.bool_)
     for x, mu in mine.items():
         for y, nu in mine.items():
-            conflict[mu, nu] = mv_of[x][0] != mv_of[y][0] and bool(set(paths[mu]) & set(paths[nu]))
+            conflict[mu, nu] = mv_of[x][0] != mv_of[y][0] and bool(cells_of[x] & cells_of[y])
     after = {mu: set() for mu in range(n)}        # μ → the movements that give way to it
     ways = set()
     for y in j.yields:
@@ -82,3 +52,14 @@ def right_of_way(j, where: str, mine: dict, mv_of: dict, paths: list) -> tuple:
     rank = np.zeros(n, np.int32)
     rank[order] = np.arange(n)
     return conflict, rank
+
+
+def _default_rank(n_mv: int) -> np.ndarray:
+    """The paper's box's priority among foes over ``n_mv`` movements μ = 3 k + τ: straight, then
+    right, then left gives way, ties by approach column (:func:`core.network.compass.four_leg_priority`
+    on the grid)."""
+    rank_of_turn = (0, 2, 1)
+    order = sorted(range(n_mv), key=lambda mu: (rank_of_turn[mu % 3], mu // 3))
+    rank = np.zeros(n_mv, np.int32)
+    rank[order] = np.arange(n_mv)
+    return rank

@@ -82,7 +82,8 @@ def add_pockets(arrays, cell_xy: np.ndarray, pocket_cells: int) -> tuple:
         link_entry=np.concatenate([arrays.link_entry, np.full(n_appr, -1, np.int32)]),
         mv_merge=mv_merge,
         appr_pocket=(n_lanes + np.arange(n_appr)).astype(np.int32),
-        int_lines=np.concatenate([arrays.int_appr, arrays.int_appr + n_appr], axis=1).astype(np.int32),
+        int_lines=np.concatenate([arrays.int_appr, np.where(arrays.int_appr >= 0, arrays.int_appr + n_appr, -1)],
+                                  axis=1).astype(np.int32),
         line_dir=np.concatenate([arrays.appr_dir, arrays.appr_dir]),
         line_appr=np.concatenate([np.arange(n_appr, dtype=np.int32)] * 2),
     ), xy

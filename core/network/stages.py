@@ -39,24 +39,27 @@ def stage_tables(int_appr: np.ndarray, stages: str) -> dict:
 
 def stage_tables_from_mv(int_appr: np.ndarray, stage_mv: np.ndarray) -> dict:
     """:func:`stage_tables` from the movements each action shows green (``stage_mv[i, action,
-    μ]``, μ = 3 d + τ): the per-approach and per-action tables derived from it."""
-    n_int, n_dir = int_appr.shape
+    μ]``, μ = 3 k + τ for the approach in column k of ``int_appr``, -1 padded): the
+    per-approach and per-action tables derived from it."""
+    n_int, n_col = int_appr.shape
     n_act = stage_mv.shape[1]
-    served = np.full((n_int, n_act, n_dir), -1, np.int32)
-    waiting = np.full((n_int, n_act, n_dir), -1, np.int32)
-    serving = np.zeros((n_int * n_dir, n_act), np.bool_)
+    n_appr = int((int_appr >= 0).sum())
+    served = np.full((n_int, n_act, n_col), -1, np.int32)
+    waiting = np.full((n_int, n_act, n_col), -1, np.int32)
+    serving = np.zeros((n_appr, n_act), np.bool_)
+    green = np.zeros((n_appr, n_act), np.int8)
     for i in range(n_int):
+        mine = [(k, int(a)) for k, a in enumerate(int_appr[i]) if a >= 0]
         for act in range(n_act):
-            on = [a for a in int_appr[i] if stage_mv[i, act, 3 * (a % 4):3 * (a % 4) + 3].any()]
-            off = [a for a in int_appr[i] if a not in on]
+            on = [a for k, a in mine if stage_mv[i, act, 3 * k:3 * k + 3].any()]
+            off = [a for _, a in mine if a not in on]
             served[i, act, :len(on)] = on
             waiting[i, act, :len(off)] = off
             serving[on, act] = True
+        for k, a in mine:
+            for turn in range(3):
+                green[a] |= stage_mv[i, :, 3 * k + turn].astype(np.int8) << turn
     width = max(1, int(max((served >= 0).sum(2).max(initial=0), (waiting >= 0).sum(2).max(initial=0))))
-    green = np.zeros((n_int * n_dir, n_act), np.int8)
-    for a in range(n_int * n_dir):
-        for turn in range(3):
-            green[a] |= stage_mv[a // n_dir, :, 3 * (a % n_dir) + turn].astype(np.int8) << turn
     plain = plain_greens(green)
     return {"int_n_actions": np.full(n_int, n_act, np.int32), "act_appr": served[:, :, :width].copy(),
             "act_wait": waiting[:, :, :width].copy(), "appr_serving": serving, "stage_mv": stage_mv,
@@ -95,8 +98,8 @@ def line_stage_tables(arrays) -> dict:
     off = np.full_like(on, -1)
     for i in range(n_int):
         for act in range(n_act):
-            lines_on = [line for line in int_lines[i] if serving[line, act]]
-            lines_off = [line for line in int_lines[i] if not serving[line, act]]
+            lines_on = [line for line in int_lines[i] if line >= 0 and serving[line, act]]
+            lines_off = [line for line in int_lines[i] if line >= 0 and not serving[line, act]]
             on[i, act, :len(lines_on)] = lines_on
             off[i, act, :len(lines_off)] = lines_off
     width = max(1, int(max((on >= 0).sum(2).max(initial=0), (off >= 0).sum(2).max(initial=0))))

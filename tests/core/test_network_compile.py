@@ -9,7 +9,8 @@ for grids 1 × 1, 2 × 3 and 4 × 4, every stage set, pockets 0 and 8 cells, and
 12-cell links with 4-cell pockets. The compiled grid must match it field for field; a field added
 since is listed with the digest of the old field it equals on the grid (``appr_origin``: the
 agents' view starts at ``appr_first`` where every link is as long; ``line_mv``, ``lane_mv``,
-``mv_turn``: the movement numbering the kernels computed as 3 d + τ before they read it as tables).
+``mv_turn``: the movement numbering the kernels computed as 3 d + τ before they read it as tables),
+or checked against the constant the kernels had (``appr_box``: the box's two cells per lane).
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ def test_the_compiled_grid_is_the_grid_the_old_builder_made_array_for_array(key)
     rows, cols, link, stages, pockets = _case(key)
     ref = REFERENCE[key]
     now = set(NetArrays._fields)
-    assert set(ref) - set(JUNCTION_LOCAL) == (now - {"int_kind", "kind_conflict", "kind_rank"}) | {"cell_xy", "meta"}
+    assert set(ref) - set(JUNCTION_LOCAL) == (now - {"int_kind", "kind_conflict", "kind_rank", "appr_box"}) | {
+        "cell_xy", "meta"}
     for shares in ((0.0, 0.0), (0.2, 0.1)):
         net = Network.from_description(grid(rows, cols, link, stages, pockets, turn_left=shares[0],
                                             turn_right=shares[1]))
@@ -62,6 +64,7 @@ def test_the_compiled_grid_is_the_grid_the_old_builder_made_array_for_array(key)
         # the one global table of before is every junction's own now: one kind, the grid's
         a = net.arrays
         assert a.int_kind.tolist() == [0] * (rows * cols) and len(a.kind_conflict) == len(a.kind_rank) == 1
+        assert a.appr_box.tolist() == [2] * (4 * rows * cols)   # the box's side: the constant the kernels had
         for old, new in JUNCTION_LOCAL.items():
             assert _digest(getattr(a, new)[0]) == ref[old], old
         assert _digest(net.cell_xy) == ref["cell_xy"]
@@ -154,12 +157,14 @@ def test_each_junction_has_its_own_right_of_way_and_foes_need_a_rule():
         Network.from_description(replace(d, junctions=(without, d.junctions[1])))
 
 
-def test_other_box_paths_are_refused_at_their_connection():
+def test_a_turn_whose_path_misses_its_lanes_is_refused_at_its_connection():
+    """Junction cells and paths may be of any shape, but a turning vehicle is handed over from its
+    lane to the new one at a cell on both: a path that leaves them is refused, naming it."""
     d = grid(1, 2, 10)
     k, c = next((k, c) for k, c in enumerate(d.connections) if c.direction == "right")
     other = next(x.id for x in d.junctions[0].cells if x.id not in c.path)
     bent = d.connections[:k] + (replace(c, path=(other,)),) + d.connections[k + 1:]
-    with pytest.raises(DescriptionError, match=rf"connections\[{k}\] '{c.id}'"):
+    with pytest.raises(UnsupportedNetwork, match=rf"connections\[{k}\] '{c.id}'.path: shares no cell"):
         Network.from_description(replace(d, connections=bent))
 
 
@@ -172,7 +177,9 @@ def test_a_description_that_breaks_a_rule_is_refused_as_a_bad_description_first(
     assert not isinstance(err.value, UnsupportedNetwork) and "to_lane: no lane 'nowhere_0'" in str(err.value)
 
 
-RUN_TODAY = {"mixed_lengths"}   # four-arm signals in a corridor: cells in ring order, links of 12 to 40 cells
+# four-arm signals in a corridor (cells in ring order, links of 12 to 40 cells); three-approach signals of
+# one-way streets crossing a two-way one (approaches without a left or a right turn)
+RUN_TODAY = {"mixed_lengths", "one_way_pair"}
 
 
 @pytest.mark.parametrize("name", sorted(synthetic.FIXTURES))
@@ -187,7 +194,8 @@ def test_every_synthetic_network_compiles_or_is_refused_for_a_named_limit(name):
         assert net.n_intersections == len(d.junctions) and net.stages == "custom"
         # every junction cell drawn where the description puts it
         at = sorted(tuple(np.float32(v) for v in c.position) for j in d.junctions for c in j.cells)
-        assert sorted(tuple(p) for p in net.cell_xy[net.arrays.int_box.ravel()]) == at
+        box = net.arrays.int_box.ravel()
+        assert sorted(tuple(p) for p in net.cell_xy[box[box >= 0]]) == at
         return
     with pytest.raises(UnsupportedNetwork) as err:
         Network.from_description(d)

@@ -246,7 +246,8 @@ def test_a_left_turn_on_the_lane_is_no_front_of_its_lanes_line():
     sim.place_vehicle(north, L - P, vel=0, turn="left")        # waiting at its taper
     sim.place_vehicle(south, L - 1, vel=0, turn="straight")
     sim.place_vehicle(int(net.appr_pocket[south]), P - 3, vel=0)
-    find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_link_in, net.appr_pocket, net.lane_len,
+    find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_box, net.appr_first, net.appr_link_in,
+                net.appr_pocket, net.lane_len,
                 tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, net.mv_turn, tr.appr_front,
                 tr.appr_front_gap)
     assert tr.appr_front[north] == -1 and tr.appr_front[n_appr + north] == -1

@@ -150,7 +150,7 @@ def check_cells_boxes_and_count(sim, v):
     assert len(np.unique(v["cell"])) == len(v["cell"])
     assert (tr.occ >= 0).sum() == len(v["cell"])
     assert np.array_equal(tr.occ[v["cell"]], v["lane"])
-    present = tr.occ[net.int_box] >= 0                       # [box, cell]
+    present = (net.int_box >= 0) & (tr.occ[net.int_box] >= 0)   # [box, cell] (-1: a padding column)
     mv = np.where(present, tr.occ_mv[net.int_box], 0)
     both = present[:, :, None] & present[:, None, :]          # every pair of occupied cells of a box
     kind = net.int_kind[:, None, None]
@@ -224,18 +224,51 @@ def test_invariants_with_turns_every_step_on_uneven_blocks(controller, detection
     assert sim.world.sig.switches.sum() > 0
 
 
+@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair"])
 @pytest.mark.parametrize("controller, detection", list(_every_controller()))
-def test_invariants_with_turns_every_step_on_a_synthetic_corridor(controller, detection):
-    """The first synthetic network that is not a grid (core.network.synthetic.mixed_lengths: three
-    four-arm signals in a corridor, links of 12 to 40 cells, cells listed round each junction)."""
+def test_invariants_with_turns_every_step_on_synthetic_networks(controller, detection, fixture):
+    """Synthetic networks that are not grids (core.network.synthetic): ``mixed_lengths``, three
+    four-arm signals in a corridor, links of 12 to 40 cells, cells listed round each junction
+    (the scenario's turn shares); ``one_way_pair``, two one-way streets crossing a two-way one,
+    three approaches per signal, some without a left or a right turn (the network's own shares)."""
     from core.network import synthetic
 
-    scenario = Scenario(q=450, slow_fraction=0.3, turn_left=0.2, turn_right=0.1, controller=controller,
-                        detection=detection, duration_s=600, seed=5)
-    net = Network.from_description(synthetic.FIXTURES["mixed_lengths"]())
+    own = fixture == "one_way_pair"
+    scenario = Scenario(q=450, slow_fraction=0.3, turn_left=0.0 if own else 0.2, turn_right=0.0 if own else 0.1,
+                        controller=controller, detection=detection, duration_s=600, seed=5)
+    net = Network.from_description(synthetic.FIXTURES[fixture]())
     sim, crossings, handed = _check_turn_run(scenario, 600, net)
     assert crossings > 150 and handed > 25   # the checks saw traffic cross and turn (SOTL serves the fewest)
     assert sim.world.sig.switches.sum() > 0
+
+
+def test_a_networks_own_turn_shares_are_realised_per_approach_within_the_binomial_interval():
+    """On a network whose approaches differ (the one-way pair: 1/3 each on the one-way streets'
+    approaches, 1/2 and 1/2 where a turn is missing), each approach's vehicles take each of its
+    movements as often as its share says, and never a movement it lacks."""
+    from core.network import synthetic
+
+    net = Network.from_description(synthetic.FIXTURES["one_way_pair"]())
+    shares = net.own_turn_shares()
+    assert shares is not None and (shares == 0).any()
+    sim = Simulation(Scenario(q=600, controller="fixed", duration_s=3600, seed=11), network=net)
+    a = sim.network.arrays
+    counts = np.zeros_like(shares)
+    seen = {}
+    for _ in range(3600):
+        v = sim.vehicles()
+        for serial, lane, pos, turn in zip(v["serial"].tolist(), v["lane"].tolist(), v["pos"].tolist(),
+                                           v["turn"].tolist()):
+            appr = a.lane_appr[lane, pos]
+            if appr >= 0 and (serial, appr) not in seen:
+                seen[(serial, appr)] = turn
+                counts[appr, turn] += 1
+        sim.step(1)
+    n = counts.sum(1, keepdims=True)
+    assert n.min() > 60     # the busiest approaches saw hundreds; the shares' test is per approach
+    assert not counts[shares == 0].any(), "a vehicle drew a movement its approach lacks"
+    sd = np.sqrt(n * shares * (1 - shares))
+    assert (np.abs(counts - n * shares) <= 4 * sd + 1e-9).all(), (counts, n * shares)
 
 
 @pytest.mark.parametrize("stages", ["protected-lefts", "lead-lefts"])
