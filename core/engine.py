@@ -29,7 +29,7 @@ def begin_step(w):
     t = w.tr.clock[0]
     demand.generate_arrivals(t, w.env.keys, w.env.demand_prob, w.env.slow_fraction,
                              w.tr.q_gen, w.tr.q_cls, w.tr.q_head, w.tr.q_count, w.met.generated)
-    signals.open_decisions(w.sig.setup_left, w.sig.deciding)
+    signals.open_decisions(w.sig.setup_left, w.net.int_n_actions, w.sig.deciding)
     decisions.clear(w.dec.decided)
 
 

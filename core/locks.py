@@ -118,7 +118,7 @@ def lock_cycles(sim) -> list[Cycle]:
     net = sim.network.arrays
     v = sim.vehicles()
     succ, wait = wait_for(sim)
-    box_of = {int(c): i for i in range(net.int_box.shape[0]) for c in net.int_box[i]}
+    box_of = {int(c): i for i in range(net.int_box.shape[0]) for c in net.int_box[i] if c >= 0}
     pocket_of = {int(p): a for a, p in enumerate(net.appr_pocket) if p >= 0}
     state = np.zeros(len(succ), np.int8)   # 0 unseen, 1 on the current walk, 2 done
     cycles = []

@@ -56,10 +56,11 @@ def make_signals(initial_actions: np.ndarray, setup_time: int, min_green: int, n
 
 
 @kernel
-def open_decisions(setup_left, deciding):
-    """Algorithm 1, line 4: an agent decides this step only if it is not in setup time."""
+def open_decisions(setup_left, n_actions, deciding):
+    """Algorithm 1, line 4: an agent decides this step only if it is not in setup time; a
+    junction of one stage (an unsignalised one, :mod:`core.network.compiler`) never decides."""
     for i in range(setup_left.shape[0]):
-        deciding[i] = setup_left[i] == 0
+        deciding[i] = setup_left[i] == 0 and n_actions[i] > 1
 
 
 @inline_kernel

@@ -64,7 +64,7 @@ def _check_network(scenario: Scenario, net: Network) -> None:
     """A network given to :class:`Simulation` beside its scenario must have what the scenario's
     controllers and rules read of it: the stage set, the pockets, and links long enough for
     ``keep_clear = "room"``; a mismatch is a :class:`ConfigError` naming the scenario's field."""
-    custom_fits = net.stages == "custom" and net.max_actions == len(STAGE_SETS[scenario.stages])
+    custom_fits = net.stages == "custom" and net.max_actions <= len(STAGE_SETS[scenario.stages])
     if net.stages != scenario.stages and not custom_fits:
         raise ConfigError("stages", f"the network's signals show {net.stages!r} stages ({net.max_actions} per "
                                     f"junction), the scenario says {scenario.stages!r}")
@@ -318,6 +318,8 @@ class Simulation:
                 raise ValueError(f"turn: must be one of {', '.join(TURN_NAMES)} (got {turn!r})")
             if net.lane_appr[lane, pos] < 0 and not pocket:
                 raise ValueError(f"turn: cell {pos} of lane {lane} is on no incoming link")
+            if not pocket and net.mv_lane[net.lane_appr[lane, pos], TURN_NAMES.index(turn)] < 0:
+                raise ValueError(f"turn: approach {int(net.lane_appr[lane, pos])} has no {turn} movement")
         vmax = int(self.world.env.cls_vmax[cls])  # checked: from here on the vehicle is placed
         self._placed += 1
         serial = (1 << 48) + self._placed  # never collides with generated vehicles' serials

@@ -50,6 +50,9 @@ from core.network.validate import UnsupportedNetwork, check
 from core.network.validate import unsupported as _refuse
 
 TURN_OF = {name: t for t, name in enumerate(TURN_NAMES)}
+# The junction kinds today's kernels run: a signal's stages; a priority or an unregulated junction has one stage
+# showing every connection, which no controller switches, and its yields are its right of way (the gap rule).
+RUN_KINDS = ("signal", "priority", "unregulated")
 
 
 @dataclass(frozen=True)
@@ -105,8 +108,9 @@ def compile_description(d: Description) -> Compiled:
     edges = {e.id: e for e in d.edges}
     lanes = d.lanes()
     for k, j in enumerate(d.junctions):
-        if j.kind != "signal":
-            _refuse(f"junctions[{k}] {j.id!r}.kind", f"the kernels run signalised junctions only (got {j.kind!r})")
+        if j.kind not in RUN_KINDS:
+            _refuse(f"junctions[{k}] {j.id!r}.kind", f"the kernels run {', '.join(RUN_KINDS)} junctions for now "
+                                                     f"(got {j.kind!r})")
     link_cells = max((e.cells for e in d.edges if e.target is not None), default=0)   # the agents' view (detection)
     chains = _chains(d, lanes, e_name)
 
@@ -209,7 +213,7 @@ def compile_description(d: Description) -> Compiled:
         kinds.append(four_leg_priority())
     appr_cells = np.array([edges[appr_edge[a]].cells for a in range(n_appr)], np.int32)
     appr_dir = np.array([_edge_heading(edges[appr_edge[a]], "") for a in range(n_appr)], np.int8)
-    action_names, stage_mv, stages, plan = _signals(d, j_index, mu_of, int_appr, appr_dir, n_mv)
+    action_names, stage_mv, n_actions, stages, plan = _signals(d, j_index, mu_of, int_appr, appr_dir, n_mv)
     arrays = NetArrays(
         lane_cell=lane_cell, lane_len=np.array(lane_lens, np.int32), lane_stop=lane_stop,
         lane_stop_ahead=stop_distances(lane_stop), lane_appr=lane_appr, lane_apprs=lane_apprs,
@@ -218,7 +222,7 @@ def compile_description(d: Description) -> Compiled:
         appr_int=appr[:, 0].copy(), appr_axis=appr[:, 1].astype(np.int8), appr_lane=appr[:, 2].copy(),
         appr_stop=appr[:, 3].copy(), appr_box=appr[:, 6].copy(), appr_first=appr[:, 3] - appr_cells,
         appr_origin=appr[:, 3] - link_cells, appr_link_in=appr[:, 4].copy(), appr_link_out=appr[:, 5].copy(),
-        int_box=int_box, int_appr=int_appr, **stage_tables_from_mv(int_appr, stage_mv),
+        int_box=int_box, int_appr=int_appr, **{**stage_tables_from_mv(int_appr, stage_mv), "int_n_actions": n_actions},
         lane_dir=np.array(chain_dir, np.int8), appr_dir=appr_dir,
         mv_lane=mv_lane, mv_merge=mv_merge, mv_join=mv_join, mv_exit=mv_exit,
         int_kind=np.array(int_kind, np.int32), kind_conflict=np.stack([t[0] for t in kinds]),
@@ -387,13 +391,18 @@ def _signals(d: Description, j_index: dict, mu_of: dict, int_appr: np.ndarray, a
     timing: one transition time, one minimum green, each junction's fixed-time program."""
     n_int = len(d.junctions)
     names = _same({s.id: tuple(st.name for st in s.stages) for s in d.signals}, "signals", "stage names")
-    stage_mv = np.zeros((n_int, len(names or ()), n_mv), np.bool_)
+    stage_mv = np.zeros((n_int, max(len(names or ()), 1), n_mv), np.bool_)
+    n_actions = np.ones(n_int, np.int32)
+    for c in d.connections:                       # an unsignalised junction: one stage showing every connection
+        if d.junctions[j_index[c.junction]].kind != "signal":
+            stage_mv[j_index[c.junction], 0, mu_of[c.id]] = True
     programs = [None] * n_int
     for k, s in enumerate(d.signals):
         if len(s.junctions) != 1:
             _refuse(f"signals[{k}] {s.id!r}.junctions", "one junction per signal for now "
                                                         f"(got {len(s.junctions)})")
         i = j_index[s.junctions[0]]
+        n_actions[i] = len(s.stages)
         for act, st in enumerate(s.stages):
             for c in st.green + st.permissive:
                 stage_mv[i, act, mu_of[c]] = True
@@ -415,7 +424,10 @@ def _signals(d: Description, j_index: dict, mu_of: dict, int_appr: np.ndarray, a
         if compass and names == tuple(n for n, _, _ in table) and np.array_equal(
                 stage_tables(int_appr, key)["stage_mv"], stage_mv):
             stages = key
-    return names or (), stage_mv, stages, {"setup_time_s": setup, "min_green_s": min_green, "programs": programs}
+    if not d.signals:
+        names = ("all",)
+    return names, stage_mv, n_actions, stages, {"setup_time_s": setup, "min_green_s": min_green,
+                                                "programs": programs}
 
 
 def _demand(d: Description, mv_of: dict, n_appr: int) -> dict:

@@ -42,11 +42,13 @@ def test_a_description_is_checked(client):
 def test_a_description_beyond_todays_kernels_is_checked_and_says_why_it_does_not_run(client):
     from core.network.synthetic import FIXTURES
 
-    r = client.post("/api/network/check", json=FIXTURES["t_junction"]().to_dict())
+    r = client.post("/api/network/check", json=FIXTURES["priority_beside_right_before_left"]().to_dict())
     assert r.status_code == 200
     body = r.json()
-    assert body["runs"] is False and body["field"] == "network.junctions[0] 'T'.kind"
-    assert "signalised junctions only" in body["limit"]
+    assert body["runs"] is False and body["field"] == "network.junctions[1] 'R'.kind"
+    assert "signal, priority, unregulated junctions for now" in body["limit"]
+    r = client.post("/api/network/check", json=FIXTURES["t_junction"]().to_dict())     # a priority T runs
+    assert r.status_code == 200 and r.json()["runs"] is True
 
 
 def test_a_bad_description_is_refused_with_the_element_named(client):

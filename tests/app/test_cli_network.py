@@ -33,7 +33,8 @@ def test_check_says_which_element_keeps_a_network_from_running(tmp_path, capsys)
     assert main(["network", "check", str(path)]) == 0
     out = capsys.readouterr().out
     assert "a valid network description" in out
-    assert "runs: not yet: network.junctions[0] 'F'.cells: the kernels run the paper's 2 × 2 box" in out
+    assert ("runs: not yet: network.connections[2] 'in-F0_0>F-out7_0': a second straight movement from lane "
+            "'in-F0_0'") in out
 
 
 @pytest.mark.parametrize("name", sorted(FIXTURES))

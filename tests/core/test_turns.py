@@ -224,22 +224,28 @@ def test_invariants_with_turns_every_step_on_uneven_blocks(controller, detection
     assert sim.world.sig.switches.sum() > 0
 
 
-@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair"])
+@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "t_junction"])
 @pytest.mark.parametrize("controller, detection", list(_every_controller()))
 def test_invariants_with_turns_every_step_on_synthetic_networks(controller, detection, fixture):
     """Synthetic networks that are not grids (core.network.synthetic): ``mixed_lengths``, three
     four-arm signals in a corridor, links of 12 to 40 cells, cells listed round each junction
     (the scenario's turn shares); ``one_way_pair``, two one-way streets crossing a two-way one,
-    three approaches per signal, some without a left or a right turn (the network's own shares)."""
+    three approaches per signal, some without a left or a right turn (the network's own shares);
+    ``t_junction``, a priority T (no signal: the minor road gives way by the gap rule; its stem's
+    lane ends inside the junction, every vehicle turns there, and the lane away from the stem
+    starts inside it)."""
     from core.network import synthetic
 
-    own = fixture == "one_way_pair"
+    own = fixture != "mixed_lengths"
     scenario = Scenario(q=450, slow_fraction=0.3, turn_left=0.0 if own else 0.2, turn_right=0.0 if own else 0.1,
                         controller=controller, detection=detection, duration_s=600, seed=5)
     net = Network.from_description(synthetic.FIXTURES[fixture]())
     sim, crossings, handed = _check_turn_run(scenario, 600, net)
     assert crossings > 150 and handed > 25   # the checks saw traffic cross and turn (SOTL serves the fewest)
-    assert sim.world.sig.switches.sum() > 0
+    if fixture == "t_junction":   # one stage, shown for good: no controller has anything to switch
+        assert sim.world.sig.switches.sum() == 0 and sim.world.dec.n_decisions.sum() == 0
+    else:
+        assert sim.world.sig.switches.sum() > 0
 
 
 def test_a_networks_own_turn_shares_are_realised_per_approach_within_the_binomial_interval():
@@ -402,3 +408,47 @@ def test_a_left_turn_goes_ahead_of_an_oncoming_vehicle_beyond_the_gap():
     turner, oncoming = _yield_example(gap_cells=2, oncoming_at=12)
     assert turner is not None and oncoming is not None
     assert turner < oncoming
+
+
+def _t_junction_example(gap_cells: int, major_at: int):
+    """On the priority T (core.network.synthetic.t_junction), a minor vehicle turning left out of
+    the stem stands at its stop line and a major vehicle on the lane its turn crosses first comes
+    ``major_at`` cells before its own line at full speed: the seconds at which each enters the
+    junction (or None)."""
+    from core.network import synthetic
+
+    net = Network.from_description(synthetic.FIXTURES["t_junction"]())
+    a = net.arrays
+    shares = net.own_turn_shares()
+    stem = int(np.flatnonzero(shares[:, 0] == 0)[0])          # the approach without a straight way on
+    mu = int(a.line_mv[stem, LEFT])
+    kind = int(a.int_kind[0])
+    major = next(int(b) for b in range(len(a.appr_int)) if b != stem
+                 and a.kind_conflict[kind, mu, a.line_mv[b, 0]] and a.kind_rank[kind, a.line_mv[b, 0]]
+                 < a.kind_rank[kind, mu])                       # a straight foe the left turn gives way to
+    sim = Simulation(Scenario(q=0, p_fast=0.0, p_slow=0.0, turn_gap_cells=gap_cells, duration_s=60), network=net)
+    lane_m, lane_s = int(a.appr_lane[stem]), int(a.appr_lane[major])
+    sim.place_vehicle(lane_m, int(a.appr_stop[stem]) - 1, vel=0, turn="left")
+    sim.place_vehicle(lane_s, int(a.appr_stop[major]) - major_at, vel=5, turn="straight")
+    v0 = sim.vehicles()
+    serial_of = dict(zip(v0["lane"].tolist(), v0["serial"].tolist()))
+    entered = {}
+    for t in range(40):
+        sim.step(1)
+        v = sim.vehicles()
+        where = {s: (ln, p) for s, ln, p in zip(v["serial"].tolist(), v["lane"].tolist(), v["pos"].tolist())}
+        for who, appr, lane in (("minor", stem, lane_m), ("major", major, lane_s)):
+            s0 = serial_of[lane]
+            if who not in entered and (s0 not in where or where[s0][0] != lane or where[s0][1] >= a.appr_stop[appr]):
+                entered[who] = t
+    return entered.get("minor"), entered.get("major")
+
+
+def test_on_a_priority_t_the_minor_road_gives_way_within_the_gap_and_goes_beyond_it():
+    """A priority junction has no signal: its one stage shows every connection and its yields are
+    the right of way (docs/model.md, "Junctions without a signal"). The stem's left turn waits
+    for a major vehicle within the gap, and goes first when the major one is beyond it."""
+    minor, major = _t_junction_example(gap_cells=8, major_at=6)
+    assert minor is not None and major is not None and major < minor
+    minor, major = _t_junction_example(gap_cells=2, major_at=20)
+    assert minor is not None and major is not None and minor < major
