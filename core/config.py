@@ -53,7 +53,7 @@ KEY_NEUTRAL: dict[str, Any] = {"turn_left": 0.0, "turn_right": 0.0, "turn_gap_ce
                                "pocket_cells": 0, "keep_clear": "cell", "network": None}
 # Controller parameters added the same way (in ``controller_params``): at these values the run key leaves them out.
 KEY_NEUTRAL_PARAMS: dict[str, Any] = {"empty_stage": "hold", "in_min_green": "decide", "pocket_queues": "apart",
-                                      "variant": "varaiya"}
+                                      "variant": "varaiya", "program": "equal"}
 
 # Fields with named values: one table, used by validation and by the docs/API.
 CHOICES: dict[str, tuple[str, ...]] = {

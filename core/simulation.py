@@ -77,7 +77,7 @@ def _check_network(scenario: Scenario, net: Network) -> None:
     if scenario.keep_clear == "room" and net.n_intersections:
         exits = np.bincount(net.arrays.cell_link[net.arrays.cell_link >= 0])[
             net.arrays.cell_link[net.arrays.mv_exit.ravel()]]
-        need = net.arrays.int_box.shape[1]     # one more cell than the longest path through a junction
+        need = (net.plan or {}).get("longest_path", 3) + 1   # one more cell than the longest path through a junction
         if exits.min() < need:
             raise ConfigError("keep_clear", f"'room' needs links of at least {need} cells after every junction (the "
                                             f"network has one of {int(exits.min())})")

@@ -30,6 +30,7 @@ from app.settings import Settings
 from core.config import LIMITS, Scenario
 from core.controllers import registry
 from core.network import Network
+from core.network.drawing import junction_centres
 
 log = logging.getLogger("socsim.viser")
 
@@ -303,7 +304,7 @@ class ViserView:
                                                                              (n_heads, 1)).astype(np.float32),
             batched_colors=np.tile(STATE_RGB[2], (n_heads, 1)), lod="off", material="toon3", flat_shading=True,
             cast_shadow=False, receive_shadow=False)
-        box = net.cell_xy[arrays.int_box.ravel()].reshape(net.n_intersections, 4, 2).mean(axis=1) + 1.0
+        box = junction_centres(net) + 0.5   # the centre of the cells' squares (a cell is drawn from its corner)
         self._int_xyz = np.column_stack([box[:, 0] * SCALE, -box[:, 1] * SCALE, np.zeros(len(box))]).astype(np.float32)
         m = len(net.action_names)
         self._n_bars = net.n_intersections * m

@@ -6,6 +6,11 @@ Intersection ``(r, c)`` with m actions (stages) requests them in turn, each for
 first half of the cycle and WE during the second. Each change of request starts the setup
 time, so each action shows green for ``cycle_s / m − τ`` seconds.
 An eastbound green wave at speed v (cells/s) is ``offset_we_s ≈ (link_cells + 2) / v``.
+
+With ``program = network`` each signal runs its own program from the network's description
+(``Network.plan["programs"]``: its stages in order, each requested for its green, transitions
+included, the cycle shifted by its offset); a signal without one runs the equal greens. The
+paper's grid builder writes the equal greens of a 60 s cycle, so there both plans are the same.
 """
 
 from __future__ import annotations
@@ -15,20 +20,31 @@ from collections import namedtuple
 import numpy as np
 
 from core import decisions, engine
-from core.params import ConfigError, Param
+from core.params import Choice, ConfigError, Param
 from core.controllers.base import Controller
 from core.controllers.registry import register
 from core.jit import inline_kernel, kernel, stage_kernel
 from core.network import STAGE_SETS
 
-FixedState = namedtuple("FixedState", ["cycle", "offset"])
+FixedState = namedtuple("FixedState", ["cycle", "offset", "order", "end"])
+# per intersection: its cycle (s), offset (s), the actions of its program in turn (order[i, k], -1 padded) and
+# when each ends within the cycle (end[i, k], cumulative seconds)
+
+PROGRAM = Choice("program", "equal", ("equal", "network"),
+                 "the plan: equal greens in a cycle of cycle_s with the offsets below, or each signal's own program "
+                 "from its network description (stage order, greens, offset; equal greens where a signal has none)")
 
 
 @inline_kernel
-def plan_action(t, cycle, offset, m):
-    """The action the plan shows at second ``t``: action k in the k-th m-th of the cycle (NS in
-    the first half, WE in the second with two actions)."""
-    return min(((t - offset) % cycle) // (cycle // m), m - 1)
+def plan_action(t, cycle, offset, order, end, i):
+    """The action intersection ``i``'s plan shows at second ``t``: the entry of its program
+    whose part of the cycle holds ``t`` (equal greens: action k in the k-th m-th, NS in the
+    first half and WE in the second with two actions)."""
+    u = (t - offset[i]) % cycle[i]
+    k = 0
+    while k + 1 < end.shape[1] and order[i, k + 1] >= 0 and u >= end[i, k]:
+        k += 1
+    return order[i, k]
 
 
 @stage_kernel
@@ -38,9 +54,16 @@ def decide(w, s):
     for i in range(s.offset.shape[0]):
         if not w.sig.deciding[i]:
             continue
-        action = plan_action(t, s.cycle[0], s.offset[i], w.net.int_n_actions[i])
+        action = plan_action(t, s.cycle, s.offset, s.order, s.end, i)
         w.sig.request[i] = action
         decisions.record(dec.chosen, dec.certain, dec.decided, dec.n_decisions, dec.n_uncertain, i, action, True)
+
+
+def equal_program(cycle_s: int, m: int) -> tuple:
+    """Equal greens: each of ``m`` actions an m-th of the cycle (the last also the remainder),
+    as (order, cumulative ends)."""
+    width = cycle_s // m
+    return list(range(m)), [width * (k + 1) for k in range(m - 1)] + [cycle_s]
 
 
 @kernel
@@ -64,6 +87,7 @@ class FixedTime(Controller):
               integer=True, unit="s"),
         Param("offset_we_s", 0, 0, 600, "offset added per intersection eastwards", integer=True, unit="s"),
         Param("offset_ns_s", 0, 0, 600, "offset added per intersection southwards", integer=True, unit="s"),
+        PROGRAM,
     )
     run_chunk = staticmethod(run_chunk)
 
@@ -82,10 +106,35 @@ class FixedTime(Controller):
         return ((c * self.values["offset_we_s"] + r * self.values["offset_ns_s"])
                 % self.values["cycle_s"]).astype(np.int64)
 
+    def _programs(self) -> tuple:
+        """Per intersection (cycle, offset, order, ends): equal greens with the grid's offsets, or
+        with ``program = network`` the signal's own program where it has one."""
+        net, cycle_s = self.network, self.values["cycle_s"]
+        m = net.arrays.int_n_actions
+        own = (net.plan or {}).get("programs") or [None] * net.n_intersections
+        names = list(net.action_names)
+        out = []
+        for i, offset in enumerate(self._offsets()):
+            p = own[i] if self.values["program"] == "network" else None
+            if p is None:
+                out.append((cycle_s, int(offset)) + equal_program(cycle_s, int(m[i])))
+            else:
+                ends = np.cumsum(p["green_s"]).tolist()
+                out.append((int(ends[-1]), int(p["offset_s"]) % int(ends[-1]), [names.index(n) for n in p["order"]],
+                            ends))
+        return out
+
     def make_state(self):
-        return FixedState(cycle=np.array([self.values["cycle_s"]], np.int64), offset=self._offsets())
+        progs = self._programs()
+        width = max((len(p[2]) for p in progs), default=1)
+        order = np.full((len(progs), width), -1, np.int64)
+        end = np.zeros((len(progs), width), np.int64)
+        for i, (_, _, o, e) in enumerate(progs):
+            order[i, :len(o)], end[i, :len(e)] = o, e
+        return FixedState(cycle=np.array([p[0] for p in progs], np.int64),
+                          offset=np.array([p[1] for p in progs], np.int64), order=order, end=end)
 
     def initial_actions(self):
-        m = self.network.arrays.int_n_actions
-        return np.array([plan_action(0, self.values["cycle_s"], o, m[i]) for i, o in enumerate(self._offsets())],
+        s = self.make_state()
+        return np.array([plan_action.py_func(0, s.cycle, s.offset, s.order, s.end, i) for i in range(len(s.cycle))],
                         np.int8)

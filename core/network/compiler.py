@@ -8,30 +8,37 @@ How the description maps onto the arrays:
 
 * a **CA lane** is a chain of edge lanes joined by straight connections: it starts at a source
   (CA lane ``l`` = network entry ``l``, in the order of ``sources``) and runs edge cells, the
-  straight connection's junction cells, the next edge's cells, … to a sink. Its global cells:
-  every chain's edge cells, chain by chain, then every junction's cells, junction by junction;
+  straight connection's junction cells, the next edge's cells, … to a sink. A lane with no
+  straight connection at a junction ends inside it, on its turns' cells (a T's stem); an edge
+  that only turns reach starts a lane inside its junction (after the entries' lanes). Global
+  cells: every chain's edge cells, chain by chain, then every junction's cells, junction by
+  junction, in the order the description lists them (``int_box``, -1 padded);
 * a **link** is an edge lane on a chain (link ids chain by chain), an **approach** an edge that
-  reaches a junction: approach ``4 i + d`` of junction ``i`` (the order of ``junctions``), ``d``
-  the compass heading of the edge (0 south, 1 north, 2 east, 3 west; its shape's first to last
-  point), its stop line before the chain's first cell of the junction;
-* a connection is the movement ``μ = 3 d + τ`` (``τ`` from its ``direction``), its merge cell
-  the first cell of its path on its ``to_lane``'s chain (:mod:`core.network.compass`);
+  reaches a junction, numbered junction by junction (the order of ``junctions``), each
+  junction's by the compass heading of the edge (0 south, 1 north, 2 east, 3 west; its shape's
+  first to last point), then the angle it comes from (``int_appr``: on the grid ``4 i + d``);
+  its stop line lies before the chain's first cell of the junction;
+* a connection is the junction-local movement ``μ = 3 k + τ`` (``k`` its approach's column in
+  ``int_appr``, ``τ`` from its ``direction``), its merge cell the first cell of its path on its
+  ``to_lane``'s chain; each junction's foes and ranks come from its paths and yields
+  (:mod:`core.network.junctions`);
 * a **left-turn pocket** is an approach edge's lane 1 (``start`` > 0), the lane its left turn
   leaves from (:mod:`core.network.pockets`);
 * a signal's stages are the actions of its junction (``stage_mv``: the connections green or
-  permissive in each), :func:`core.network.stages.stage_tables_from_mv` derives the rest.
+  permissive in each), :func:`core.network.stages.stage_tables_from_mv` derives the rest; a
+  junction without a signal has one action showing every connection (it never decides);
+* the plan's turn shares are per approach (``appr_shares``; :meth:`core.network.Network.own_turn_shares`).
 
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
-29 lifts these one by one: junction-local tables, junction kinds, multi-lane edges):
-right-hand traffic; signalised four-leg junctions, one signal each, whose cells and connection
-paths are the paper's 2 × 2 box (``movement_paths``; the cells in any order, placed by the
-straight paths: :mod:`core.network.junctions`) and whose yields order every two foes (each
-junction's own right of way: ``int_kind``, ``kind_conflict``, ``kind_rank``); edges of any
-length (the agents view every approach over the longest incoming link, ``appr_origin``); lanes
-that continue straight through every junction they reach; one left-turn pocket of one length on
-every approach or none; one transition time, one minimum green, the same stages at every
-signal; turn ratios and source rates the same everywhere; no routes. A description beyond
-them is refused with an :class:`UnsupportedNetwork` that names the element and the limit.
+29 lifts these one by one: more junction kinds, multi-lane edges): left-turn
+pockets under right-hand traffic only; ``signal``, ``priority`` and ``unregulated`` junctions (``RUN_KINDS``) of any number of cells
+and approaches (a signal over joined junctions is one intersection of the kernels:
+:func:`_intersections`), whose yields order every two foes; one movement
+per direction and lane; lanes that keep one compass heading and whose turns' paths at a junction
+where they end or start are nested; one left-turn pocket of one length on every approach or
+none; one transition time, one minimum green, the same stage names at every signal; one source
+rate everywhere; no routes. A description beyond them is refused with an
+:class:`UnsupportedNetwork` that names the element and the limit.
 """
 
 from __future__ import annotations
@@ -45,6 +52,7 @@ from core.network.compass import AXIS_OF_DIRECTION, four_leg_priority, movement_
 from core.network.description import Description
 from core.network.pockets import add_pockets
 from core.network.stages import STAGE_SETS, line_stage_tables, stage_tables, stage_tables_from_mv
+from core.network.chains import lane_chains
 from core.network.junctions import right_of_way
 from core.network.validate import UnsupportedNetwork, check
 from core.network.validate import unsupported as _refuse
@@ -99,11 +107,13 @@ def compile_description(d: Description) -> Compiled:
     """The kernels' arrays of ``d`` (module docstring); raises :class:`DescriptionError` for a
     description that breaks a rule, :class:`UnsupportedNetwork` for one beyond today's kernels."""
     check(d)
-    if d.drive != "right":
-        _refuse("drive", f"the kernels run right-hand traffic only (got {d.drive!r})")
+    if d.drive != "right" and any(len(e.lanes) > 1 for e in d.edges):
+        _refuse("drive", "left-turn pockets under right-hand traffic only, for now (a pocket carries the turn across "
+                         "the oncoming traffic: under left-hand traffic the right turn)")
     if d.routing.routes:
         _refuse("routing.routes", "routes are not run yet: give turn ratios")
-    j_index = {j.id: i for i, j in enumerate(d.junctions)}
+    groups = _intersections(d)                    # the kernels' intersections: a signal's junctions, or one junction
+    g_of = {d.junctions[k].id: g for g, ks in enumerate(groups) for k in ks}
     e_name = {e.id: f"edges[{k}] {e.id!r}" for k, e in enumerate(d.edges)}
     edges = {e.id: e for e in d.edges}
     lanes = d.lanes()
@@ -112,19 +122,20 @@ def compile_description(d: Description) -> Compiled:
             _refuse(f"junctions[{k}] {j.id!r}.kind", f"the kernels run {', '.join(RUN_KINDS)} junctions for now "
                                                      f"(got {j.kind!r})")
     link_cells = max((e.cells for e in d.edges if e.target is not None), default=0)   # the agents' view (detection)
-    chains = _chains(d, lanes, e_name)
+    chains = lane_chains(d, lanes, e_name)
 
     # -- junction cells, approaches, movements -----------------------------------------------
-    n_int = len(d.junctions)
+    n_int = len(groups)
     n_plain = sum(e.cells for ch in chains for e, _, _ in ch.segs)
     jcell, n_cells = {}, n_plain                  # junction cell id → global cell id
     for j in d.junctions:
         for c in j.cells:
             jcell[c.id], n_cells = n_cells, n_cells + 1
-    int_box = np.full((n_int, max((len(j.cells) for j in d.junctions), default=1)), -1, np.int32)
-    for i, j in enumerate(d.junctions):
-        int_box[i, :len(j.cells)] = [jcell[c.id] for c in j.cells]
-    appr_edge, appr_of, int_appr = _approaches(d, j_index, e_name)
+    box = [[jcell[c.id] for k in ks for c in d.junctions[k].cells] for ks in groups]
+    int_box = np.full((n_int, max((len(b) for b in box), default=1)), -1, np.int32)
+    for i, b in enumerate(box):
+        int_box[i, :len(b)] = b
+    appr_edge, appr_of, int_appr = _approaches(d, g_of, e_name)
     n_appr = len(appr_edge)
     mv_of = {}                                    # connection id → (approach, turn)
     for k, c in enumerate(d.connections):
@@ -184,7 +195,7 @@ def compile_description(d: Description) -> Compiled:
                 k += 1
             if edge.target is not None:
                 a = appr_of[edge.id]
-                appr[a] = (j_index[edge.target], AXIS_OF_DIRECTION[_edge_heading(edge, e_name[edge.id])], lane, k,
+                appr[a] = (g_of[edge.target], AXIS_OF_DIRECTION[_edge_heading(edge, e_name[edge.id])], lane, k,
                            link, link + 1 if straight is not None else -1, len(through))
                 lane_stop[lane, k] = a
                 lane_appr[lane, k - edge.cells:k] = a
@@ -195,11 +206,14 @@ def compile_description(d: Description) -> Compiled:
                     k += 1
     mv_lane, mv_merge, mv_join, mv_exit, pockets = _movements(d, lanes, mv_of, appr, lane_at, box_at, lane_cell,
                                                               jcell, n_appr)
-    kinds, int_kind = [], []                      # distinct (conflict, rank) tables; each junction's
+    kinds, int_kind = [], []                      # distinct (conflict, rank) tables; each intersection's
     cells_of = {c.id: {jcell[p] for p in c.path} for c in d.connections}
-    for k, j in enumerate(d.junctions):
-        mine = {c.id: mu_of[c.id] for c in d.connections if c.junction == j.id}
-        tables = right_of_way(j, f"junctions[{k}] {j.id!r}", mine, mv_of, cells_of, n_mv)
+    for ks in groups:
+        ids = {d.junctions[k].id for k in ks}
+        mine = {c.id: mu_of[c.id] for c in d.connections if c.junction in ids}
+        where = " + ".join(f"junctions[{k}] {d.junctions[k].id!r}" for k in ks)
+        tables = right_of_way(tuple(y for k in ks for y in d.junctions[k].yields), where, mine, mv_of, cells_of,
+                              n_mv)
         known = next((n for n, t in enumerate(kinds) if all(np.array_equal(x, y) for x, y in zip(t, tables))), None)
         if known is None:
             kinds.append(tables)
@@ -213,7 +227,9 @@ def compile_description(d: Description) -> Compiled:
         kinds.append(four_leg_priority())
     appr_cells = np.array([edges[appr_edge[a]].cells for a in range(n_appr)], np.int32)
     appr_dir = np.array([_edge_heading(edges[appr_edge[a]], "") for a in range(n_appr)], np.int8)
-    action_names, stage_mv, n_actions, stages, plan = _signals(d, j_index, mu_of, int_appr, appr_dir, n_mv)
+    action_names, stage_mv, n_actions, stages, plan = _signals(d, g_of, mu_of, int_appr, appr_dir, n_mv)
+    plan["intersections"] = [[d.junctions[k].id for k in ks] for ks in groups]
+    plan["longest_path"] = max((len(c.path) for c in d.connections), default=0)   # junction cells of a movement
     arrays = NetArrays(
         lane_cell=lane_cell, lane_len=np.array(lane_lens, np.int32), lane_stop=lane_stop,
         lane_stop_ahead=stop_distances(lane_stop), lane_appr=lane_appr, lane_apprs=lane_apprs,
@@ -236,104 +252,35 @@ def compile_description(d: Description) -> Compiled:
     return Compiled(arrays, cell_xy, link_cells, action_names, stages, {**plan, **_demand(d, mv_of, n_appr)})
 
 
-@dataclass
-class _Chain:
-    """A CA lane while it is compiled: the junction cells it starts with (``lead``: a lane that
-    starts inside a junction), then per edge ``(edge, its straight connection or None, the
-    junction cells after it)``; ``entry``: its network entry (-1: none)."""
-
-    where: str
-    entry: int
-    lead: tuple
-    segs: list
-
-
-def _nested(paths: list, where: str, what: str, suffix: bool = False) -> tuple:
-    """The longest of ``paths`` (junction cell ids), each of which must be a prefix of it (a
-    suffix, with ``suffix``): the cells a lane that ends (starts) inside a junction crosses there."""
-    longest = max(paths, key=len)
-    for p in paths:
-        if tuple(longest[len(longest) - len(p):] if suffix else longest[:len(p)]) != tuple(p):
-            _refuse(where, f"{what} whose paths are not nested (each a {'suffix' if suffix else 'prefix'} of the "
-                           "longest): the kernels run a lane on one path through the junction")
-    return tuple(longest)
+def _intersections(d: Description) -> list:
+    """The kernels' intersections, as lists of junction indices: the junctions of each signal
+    together (one signal for joined junctions: one intersection whose cells, approaches and
+    stages are theirs), every unsignalised junction alone; in the order of their first junction
+    (on the grid, junction ``i`` is intersection ``i``)."""
+    index = {j.id: k for k, j in enumerate(d.junctions)}
+    groups = [sorted(index[j] for j in s.junctions) for s in d.signals]
+    inside = {k for g in groups for k in g}
+    groups += [[k] for k in range(len(d.junctions)) if k not in inside]
+    return sorted(groups)
 
 
-def _chains(d: Description, lanes: dict, e_name: dict) -> list:
-    """The CA lanes (module docstring): from each source along the straight connections; a lane
-    with no straight connection at a junction ends inside it, on the cells its turns cross (a
-    T's stem: every vehicle turns there); an edge that only turns reach starts a lane inside
-    its junction, on the cells the turns into it cross. Entries first (lane ``l`` = entry
-    ``l``), then the lanes that start inside a junction."""
-    out_of, into = {}, {}
-    for k, c in enumerate(d.connections):
-        if c.direction in out_of.get(c.from_lane, {}):
-            _refuse(f"connections[{k}] {c.id!r}", f"a second {c.direction} movement from lane {c.from_lane!r}: one "
-                                                  "per direction and lane for now")
-        out_of.setdefault(c.from_lane, {})[c.direction] = c
-        into.setdefault(c.to_lane, []).append(c)
-    sinks = {s.lane for s in d.sinks if s.position is None}
-    seen = {}
-
-    def follow(edge, owner):
-        segs = []
-        while True:
-            if edge.id in seen:
-                _refuse(e_name[edge.id], f"on two lanes' straight paths ({seen[edge.id]} and {owner}) or on a loop: "
-                                         "the kernels run lanes from the border to the border")
-            seen[edge.id] = owner
-            if len(edge.lanes) > 2 or (len(edge.lanes) == 2 and (edge.lanes[1].start == 0 or edge.target is None)):
-                _refuse(f"{e_name[edge.id]}.lanes", "one lane, or one lane and a left-turn pocket before a junction, "
-                                                    "for now (multi-lane edges come next)")
-            if edge.target is None:
-                if f"{edge.id}_0" not in sinks:
-                    _refuse(e_name[edge.id], "leaves the network without a sink at the end of its lane 0")
-                segs.append((edge, None, ()))
-                return segs
-            turns = out_of.get(f"{edge.id}_0", {})
-            straight = turns.get("straight")
-            if straight is None:
-                if not turns:
-                    _refuse(e_name[edge.id], f"lane 0 has no connection at junction {edge.target!r}")
-                segs.append((edge, None, _nested([c.path for c in turns.values()], e_name[edge.id],
-                                                 f"lane 0 ends at junction {edge.target!r} with turns")))
-                return segs
-            segs.append((edge, straight, tuple(straight.path)))
-            edge = lanes[straight.to_lane][0]
-
-    chains = []
-    for k, src in enumerate(d.sources):
-        edge, n = lanes[src.lane]
-        if n != 0 or src.position != 0 or edge.source is not None:
-            _refuse(f"sources[{k}]", "a source enters at cell 0 of lane 0 of an edge from the border")
-        chains.append(_Chain(f"sources[{k}]", k, (), follow(edge, f"sources[{k}]")))
-    for e in d.edges:
-        if e.id in seen:
-            continue
-        turns_in = into.get(f"{e.id}_0", [])
-        if e.source is None or not turns_in or any(c.direction == "straight" for c in turns_in):
-            _refuse(e_name[e.id], "on no lane from a source: every edge lies on a source's straight path or "
-                                  "leaves a junction that only turns reach")
-        lead = _nested([c.path for c in turns_in], e_name[e.id], "reached by turns", suffix=True)
-        chains.append(_Chain(e_name[e.id], -1, lead, follow(e, e_name[e.id])))
-    return chains
-
-
-def _approaches(d: Description, j_index: dict, e_name: dict) -> tuple:
+def _approaches(d: Description, g_of: dict, e_name: dict) -> tuple:
     """The approaches (edges that reach a junction), numbered junction by junction, each
     junction's by compass heading (then by the angle they come from): on the paper's grid
     approach ``4 i + d``. Returns approach → edge id, edge id → approach, and ``int_appr``
     (a junction's approaches by column, -1 padded)."""
-    per = [[] for _ in d.junctions]
+    per = [[] for _ in set(g_of.values())]
+    order = {j.id: k for k, j in enumerate(d.junctions)}
     for e in d.edges:
         if e.target is not None:
             (x0, y0), (x1, y1) = e.shape[0], e.shape[-1]
-            per[j_index[e.target]].append((_edge_heading(e, e_name[e.id]), np.arctan2(y1 - y0, x1 - x0), e.id))
+            per[g_of[e.target]].append((order[e.target], _edge_heading(e, e_name[e.id]),
+                                        np.arctan2(y1 - y0, x1 - x0), e.id))
     width = max((len(p) for p in per), default=1)
-    int_appr = np.full((len(d.junctions), max(width, 1)), -1, np.int32)
+    int_appr = np.full((len(per), max(width, 1)), -1, np.int32)
     appr_edge, appr_of = {}, {}
     for i, p in enumerate(per):
-        for k, (_, _, eid) in enumerate(sorted(p)):
+        for k, (_, _, _, eid) in enumerate(sorted(p)):
             a = len(appr_edge)
             appr_edge[a], appr_of[eid] = eid, a
             int_appr[i, k] = a
@@ -385,23 +332,20 @@ def _same(values: dict, where: str, what: str):
     return distinct[0] if distinct else None
 
 
-def _signals(d: Description, j_index: dict, mu_of: dict, int_appr: np.ndarray, appr_dir: np.ndarray,
+def _signals(d: Description, g_of: dict, mu_of: dict, int_appr: np.ndarray, appr_dir: np.ndarray,
              n_mv: int) -> tuple:
     """The actions (stages) of every junction, the STAGE_SETS entry they are, and the signals'
     timing: one transition time, one minimum green, each junction's fixed-time program."""
-    n_int = len(d.junctions)
+    n_int = len(set(g_of.values()))
     names = _same({s.id: tuple(st.name for st in s.stages) for s in d.signals}, "signals", "stage names")
     stage_mv = np.zeros((n_int, max(len(names or ()), 1), n_mv), np.bool_)
     n_actions = np.ones(n_int, np.int32)
     for c in d.connections:                       # an unsignalised junction: one stage showing every connection
-        if d.junctions[j_index[c.junction]].kind != "signal":
-            stage_mv[j_index[c.junction], 0, mu_of[c.id]] = True
+        if g_of[c.junction] not in {g_of[s.junctions[0]] for s in d.signals}:
+            stage_mv[g_of[c.junction], 0, mu_of[c.id]] = True
     programs = [None] * n_int
     for k, s in enumerate(d.signals):
-        if len(s.junctions) != 1:
-            _refuse(f"signals[{k}] {s.id!r}.junctions", "one junction per signal for now "
-                                                        f"(got {len(s.junctions)})")
-        i = j_index[s.junctions[0]]
+        i = g_of[s.junctions[0]]
         n_actions[i] = len(s.stages)
         for act, st in enumerate(s.stages):
             for c in st.green + st.permissive:

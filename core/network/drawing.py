@@ -40,8 +40,10 @@ def junction_cells(net) -> list:
 
 def junction_centres(net) -> np.ndarray:
     """[intersection, 2] the centre of its cells (cell centres: + 0.5)."""
-    a = net.arrays
-    return net.cell_xy[a.int_box].mean(axis=1).astype(np.float64) + 0.5
+    cells = junction_cells(net)
+    if not cells:
+        return np.zeros((0, 2))
+    return np.array([net.cell_xy[c].astype(np.float64).mean(axis=0) for c in cells]).reshape(-1, 2) + 0.5
 
 
 def _lane_heading(net, lane: int, k: int) -> np.ndarray:

@@ -10,8 +10,9 @@ import numpy as np
 from core.network.validate import unsupported
 
 
-def right_of_way(j, where: str, mine: dict, mv_of: dict, cells_of: dict, n_mv: int) -> tuple:
-    """A junction's right of way as the kernels read it, over its movements ``mine``
+def right_of_way(yields: tuple, where: str, mine: dict, mv_of: dict, cells_of: dict, n_mv: int) -> tuple:
+    """An intersection's right of way as the kernels read it (a junction, or a signal's joined
+    junctions), over its movements ``mine``
     (connection id → movement μ = 3 k + τ, junction-local; ``n_mv`` the tables' width):
     ``conflict[μ, ν]`` (foes: their paths, ``cells_of``, share a cell, from different
     approaches) and ``rank[μ]``, an order in which every foe that gives way (``yields``) comes
@@ -26,7 +27,7 @@ def right_of_way(j, where: str, mine: dict, mv_of: dict, cells_of: dict, n_mv: i
             conflict[mu, nu] = mv_of[x][0] != mv_of[y][0] and bool(cells_of[x] & cells_of[y])
     after = {mu: set() for mu in range(n)}        # μ → the movements that give way to it
     ways = set()
-    for y in j.yields:
+    for y in yields:
         after[mine[y.to]].add(mine[y.connection])
         ways.add((mine[y.connection], mine[y.to]))
     for mu in range(n):

@@ -109,7 +109,7 @@ def _edit(d, path: list, value):
 
 
 REFUSALS = {
-    "priority junction": (["junctions", 1, "kind"], "priority", None, None),
+    "right-before-left junction": (["junctions", 1, "kind"], "right_before_left", None, None),
     "unequal rates": (["sources", 2, "rate_veh_h"], 100.0, "network.sources", "rates the same everywhere"),
     "uneven timing": (["signals", 0, "transitions", 0, "time_s"], 3, "network.signals", "transition times"),
     "left-hand": (["drive"], "left", "network.drive", "right-hand traffic only"),
@@ -120,17 +120,38 @@ REFUSALS = {
 def test_a_description_beyond_the_kernels_is_refused_naming_the_element_and_the_limit(case):
     path, value, where, limit = REFUSALS[case]
     d = grid(2, 2, 10)
-    if case == "priority junction":   # valid only without the signal that controlled it
-        data = copy.deepcopy(d.to_dict())
-        data["junctions"][1]["kind"] = "priority"
-        data["signals"] = [s for s in data["signals"] if s["junctions"] != ["J1"]]
-        bad = load(data)
-        where, limit = "network.junctions[1] 'J1'.kind", "signalised junctions only"
+    if case == "right-before-left junction":   # valid only without the signal that controlled it
+        bad = _unsignalised(d, 1, "right_before_left")
+        where, limit = "network.junctions[1] 'J1'.kind", "signal, priority, unregulated junctions for now"
     else:
         bad = _edit(d, path, value)
     with pytest.raises(UnsupportedNetwork) as err:
         Network.from_description(bad)
     assert err.value.field == where and limit in err.value.message, str(err.value)
+
+
+def _unsignalised(d, k: int, kind: str):
+    """``d`` with junction ``k`` of ``kind`` and no signal."""
+    data = copy.deepcopy(d.to_dict())
+    data["junctions"][k]["kind"] = kind
+    data["signals"] = [s for s in data["signals"] if s["junctions"] != [data["junctions"][k]["id"]]]
+    return load(data)
+
+
+@pytest.mark.parametrize("kind", ["priority", "unregulated"])
+def test_a_junction_without_a_signal_has_one_stage_showing_every_movement(kind):
+    """A priority (or unregulated) junction beside signals: one action that shows each of its
+    movements and that no controller switches (it never decides); its yields rank its foes."""
+    d = _unsignalised(grid(1, 2, 10), 1, kind)
+    net = Network.from_description(d)
+    a = net.arrays
+    assert a.int_n_actions.tolist() == [2, 1] and net.stages == "custom"
+    assert a.stage_mv[1, 0, :12].all() and not a.stage_mv[1, 1:].any()
+    assert np.array_equal(a.stage_mv[0], Network.grid(1, 2, 10).arrays.stage_mv[0])
+    sim = Simulation(Scenario(grid=(1, 2), link_cells=10, q=600, duration_s=600, controller="soc2m"), network=net)
+    sim.step(600)
+    assert sim.world.dec.n_decisions[1] == 0 and sim.world.sig.switches[1] == 0 and sim.world.sig.action[1] == 0
+    assert sim.world.dec.n_decisions[0] > 0 and sim.world.met.completed.sum() > 100
 
 
 def _swapped(d, k: int):
@@ -178,8 +199,10 @@ def test_a_description_that_breaks_a_rule_is_refused_as_a_bad_description_first(
 
 
 # four-arm signals in a corridor (cells in ring order, links of 12 to 40 cells); three-approach signals of
-# one-way streets crossing a two-way one (approaches without a left or a right turn)
-RUN_TODAY = {"mixed_lengths", "one_way_pair"}
+# one-way streets crossing a two-way one (approaches without a left or a right turn); a priority T (a lane that
+# ends inside the junction, one that starts in it); one signal over two joined junctions (one intersection of
+# eight approaches); a signalled cross under left-hand traffic
+RUN_TODAY = {"mixed_lengths", "one_way_pair", "t_junction", "joined_signal", "left_hand"}
 
 
 @pytest.mark.parametrize("name", sorted(synthetic.FIXTURES))
@@ -191,7 +214,9 @@ def test_every_synthetic_network_compiles_or_is_refused_for_a_named_limit(name):
     d = synthetic.FIXTURES[name]()
     if name in RUN_TODAY:
         net = Network.from_description(d)
-        assert net.n_intersections == len(d.junctions) and net.stages == "custom"
+        assert net.n_intersections == len(d.signals) + sum(j.kind != "signal" for j in d.junctions)
+        assert net.stages == "custom"
+        assert sorted(sum(net.plan["intersections"], [])) == sorted(j.id for j in d.junctions)
         # every junction cell drawn where the description puts it
         at = sorted(tuple(np.float32(v) for v in c.position) for j in d.junctions for c in j.cells)
         box = net.arrays.int_box.ravel()

@@ -224,7 +224,7 @@ def test_invariants_with_turns_every_step_on_uneven_blocks(controller, detection
     assert sim.world.sig.switches.sum() > 0
 
 
-@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "t_junction"])
+@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "t_junction", "joined_signal", "left_hand"])
 @pytest.mark.parametrize("controller, detection", list(_every_controller()))
 def test_invariants_with_turns_every_step_on_synthetic_networks(controller, detection, fixture):
     """Synthetic networks that are not grids (core.network.synthetic): ``mixed_lengths``, three
@@ -233,15 +233,20 @@ def test_invariants_with_turns_every_step_on_synthetic_networks(controller, dete
     three approaches per signal, some without a left or a right turn (the network's own shares);
     ``t_junction``, a priority T (no signal: the minor road gives way by the gap rule; its stem's
     lane ends inside the junction, every vehicle turns there, and the lane away from the stem
-    starts inside it)."""
+    starts inside it); ``joined_signal``, one signal over two junctions 3 cells apart (one
+    intersection of eight approaches); ``left_hand``, a signalled cross under left-hand traffic
+    (the near-side turn is the left one)."""
     from core.network import synthetic
 
-    own = fixture != "mixed_lengths"
+    own = fixture in ("one_way_pair", "t_junction")
     scenario = Scenario(q=450, slow_fraction=0.3, turn_left=0.0 if own else 0.2, turn_right=0.0 if own else 0.1,
-                        controller=controller, detection=detection, duration_s=600, seed=5)
+                        controller=controller, detection=detection, duration_s=600, seed=5,
+                        # the joined junctions' inner link (3 cells) has no room for "room"'s look ahead
+                        **({"keep_clear": "cell"} if fixture == "joined_signal" else {}))
     net = Network.from_description(synthetic.FIXTURES[fixture]())
     sim, crossings, handed = _check_turn_run(scenario, 600, net)
-    assert crossings > 150 and handed > 25   # the checks saw traffic cross and turn (SOTL serves the fewest)
+    # the checks saw traffic cross and turn (SOTL serves the fewest; one junction sees ~300 vehicles in 600 s)
+    assert crossings > 100 and handed > 15
     if fixture == "t_junction":   # one stage, shown for good: no controller has anything to switch
         assert sim.world.sig.switches.sum() == 0 and sim.world.dec.n_decisions.sum() == 0
     else:
