@@ -295,10 +295,12 @@ def lane_in_box(occ, lane_cell, lane, stop, cells):
 def lane_lead_count(occ, lane_cell, lane_apprs, appr_first, lane):
     """How many of ``lane``'s own vehicles are on the junction cells it starts with, before
     its first link (a lane that starts inside a junction; none on the grid): the back of its
-    queue. A kernel of its own, called, not inlined: inlined into its three callers it cost a
-    cold SOC_2M start about 15 s of compile (bench/bench_compile.py, issue 29)."""
+    queue. A kernel of its own, called, not inlined into its three callers (one copy of its
+    code to compile; a cold SOC_2M compile measured 67.6 s this way against 83.5 s inlined, in
+    one noisy pair of runs)."""
     a = lane_apprs[lane, 0]
-    return lane_in_box(occ, lane_cell, lane, 0, appr_first[a]) if a >= 0 else 0
+    # 0 as an int32, the type of appr_stop's entries: lane_in_box keeps one specialisation
+    return lane_in_box(occ, lane_cell, lane, np.int32(0), appr_first[a]) if a >= 0 else 0
 
 
 @kernel

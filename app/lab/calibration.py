@@ -9,7 +9,8 @@ reproduces the measured values quoted here and in ``docs/model.md``). Procedure,
 1. A 1 × 1 grid with ``link_cells`` = 1000 (the largest allowed) and q = 3600 veh/h, i.e. an
    arrival every second at every entry, so entry queues never empty.
 2. Permanent NS green: the scenario is the ``fixed`` plan with its largest valid cycle (600 s),
-   whose cycle is then lengthened in the controller's state to twice the run length, so that
+   whose cycle is then lengthened in the controller's state to twice the run length (its equal
+   greens, :func:`core.controllers.fixed.equal_program`), so that
    the plan requests NS for the whole run (``cycle_s`` is capped at 600 s for users; the cap
    has no physical meaning here). The run checks that the signal never switched.
 3. A standing queue: before the first step, both NS incoming links (north approach =
@@ -46,6 +47,7 @@ import numpy as np
 
 from core.calibration import SOC_SATURATION_FLOW_VEH_S
 from core.config import Scenario
+from core.controllers.fixed import equal_program
 from core.simulation import Simulation
 from core.stats import t_interval
 
@@ -89,7 +91,9 @@ def discharge_one_seed(slow_fraction: float, seed: int, duration_s: int = 900, w
     """One calibration run (module docstring, steps 1–5): discharge per NS lane and the checks."""
     total = warmup_s + duration_s
     sim = Simulation(saturation_scenario(slow_fraction, seed, total))
-    sim.controller.state.cycle[0] = 2 * total  # NS requested for the whole run (step 2)
+    state = sim.controller.state   # NS requested for the whole run (step 2): equal greens of a cycle of 2 × total
+    state.cycle[0] = 2 * total
+    state.order[0, :2], state.end[0, :2] = equal_program(2 * total, 2)
     approaches = _ns_approaches(sim)
 
     draws = np.random.default_rng(seed).random((len(approaches), LINK_CELLS))

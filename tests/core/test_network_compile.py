@@ -30,6 +30,7 @@ from core.network import synthetic
 from core.network.builders import grid
 from core.network.compiler import UnsupportedNetwork, compile_description
 from core.network.validate import DescriptionError, load
+from core.simulation import Simulation
 
 REFERENCE = json.loads((Path(__file__).resolve().parents[1] / "data" / "grid_arrays.json").read_text())
 
@@ -112,14 +113,14 @@ REFUSALS = {
     "right-before-left junction": (["junctions", 1, "kind"], "right_before_left", None, None),
     "unequal rates": (["sources", 2, "rate_veh_h"], 100.0, "network.sources", "rates the same everywhere"),
     "uneven timing": (["signals", 0, "transitions", 0, "time_s"], 3, "network.signals", "transition times"),
-    "left-hand": (["drive"], "left", "network.drive", "right-hand traffic only"),
+    "left-hand with pockets": (["drive"], "left", "network.drive", "left-turn pockets under right-hand traffic only"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(REFUSALS))
 def test_a_description_beyond_the_kernels_is_refused_naming_the_element_and_the_limit(case):
     path, value, where, limit = REFUSALS[case]
-    d = grid(2, 2, 10)
+    d = grid(2, 2, 10, pocket_cells=4 if case == "left-hand with pockets" else 0)
     if case == "right-before-left junction":   # valid only without the signal that controlled it
         bad = _unsignalised(d, 1, "right_before_left")
         where, limit = "network.junctions[1] 'J1'.kind", "signal, priority, unregulated junctions for now"

@@ -61,5 +61,7 @@ def test_every_committed_turns_row_names_its_readings():
             sc = row["scenario"]
             assert "keep_clear" in sc and "pocket_cells" in sc, path.name
             declared = {p.name for p in registry.get(sc["controller"]).params}
+            # fixed time's plan source (issue 29) is no reading; absent it is "equal", the key-neutral value
+            declared -= {"program"} - set(sc["controller_params"])
             assert declared <= set(sc["controller_params"]), (path.name, sc["controller"])
             assert scenario_key(sc, row["version"]) == row["key"], path.name
