@@ -30,11 +30,11 @@ How the description maps onto the arrays:
 * the plan's turn shares are per approach (``appr_shares``; :meth:`core.network.Network.own_turn_shares`).
 
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
-29 lifts these one by one: more junction kinds, multi-lane edges): left-turn
-pockets under right-hand traffic only; ``signal``, ``priority`` and ``unregulated`` junctions (``RUN_KINDS``) of any number of cells
-and approaches (a signal over joined junctions is one intersection of the kernels:
-:func:`_intersections`), whose yields order every two foes; one movement
-per direction and lane; lanes that keep one compass heading and whose turns' paths at a junction
+29 lifts these one by one: more junction kinds, multi-lane edges): left-turn pockets under
+right-hand traffic only; ``signal``, ``priority`` and ``unregulated`` junctions (``RUN_KINDS``)
+of any number of cells and approaches (a signal over joined junctions is one intersection of the
+kernels: :func:`_intersections`), whose yields order every two foes; one movement per direction
+and lane; lanes that keep one compass heading and whose turns' paths at a junction
 where they end or start are nested; one left-turn pocket of one length on every approach or
 none; one transition time, one minimum green, the same stage names at every signal; one source
 rate everywhere; no routes. A description beyond them is refused with an
@@ -137,7 +137,7 @@ def compile_description(d: Description) -> Compiled:
         int_box[i, :len(b)] = b
     appr_edge, appr_of, int_appr = _approaches(d, g_of, e_name)
     n_appr = len(appr_edge)
-    mv_of = {}                                    # connection id → (approach, turn)
+    mv_of, taken = {}, set()                      # connection id → (approach, turn); the (approach, turn) pairs
     for k, c in enumerate(d.connections):
         edge, n = lanes[c.from_lane]
         a = appr_of[edge.id]
@@ -145,11 +145,12 @@ def compile_description(d: Description) -> Compiled:
         where = f"connections[{k}] {c.id!r}"
         if turn is None:
             _refuse(f"{where}.direction", f"the kernels run straight, left and right turns (got {c.direction!r})")
-        if (a, turn) in mv_of.values():
+        if (a, turn) in taken:
             _refuse(where, f"a second {c.direction} movement from edge {edge.id!r}: one per approach for now")
         if n == 1 and turn != LEFT:
             _refuse(where, "a pocket (lane 1) carries the left turn only")
         mv_of[c.id] = (a, turn)
+        taken.add((a, turn))
     col = {int(a): k for i in range(n_int) for k, a in enumerate(int_appr[i]) if a >= 0}
     mu_of = {c: 3 * col[a] + turn for c, (a, turn) in mv_of.items()}
     n_mv = 3 * max(int_appr.shape[1], 4)
@@ -208,9 +209,11 @@ def compile_description(d: Description) -> Compiled:
                                                               jcell, n_appr)
     kinds, int_kind = [], []                      # distinct (conflict, rank) tables; each intersection's
     cells_of = {c.id: {jcell[p] for p in c.path} for c in d.connections}
+    at = {}                                       # junction id → its connections
+    for c in d.connections:
+        at.setdefault(c.junction, []).append(c.id)
     for ks in groups:
-        ids = {d.junctions[k].id for k in ks}
-        mine = {c.id: mu_of[c.id] for c in d.connections if c.junction in ids}
+        mine = {c: mu_of[c] for k in ks for c in at.get(d.junctions[k].id, ())}
         where = " + ".join(f"junctions[{k}] {d.junctions[k].id!r}" for k in ks)
         tables = right_of_way(tuple(y for k in ks for y in d.junctions[k].yields), where, mine, mv_of, cells_of,
                               n_mv)
@@ -340,8 +343,9 @@ def _signals(d: Description, g_of: dict, mu_of: dict, int_appr: np.ndarray, appr
     names = _same({s.id: tuple(st.name for st in s.stages) for s in d.signals}, "signals", "stage names")
     stage_mv = np.zeros((n_int, max(len(names or ()), 1), n_mv), np.bool_)
     n_actions = np.ones(n_int, np.int32)
+    signalled = {g_of[s.junctions[0]] for s in d.signals}
     for c in d.connections:                       # an unsignalised junction: one stage showing every connection
-        if g_of[c.junction] not in {g_of[s.junctions[0]] for s in d.signals}:
+        if g_of[c.junction] not in signalled:
             stage_mv[g_of[c.junction], 0, mu_of[c.id]] = True
     programs = [None] * n_int
     for k, s in enumerate(d.signals):
