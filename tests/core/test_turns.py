@@ -175,6 +175,10 @@ def _check_turn_run(scenario, steps, network=None):
         sim.step(1)
         v = sim.vehicles()
         check_cells_boxes_and_count(sim, v)
+        # a vehicle leaves only past the end of an exit link, never from a lane that ends inside a junction
+        for serial in set(before) - set(v["serial"].tolist()):
+            lane0 = before[serial][0]
+            assert net.cell_link[net.lane_cell[lane0, net.lane_len[lane0] - 1]] >= 0, "left inside a junction"
 
         # crossing a stop line needs a green shown during this step, and a free exit on the way
         green_during = (sig.setup_left == 0) & (sig.green_time >= 1)
