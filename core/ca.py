@@ -11,16 +11,16 @@ each cell (-1 if empty); box cells are shared by two lanes, so one array serves 
 
 Rules, in the order of one step:
 
-* stop lines (:func:`stopline_open`), for the movement of the approach's front vehicle:
+* stop lines (:func:`core.stoplines.stopline_open`), for the movement of the approach's front vehicle:
   closed while the movement is red (the stage served does not show it) or in setup time,
   while the first cell after the box on the movement's way is occupied ("don't block the
   box"; with ``keep_clear = "room"`` also while the vehicles of the movement already in the box
-  would fill the exit link's next cells, :func:`core.turns.exit_has_room`), while the box holds
+  would fill the exit link's next cells, :func:`core.stoplines.exit_has_room`), while the box holds
   a vehicle of a conflicting movement (``kind_conflict`` of the junction's kind: the box paths
   share a cell), and, by the gap rule, while a conflicting movement of higher priority
   (``kind_rank``) may go and its
   front vehicle is within ``turn_gap_cells`` of its stop line
-  (:func:`core.turns.apply_gap_rule`); a vehicle already inside the box always continues
+  (:func:`core.stoplines.apply_gap_rule`); a vehicle already inside the box always continues
   (with turns, it also waits for box cells occupied at the start of the step);
 * velocity (:func:`nasch_velocity`): accelerate, brake to the gap (:func:`gap_ahead`),
   randomize with the class's braking probability; then move. A vehicle that moves past
@@ -53,15 +53,14 @@ from core.jit import inline_kernel, kernel, nonneg, parallel_kernel, prange_inde
 from core.metrics import record_exit
 from core.network import NO_MERGE
 from core.rng import draw53
-from core.signals import movement_green
-from core.turns import apply_gap_rule, exit_has_room, hand_over, plan_turn, pocket_yields, turn_gap
+from core.turns import hand_over, plan_turn, turn_gap
 
 Traffic = namedtuple(
     "Traffic",
     [
         "occ",          # [cell] lane of the vehicle in the cell, or -1
         "occ_mv",       # [cell] box cells, with turns: movement of the vehicle last moved in (read where occ >= 0)
-        "box_occ",      # [cell] box cells: occ at the start of this step's movement (stopline_open); -1 elsewhere
+        "box_occ",      # [cell] box cells: occ at the start of this step's movement (core.stoplines.stopline_open); -1 elsewhere
         "lane_head",    # [lane] ring index of the front-most vehicle
         "lane_count",   # [lane] vehicles on the lane
         "lv_pos",       # [lane, ring] cell index along the lane
@@ -81,7 +80,7 @@ Traffic = namedtuple(
         "q_count",      # [entry]
         "link_count",   # [link] vehicles on each link (box cells belong to no link)
         "link_in",      # [link] vehicles that have entered each link so far (what a detector at its entrance counts)
-        "appr_open",    # [line] stop line open this step (stopline_open; lines: the approaches', then the pockets')
+        "appr_open",    # [line] stop line open this step (core.stoplines.stopline_open; lines: the approaches', then the pockets')
         "appr_front",   # [line] turn of the front vehicle before the line, -1 if none (with turns)
         "appr_front_gap",  # [line] cells from that vehicle to the stop line (1: adjacent)
         "clock",        # [1] seconds simulated so far = index of the next step
@@ -175,46 +174,6 @@ def gap_ahead(lane_stop, lane_stop_ahead, lane, appr_open, pos, leader_gap, look
             return d - 1
         d += lane_stop_ahead[lane, nonneg(pos + d)]
     return gap
-
-
-@kernel
-def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv, mv_exit, int_kind, kind_conflict,
-                  kind_rank, lane_mv, occ, occ_mv, box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left,
-                  appr_open, keep_room):
-    """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
-    docstring): per line (an approach's, or its left-turn pocket's, :mod:`core.network.pockets`), for
-    the movement of its front vehicle (straight without turns; a box vehicle's movement is then
-    its lane's straight one, so ``occ_mv`` is kept with turns only; a pocket's: left). Also
-    takes the box cells' occupancy at the start of the step (``box_occ``)."""
-    n_appr = appr_pocket.shape[0]
-    pockets = line_appr.shape[0] > n_appr
-    for i in range(int_box.shape[0]):
-        conflict = kind_conflict[int_kind[i]]   # the junction's own right of way
-        for j in range(int_box.shape[1]):
-            if int_box[i, j] >= 0:
-                box_occ[int_box[i, j]] = occ[int_box[i, j]]
-        for k in range(int_lines.shape[1]):
-            line = int_lines[i, k]
-            if line < 0:
-                continue
-            a = line_appr[line]
-            turn = max(appr_front[line], 0) if turns else 0
-            mu = line_mv[line, turn]
-            is_open = movement_green(action, setup_left, stage_mv, i, mu) and exit_has_room(
-                occ, occ_mv, lane_mv, int_box, i, mv_exit[a, turn], mu, turns, keep_room)
-            for j in range(int_box.shape[1]):
-                cell = int_box[i, j]
-                if not is_open or cell < 0:
-                    continue
-                lane = occ[cell]
-                if lane >= 0 and conflict[mu, occ_mv[cell] if turns else lane_mv[lane]]:
-                    is_open = False
-            appr_open[line] = is_open
-        if turns:
-            if pockets:
-                pocket_yields(n_appr, int_lines, i, appr_front, appr_front_gap, gap_cells, appr_open)
-            apply_gap_rule(i, int_lines, line_mv, conflict, kind_rank[int_kind[i]], appr_front, appr_front_gap,
-                           gap_cells, appr_open)
 
 
 @kernel

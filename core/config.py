@@ -99,7 +99,7 @@ class Scenario:
     turn_gap_cells: int = 8                  # gap rule: a turn yields to a priority vehicle this close to its line
     stages: str = "two-phase"                # the intersections' control actions: a stage set (core.network.STAGE_SETS)
     pocket_cells: int = 0                    # left-turn pocket before every stop line, cells (0: one shared lane)
-    keep_clear: Optional[str] = None         # don't block the box: "cell" (SPEC §1) or "room" (core.turns.exit_has_room);
+    keep_clear: Optional[str] = None         # don't block the box: "cell" (SPEC §1) or "room" (core.stoplines.exit_has_room);
                                              # None: by the defaults rule (core.readings: cell on the paper's network)
     network: Optional[Mapping[str, Any]] = None  # the network (issue 29): None, the grid of the fields above; or a
                                              # spec {"kind": "grid", "rows", "cols", "link_cells", "stages",

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 
-from core import ca, decisions, demand, metrics, signals, turns
+from core import ca, decisions, demand, metrics, signals, stoplines, turns
 from core.jit import stage_kernel
 
 World = namedtuple("World", ["net", "tr", "env", "sig", "dec", "met"])
@@ -47,10 +47,10 @@ def end_step(w, threads):
         turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_box, net.appr_first,
                           net.appr_link_in, net.appr_pocket, net.lane_len, tr.link_count, tr.occ, tr.lane_head,
                           tr.lane_count, tr.lv_pos, tr.lv_mv, net.mv_turn, tr.appr_front, tr.appr_front_gap)
-    ca.stopline_open(net.int_box, net.int_lines, net.line_mv, net.line_appr, net.appr_pocket, net.stage_mv,
-                     net.mv_exit, net.int_kind, net.kind_conflict, net.kind_rank, net.lane_mv, tr.occ, tr.occ_mv, tr.box_occ,
-                     tr.appr_front, tr.appr_front_gap, env.turns[0], env.gap_cells[0], sig.action, sig.setup_left,
-                     tr.appr_open, env.keep_room[0])
+    stoplines.stopline_open(net.int_box, net.int_lines, net.line_mv, net.line_appr, net.appr_pocket, net.stage_mv,
+                            net.mv_exit, net.int_kind, net.kind_conflict, net.kind_rank, net.lane_mv, tr.occ, tr.occ_mv,
+                            tr.box_occ, tr.appr_front, tr.appr_front_gap, env.turns[0], env.gap_cells[0], sig.action,
+                            sig.setup_left, tr.appr_open, env.keep_room[0])
     if env.entry_drop[0]:
         ca.drop_blocked_arrivals(tr, met, net.lane_cell)
     ca.insert_from_queues(t, tr, env, net)

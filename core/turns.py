@@ -1,5 +1,5 @@
 """Turning movements in the cellular automaton (docs/model.md, "Turning movements"): a
-vehicle's route draws, the gap rule at the stop lines, and the hand-over of a turning vehicle
+vehicle's route draws, the front vehicles the gap rule reads (:mod:`core.stoplines`), and the hand-over of a turning vehicle
 from its lane to the lane of its new direction at their shared box cell (its merge cell), and
 the two rules of left-turn pockets (:mod:`core.network.pockets`). :mod:`core.ca` calls these only with
 turns on (``Env.turns``), except :func:`plan_turn`, which is straight without them and makes
@@ -15,53 +15,11 @@ from core.network import LEFT, NO_MERGE, RIGHT, STRAIGHT
 from core.rng import draw53
 
 
-@inline_kernel
-def apply_gap_rule(i, int_lines, line_mv, conflict, rank, appr_front, appr_front_gap, gap_cells, appr_open):
-    """The gap rule at intersection ``i``, highest-priority front movement first: an open stop
-    line closes while another approach's front vehicle with a conflicting movement of higher
-    priority is within ``gap_cells`` of its stop line and that stop line stays open (a priority
-    vehicle that cannot go, its exit blocked or its own way not clear, holds nobody up).
-    ``gap_cells`` ≥ v_max: a priority vehicle farther away cannot reach the box this step.
-    Lines are the approaches' and their pockets' (:mod:`core.network.pockets`; a pocket's movements
-    conflict with no movement of its own approach, which :func:`pocket_yields` orders).
-    ``conflict[μ, ν]`` and ``rank[μ]``: the tables of the intersection's kind (``kind_conflict``,
-    ``kind_rank``)."""
-    n = int_lines.shape[1]
-    done = 0  # bit k: line k's state is final (a padding column's from the start)
-    for k in range(n):
-        if int_lines[i, k] < 0:
-            done |= 1 << k
-    for _ in range(n):
-        best, best_rank = -1, 1 << 30
-        for k in range(n):
-            a = int_lines[i, k]
-            if (done >> k) & 1:
-                continue
-            r = rank[line_mv[a, max(appr_front[a], 0)]]
-            if r < best_rank:
-                best, best_rank = k, r
-        if best < 0:
-            break
-        done |= 1 << best
-        a = int_lines[i, best]
-        if not appr_open[a] or appr_front[a] < 0:
-            continue
-        mu = line_mv[a, appr_front[a]]
-        for k in range(n):
-            b = int_lines[i, k]
-            if b < 0 or b == a or appr_front[b] < 0 or appr_front_gap[b] > gap_cells or not appr_open[b]:
-                continue
-            nu = line_mv[b, appr_front[b]]
-            if conflict[mu, nu] and rank[nu] < rank[mu]:
-                appr_open[a] = False
-                break
-
-
 @kernel
 def find_fronts(lane_cell, lane_apprs, appr_stop, appr_box, appr_first, appr_link_in, appr_pocket, lane_len, link_count,
                 occ, lane_head, lane_count, lv_pos, lv_mv, mv_turn, appr_front, appr_front_gap):
     """The front vehicle of every incoming link: its turn and its distance to the stop line
-    (with turns; read by :func:`core.ca.stopline_open`); and of every pocket
+    (with turns; read by :func:`core.stoplines.stopline_open`); and of every pocket
     (:func:`pocket_fronts`). A lane's queue holds, from its back, the vehicles of
     its first link, of its first box, of its second link, … (as in
     :func:`core.detection.count_links`), so the link counts say where each one sits."""
@@ -82,33 +40,6 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_box, appr_first, appr_lin
                 appr_front[a] = -1
             behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a], appr_box[a])
     pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap)
-
-
-@inline_kernel
-def exit_has_room(occ, occ_mv, lane_mv, int_box, i, exit_cell, mu, turns, room):
-    """Don't block the box, for a vehicle of movement ``mu`` at intersection ``i``'s line: the
-    first cell after the box on its way (``exit_cell``) is free (SPEC §1); with ``room``
-    (``Scenario.keep_clear = "room"``) also one more cell of the exit link for each vehicle of
-    the same movement already in the box (at most three: a left turn's path), which will take
-    those cells first (:class:`core.simulation.Simulation` asks the exit links to be longer than any
-    path through the junction for it). The movement of a
-    box vehicle is ``occ_mv`` with turns, its lane's straight one without."""
-    if occ[exit_cell] >= 0:
-        return False
-    if not room:
-        return True
-    ahead = 0
-    for j in range(int_box.shape[1]):
-        cell = int_box[i, j]
-        if cell < 0:
-            continue
-        lane = occ[cell]
-        if lane >= 0 and (occ_mv[cell] if turns else lane_mv[lane]) == mu:
-            ahead += 1
-    for k in range(1, ahead + 1):
-        if occ[exit_cell + k] >= 0:
-            return False
-    return True
 
 
 @inline_kernel
@@ -251,20 +182,6 @@ def pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_fro
                 appr_front[n_appr + a] = LEFT
                 appr_front_gap[n_appr + a] = stop - x
                 break
-
-
-@inline_kernel
-def pocket_yields(n_appr, int_lines, i, appr_front, appr_front_gap, gap_cells, appr_open):
-    """The pockets of intersection ``i`` stay closed while a straight or right-turning vehicle of
-    their own approach may go and is within ``gap_cells`` of its line (both enter the first box
-    cell)."""
-    for k in range(int_lines.shape[1]):
-        line = int_lines[i, k]
-        if line < n_appr:
-            continue
-        a = line - n_appr
-        if appr_open[a] and appr_front[a] >= 0 and appr_front[a] != LEFT and appr_front_gap[a] <= gap_cells:
-            appr_open[line] = False
 
 
 @kernel

@@ -18,7 +18,7 @@ stop line, on the inside of its lane: the *pocket*, for the vehicles that turn l
 * The two stop lines of an approach lead into the same first box cell: the pocket yields to a
   straight or right-turning vehicle of its own approach that may go and is within
   ``turn_gap_cells`` of its line (straight and right go first at conflicts, ``kind_rank``), so
-  the two never enter the box in the same step (:func:`core.turns.pocket_yields`); the gap rule
+  the two never enter the box in the same step (:func:`core.stoplines.pocket_yields`); the gap rule
   orders the pocket's left turn against the other approaches' movements as any left turn
   (:func:`core.turns.pocket_fronts` finds the pockets' front vehicles for it).
 

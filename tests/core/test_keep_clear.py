@@ -1,4 +1,4 @@
-"""Don't block the box (core.turns.exit_has_room): the SPEC's rule (the first cell after the
+"""Don't block the box (core.stoplines.exit_has_room): the SPEC's rule (the first cell after the
 box free) and the reading keep_clear = "room" (room for the vehicles of the movement already in
 the box too), docs/model.md, "Why the grid locks"."""
 
