@@ -83,6 +83,7 @@ Traffic = namedtuple(
         "appr_open",    # [line] stop line open this step (core.stoplines.stopline_open; lines: the approaches', then the pockets')
         "appr_front",   # [line] turn of the front vehicle before the line, -1 if none (with turns)
         "appr_front_gap",  # [line] cells from that vehicle to the stop line (1: adjacent)
+        "line_since",   # [line] second since which its front vehicle stands at the line (v = 0, adjacent), else -1
         "clock",        # [1] seconds simulated so far = index of the next step
         "lane_exit",    # [lane, 8] scratch of advance_vehicles, this step's per lane: 1 if a vehicle
                         #   left, its class, travel time, stopped time; velocity sum; halted count;
@@ -138,6 +139,7 @@ def make_traffic(n_cells: int, lane_len: np.ndarray, n_entries: int, n_links: in
         appr_open=np.zeros(n_lines, np.bool_),
         appr_front=np.full(n_lines, -1, np.int64),
         appr_front_gap=np.zeros(n_lines, np.int64),
+        line_since=np.full(n_lines, -1, np.int64),
         clock=np.zeros(1, np.int64),
         lane_exit=np.zeros((n_lanes, 8), np.int64),
     )

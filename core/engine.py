@@ -46,11 +46,12 @@ def end_step(w, threads):
     if env.turns[0]:
         turns.find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_box, net.appr_first,
                           net.appr_link_in, net.appr_pocket, net.lane_len, tr.link_count, tr.occ, tr.lane_head,
-                          tr.lane_count, tr.lv_pos, tr.lv_mv, net.mv_turn, tr.appr_front, tr.appr_front_gap)
+                          tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, net.mv_turn, t, tr.appr_front,
+                          tr.appr_front_gap, tr.line_since)
     stoplines.stopline_open(net.int_box, net.int_lines, net.line_mv, net.line_appr, net.appr_pocket, net.stage_mv,
-                            net.mv_exit, net.int_kind, net.kind_conflict, net.kind_rank, net.lane_mv, tr.occ, tr.occ_mv,
-                            tr.box_occ, tr.appr_front, tr.appr_front_gap, env.turns[0], env.gap_cells[0], sig.action,
-                            sig.setup_left, tr.appr_open, env.keep_room[0])
+                            net.mv_exit, net.int_kind, net.kind_conflict, net.kind_rank, net.kind_yield, net.kind_stop,
+                            net.lane_mv, tr.occ, tr.occ_mv, tr.box_occ, tr.appr_front, tr.appr_front_gap, tr.line_since,
+                            env.turns[0], env.gap_cells[0], sig.action, sig.setup_left, tr.appr_open, env.keep_room[0])
     if env.entry_drop[0]:
         ca.drop_blocked_arrivals(tr, met, net.lane_cell)
     ca.insert_from_queues(t, tr, env, net)

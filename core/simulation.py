@@ -89,7 +89,23 @@ def _turns_on(shares: np.ndarray, net: Network) -> bool:
     numbering is each junction's own), so a box vehicle's movement is not its lane's one."""
     a = net.arrays
     same = np.array_equal(a.line_mv[np.arange(len(a.appr_int)), 0], a.lane_mv[a.appr_lane])
-    return bool(shares[:, 1:].sum() > 0) or not same
+    return bool(shares[:, 1:].sum() > 0) or not same or _foes_go_together(a)
+
+
+def _foes_go_together(a) -> bool:
+    """Whether straight movements that are foes are shown green together (an unsignalised
+    junction: priority, right before left) or an all-way stop stops every vehicle: then the gap
+    rule, which runs with the turning machinery, is their right of way even without turns."""
+    if a.kind_stop.any():
+        return True
+    for i, row in enumerate(a.int_appr):
+        mvs = [int(a.line_mv[x, 0]) for x in row if x >= 0 and a.mv_lane[x, 0] >= 0]
+        foes = a.kind_conflict[a.int_kind[i]]
+        for act in range(int(a.int_n_actions[i])):
+            green = [m for m in mvs if a.stage_mv[i, act, m]]
+            if any(foes[x, y] for x in green for y in green):
+                return True
+    return False
 
 
 class Simulation:

@@ -16,17 +16,20 @@ from core.signals import movement_green
 
 @kernel
 def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv, mv_exit, int_kind, kind_conflict,
-                  kind_rank, lane_mv, occ, occ_mv, box_occ, appr_front, appr_front_gap, turns, gap_cells, action, setup_left,
-                  appr_open, keep_room):
+                  kind_rank, kind_yield, kind_stop, lane_mv, occ, occ_mv, box_occ, appr_front, appr_front_gap, line_since,
+                  turns, gap_cells, action, setup_left, appr_open, keep_room):
     """Which stop lines vehicles may cross this step (SPEC §1 intersection rules; module
     docstring): per line (an approach's, or its left-turn pocket's, :mod:`core.network.pockets`), for
     the movement of its front vehicle (straight without turns; a box vehicle's movement is then
     its lane's straight one, so ``occ_mv`` is kept with turns only; a pocket's: left). Also
-    takes the box cells' occupancy at the start of the step (``box_occ``)."""
+    takes the box cells' occupancy at the start of the step (``box_occ``). At an all-way stop
+    (``kind_stop``) a line is open only for a front vehicle that stands at it (``line_since``)."""
     n_appr = appr_pocket.shape[0]
     pockets = line_appr.shape[0] > n_appr
     for i in range(int_box.shape[0]):
-        conflict = kind_conflict[int_kind[i]]   # the junction's own right of way
+        kind = int_kind[i]
+        conflict = kind_conflict[kind]          # the junction's own right of way
+        stop = kind_stop[kind]
         for j in range(int_box.shape[1]):
             if int_box[i, j] >= 0:
                 box_occ[int_box[i, j]] = occ[int_box[i, j]]
@@ -37,8 +40,8 @@ def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv,
             a = line_appr[line]
             turn = max(appr_front[line], 0) if turns else 0
             mu = line_mv[line, turn]
-            is_open = movement_green(action, setup_left, stage_mv, i, mu) and exit_has_room(
-                occ, occ_mv, lane_mv, int_box, i, mv_exit[a, turn], mu, turns, keep_room)
+            is_open = (not stop or line_since[line] >= 0) and movement_green(action, setup_left, stage_mv, i, mu) and \
+                exit_has_room(occ, occ_mv, lane_mv, int_box, i, mv_exit[a, turn], mu, turns, keep_room)
             for j in range(int_box.shape[1]):
                 cell = int_box[i, j]
                 if not is_open or cell < 0:
@@ -50,8 +53,8 @@ def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv,
         if turns:
             if pockets:
                 pocket_yields(n_appr, int_lines, i, appr_front, appr_front_gap, gap_cells, appr_open)
-            apply_gap_rule(i, int_lines, line_mv, conflict, kind_rank[int_kind[i]], appr_front, appr_front_gap,
-                           gap_cells, appr_open)
+            apply_gap_rule(i, int_lines, line_mv, conflict, kind_rank[kind], kind_yield[kind], stop, line_since,
+                           appr_front, appr_front_gap, gap_cells, appr_open)
 
 
 @inline_kernel
@@ -82,26 +85,29 @@ def exit_has_room(occ, occ_mv, lane_mv, int_box, i, exit_cell, mu, turns, room):
 
 
 @inline_kernel
-def apply_gap_rule(i, int_lines, line_mv, conflict, rank, appr_front, appr_front_gap, gap_cells, appr_open):
-    """The gap rule at intersection ``i``, highest-priority front movement first: an open stop
-    line closes while another approach's front vehicle with a conflicting movement of higher
-    priority is within ``gap_cells`` of its stop line and that stop line stays open (a priority
-    vehicle that cannot go, its exit blocked or its own way not clear, holds nobody up).
+def apply_gap_rule(i, int_lines, line_mv, conflict, rank, yld, fcfs, since, appr_front, appr_front_gap, gap_cells,
+                   appr_open):
+    """The gap rule at intersection ``i``, its front movements in the order ``rank``: an open
+    stop line closes while another approach's front vehicle with a foe it gives way to
+    (``yld[μ, ν]``) is within ``gap_cells`` of its stop line and that stop line is open (a
+    priority vehicle that cannot go, its exit blocked or its own way not clear, holds nobody up).
     ``gap_cells`` ≥ v_max: a priority vehicle farther away cannot reach the box this step.
     Lines are the approaches' and their pockets' (:mod:`core.network.pockets`; a pocket's movements
-    conflict with no movement of its own approach, which :func:`pocket_yields` orders).
-    ``conflict[μ, ν]`` and ``rank[μ]``: the tables of the intersection's kind (``kind_conflict``,
-    ``kind_rank``)."""
+    conflict with no movement of its own approach, which :func:`pocket_yields` orders). At an
+    all-way stop (``fcfs``) the vehicle that has stood at its line longer goes first (``since``),
+    ``yld`` between those that stopped in the same second.
+    The order puts every movement after those it gives way to, so a line reads their final
+    states; in a cycle of yields (right before left, every arm taken) a line reads a later one's
+    state as it stands (open unless closed by its own signal, exit or box), and so the cycle's
+    last line in the order goes: a cycle never locks. ``conflict``, ``rank``, ``yld``: the
+    tables of the intersection's kind (``kind_conflict``, ``kind_rank``, ``kind_yield``)."""
     n = int_lines.shape[1]
-    done = 0  # bit k: line k's state is final (a padding column's from the start)
-    for k in range(n):
-        if int_lines[i, k] < 0:
-            done |= 1 << k
+    done = 0  # bit k: line k's state is final
     for _ in range(n):
         best, best_rank = -1, 1 << 30
         for k in range(n):
             a = int_lines[i, k]
-            if (done >> k) & 1:
+            if a < 0 or (done >> k) & 1:   # padding, or done
                 continue
             r = rank[line_mv[a, max(appr_front[a], 0)]]
             if r < best_rank:
@@ -118,7 +124,8 @@ def apply_gap_rule(i, int_lines, line_mv, conflict, rank, appr_front, appr_front
             if b < 0 or b == a or appr_front[b] < 0 or appr_front_gap[b] > gap_cells or not appr_open[b]:
                 continue
             nu = line_mv[b, appr_front[b]]
-            if conflict[mu, nu] and rank[nu] < rank[mu]:
+            first = since[b] < since[a] if fcfs and since[a] != since[b] else yld[mu, nu]
+            if conflict[mu, nu] and first:
                 appr_open[a] = False
                 break
 

@@ -17,9 +17,10 @@ from core.rng import draw53
 
 @kernel
 def find_fronts(lane_cell, lane_apprs, appr_stop, appr_box, appr_first, appr_link_in, appr_pocket, lane_len, link_count,
-                occ, lane_head, lane_count, lv_pos, lv_mv, mv_turn, appr_front, appr_front_gap):
-    """The front vehicle of every incoming link: its turn and its distance to the stop line
-    (with turns; read by :func:`core.stoplines.stopline_open`); and of every pocket
+                occ, lane_head, lane_count, lv_pos, lv_vel, lv_mv, mv_turn, t, appr_front, appr_front_gap, line_since):
+    """The front vehicle of every incoming link: its turn, its distance to the stop line, and
+    the second ``t`` since which it stands at the line (``line_since``: adjacent, v = 0; -1 while
+    it does not; an all-way stop's rule); read by :func:`core.stoplines.stopline_open`; and of every pocket
     (:func:`pocket_fronts`). A lane's queue holds, from its back, the vehicles of
     its first link, of its first box, of its second link, … (as in
     :func:`core.detection.count_links`), so the link counts say where each one sits."""
@@ -36,8 +37,11 @@ def find_fronts(lane_cell, lane_apprs, appr_stop, appr_box, appr_first, appr_lin
                 r = (lane_head[lane] + n - behind - c) % cap
                 appr_front[a] = mv_turn[lv_mv[lane, r]]
                 appr_front_gap[a] = appr_stop[a] - lv_pos[lane, r]
+                standing = appr_front_gap[a] == 1 and lv_vel[lane, r] == 0
             else:
                 appr_front[a] = -1
+                standing = False
+            line_since[a] = (line_since[a] if line_since[a] >= 0 else t) if standing else -1
             behind += c + lane_in_box(occ, lane_cell, lane, appr_stop[a], appr_box[a])
     pocket_fronts(appr_pocket, lane_len, lane_head, lane_count, lv_pos, appr_front, appr_front_gap)
 

@@ -193,7 +193,7 @@ class Network:
     def ring(cls, length: int, lanes: int = 1) -> "Network":
         """Independent periodic roads of ``length`` cells, no intersections (for CA tests)."""
         n_cells = length * lanes
-        conflict, rank = four_leg_priority()
+        conflict, rank, yld, stop = four_leg_priority()
         lane_cell = np.arange(n_cells, dtype=np.int32).reshape(lanes, length)
         empty = np.zeros(0, np.int32)
         arrays = NetArrays(
@@ -215,7 +215,7 @@ class Network:
             lane_dir=np.zeros(lanes, np.int8), appr_dir=empty.astype(np.int8),
             mv_lane=np.zeros((0, 3), np.int32), mv_merge=np.zeros((0, 3), np.int32), mv_join=np.zeros((0, 3), np.int32),
             mv_exit=np.zeros((0, 3), np.int32), int_kind=np.zeros(0, np.int32), kind_conflict=conflict[None],
-            kind_rank=rank[None],
+            kind_rank=rank[None], kind_yield=yld[None], kind_stop=np.array([stop]),
             **identity_lines(np.zeros((0, 4), np.int32), empty.astype(np.int8)),
         )
         arrays = arrays._replace(**line_stage_tables(arrays))

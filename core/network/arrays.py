@@ -77,11 +77,14 @@ NetArrays = namedtuple(
         "mv_join",        # [approach, τ] index of the merge cell on the new lane
         "mv_exit",        # [approach, τ] global id of the first cell after the box (don't block the box)
         # Right of way, junction-local (issue 29): each junction is of a kind, each kind has its tables.
-        "int_kind",       # [intersection] its kind: which of kind_conflict / kind_rank it reads
+        "int_kind",       # [intersection] its kind: which row of the kind_* tables it reads
         "kind_conflict",  # [kind, μ, ν] True if the movements are foes there (their paths share a cell; different
                           # approaches); μ = 3 k + τ junction-local, k the approach's column in int_appr
-        "kind_rank",      # [kind, μ] a movement's priority among its foes there, 0 highest (the paper's box:
-                          # straight, then right, then left gives way; core.network.compass.four_leg_priority)
+        "kind_rank",      # [kind, μ] the order the gap rule takes the movements in, 0 first: every one that gives
+                          # way after the one it gives way to (the paper's box: straight, then right, then left;
+                          # core.network.compass.four_leg_priority); a cycle (right before left) broken by that order
+        "kind_yield",     # [kind, μ, ν] True if μ gives way to its foe ν (core.network.junctions.right_of_way)
+        "kind_stop",      # [kind] True at an all-way stop: every vehicle stops at the line, then first come, first go
         "stage_mv",       # [intersection, action, μ] True if the action (stage) shows the movement green
         "appr_green",     # [approach, action] bit τ set if the action shows the approach's turn τ green (7: all)
         "appr_plain",     # [approach] True if each action shows all of its movements or none, and one action at most

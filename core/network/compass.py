@@ -40,7 +40,8 @@ def four_leg_priority() -> tuple:
     """The four-leg box's movement × movement tables: ``conflict[μ, ν]``, True if the
     movements come from different approaches and their box paths share a cell, and
     ``rank[μ]``, their priority at a conflict (0 highest): straight, then right, then left
-    gives way, ties by direction."""
+    gives way, ties by direction; ``yield[μ, ν]`` (μ gives way to its foe ν: ν ranks higher);
+    no stop sign."""
     paths = [set(p) for p in movement_paths()]
     n = len(paths)
     conflict = np.zeros((n, n), np.bool_)
@@ -51,7 +52,7 @@ def four_leg_priority() -> tuple:
     order = sorted(range(n), key=lambda mu: (rank_of_turn[mu % 3], mu // 3))
     rank = np.zeros(n, np.int32)
     rank[order] = np.arange(n)
-    return conflict, rank
+    return conflict, rank, conflict & (rank[None, :] < rank[:, None]), np.bool_(False)
 
 
 def movement_ids(arrays) -> dict:

@@ -31,7 +31,7 @@ How the description maps onto the arrays:
 
 What today's kernels run, and so what :func:`compile_description` accepts (the rest of issue
 29 lifts these one by one: more junction kinds, multi-lane edges): left-turn pockets under
-right-hand traffic only; ``signal``, ``priority`` and ``unregulated`` junctions (``RUN_KINDS``)
+right-hand traffic only; every junction kind (``RUN_KINDS``)
 of any number of cells and approaches (a signal over joined junctions is one intersection of the
 kernels: :func:`_intersections`), whose yields order every two foes; one movement per direction
 and lane; lanes that keep one compass heading and whose turns' paths at a junction
@@ -53,14 +53,15 @@ from core.network.description import Description
 from core.network.pockets import add_pockets
 from core.network.stages import STAGE_SETS, line_stage_tables, stage_tables, stage_tables_from_mv
 from core.network.chains import lane_chains
-from core.network.junctions import right_of_way
+from core.network.junctions import RULE_KINDS, right_of_way, rule_yields
 from core.network.validate import UnsupportedNetwork, check
 from core.network.validate import unsupported as _refuse
 
 TURN_OF = {name: t for t, name in enumerate(TURN_NAMES)}
-# The junction kinds today's kernels run: a signal's stages; a priority or an unregulated junction has one stage
-# showing every connection, which no controller switches, and its yields are its right of way (the gap rule).
-RUN_KINDS = ("signal", "priority", "unregulated")
+# The junction kinds today's kernels run: a signal's stages; an unsignalised junction has one stage showing every
+# connection, which no controller switches, and its yields are its right of way (the gap rule): the description's
+# (priority, unregulated) or its kind's rule (right before left, all-way stop: core.network.junctions).
+RUN_KINDS = ("signal", "priority", "unregulated") + RULE_KINDS
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,14 @@ def _edge_heading(edge, where: str) -> int:
     if len(shape) < 2 or shape[0] == shape[-1]:
         _refuse(f"{where}.shape", "needs two distinct points to tell the edge's heading")
     return _heading(shape)
+
+
+def _arrival(edge) -> tuple:
+    """The unit vector of the last stretch of ``edge``'s shape: the heading its vehicles reach
+    its junction with (x east, y south)."""
+    (x0, y0), (x1, y1) = edge.shape[-2], edge.shape[-1]
+    n = float(np.hypot(x1 - x0, y1 - y0))
+    return (x1 - x0) / n, (y1 - y0) / n
 
 
 def _cells_along(edge, n: int) -> np.ndarray:
@@ -215,8 +224,15 @@ def compile_description(d: Description) -> Compiled:
     for ks in groups:
         mine = {c: mu_of[c] for k in ks for c in at.get(d.junctions[k].id, ())}
         where = " + ".join(f"junctions[{k}] {d.junctions[k].id!r}" for k in ks)
-        tables = right_of_way(tuple(y for k in ks for y in d.junctions[k].yields), where, mine, mv_of, cells_of,
-                              n_mv)
+        kind = d.junctions[ks[0]].kind
+        if kind in RULE_KINDS:
+            if any(mv_of[c][0] in pockets for c in mine):
+                _refuse(where, f"a left-turn pocket at a {kind} junction: pockets at signals and priority junctions "
+                               "only, for now")
+            pairs = rule_yields(d.drive, mine, mv_of, cells_of, {a: _arrival(edges[appr_edge[a]]) for a, _ in mv_of.values()})
+        else:
+            pairs = [(y.connection, y.to) for k in ks for y in d.junctions[k].yields]
+        tables = right_of_way(pairs, where, mine, mv_of, cells_of, n_mv, stop=kind == "all_way_stop")
         known = next((n for n, t in enumerate(kinds) if all(np.array_equal(x, y) for x, y in zip(t, tables))), None)
         if known is None:
             kinds.append(tables)
@@ -245,7 +261,8 @@ def compile_description(d: Description) -> Compiled:
         lane_dir=np.array(chain_dir, np.int8), appr_dir=appr_dir,
         mv_lane=mv_lane, mv_merge=mv_merge, mv_join=mv_join, mv_exit=mv_exit,
         int_kind=np.array(int_kind, np.int32), kind_conflict=np.stack([t[0] for t in kinds]),
-        kind_rank=np.stack([t[1] for t in kinds]),
+        kind_rank=np.stack([t[1] for t in kinds]), kind_yield=np.stack([t[2] for t in kinds]),
+        kind_stop=np.array([t[3] for t in kinds], np.bool_),
         **identity_lines(int_appr, appr_dir),
     )
     if pockets:

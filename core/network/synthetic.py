@@ -255,5 +255,11 @@ def left_hand() -> Description:
                    [(p, "X", 30, 1, False) for p in ((0, -30), (30, 0), (0, 30), (-30, 0))], drive="left")
 
 
+def all_way_stop() -> Description:
+    """A four-arm all-way stop."""
+    return network("all-way stop", {"X": ("all_way_stop", (0, 0))},
+                   [(p, "X", 25, 1, False) for p in ((0, -25), (25, 0), (0, 25), (-25, 0))])
+
+
 FIXTURES = {f.__name__: f for f in (t_junction, five_arm, one_way_pair, mixed_lengths, split_approach,
-                                    priority_beside_right_before_left, joined_signal, left_hand)}
+                                    priority_beside_right_before_left, joined_signal, left_hand, all_way_stop)}

@@ -321,6 +321,8 @@ def check(d: Description) -> None:
 
 def _check_yields(j, k, conn):
     where = _name("junctions", k, j)
+    if j.yields and j.kind in ("right_before_left", "all_way_stop"):   # core.network.junctions.RULE_KINDS
+        _fail(f"{where}.yields", f"a {j.kind} junction gives way by its rule, not by yields (got {len(j.yields)})")
     after = {}
     for n, y in enumerate(j.yields):
         for name in (y.connection, y.to):

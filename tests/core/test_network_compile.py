@@ -29,6 +29,7 @@ from core.network import NetArrays, Network
 from core.network import synthetic
 from core.network.builders import grid
 from core.network.compiler import UnsupportedNetwork, compile_description
+from core.network.junctions import RULE_KINDS
 from core.network.validate import DescriptionError, load
 from core.simulation import Simulation
 
@@ -55,8 +56,8 @@ def test_the_compiled_grid_is_the_grid_the_old_builder_made_array_for_array(key)
     rows, cols, link, stages, pockets = _case(key)
     ref = REFERENCE[key]
     now = set(NetArrays._fields)
-    assert set(ref) - set(JUNCTION_LOCAL) == (now - {"int_kind", "kind_conflict", "kind_rank", "appr_box"}) | {
-        "cell_xy", "meta"}
+    assert set(ref) - set(JUNCTION_LOCAL) == (now - {"int_kind", "kind_conflict", "kind_rank", "kind_yield",
+                                                      "kind_stop", "appr_box"}) | {"cell_xy", "meta"}
     for shares in ((0.0, 0.0), (0.2, 0.1)):
         net = Network.from_description(grid(rows, cols, link, stages, pockets, turn_left=shares[0],
                                             turn_right=shares[1]))
@@ -68,6 +69,10 @@ def test_the_compiled_grid_is_the_grid_the_old_builder_made_array_for_array(key)
         assert a.appr_box.tolist() == [2] * (4 * rows * cols)   # the box's side: the constant the kernels had
         for old, new in JUNCTION_LOCAL.items():
             assert _digest(getattr(a, new)[0]) == ref[old], old
+        # who gives way to whom: every foe of higher rank (the one rule the gap rule had), no stop signs
+        rank = a.kind_rank[0]
+        assert np.array_equal(a.kind_yield[0], a.kind_conflict[0] & (rank[None, :] < rank[:, None]))
+        assert a.kind_stop.tolist() == [False]
         assert _digest(net.cell_xy) == ref["cell_xy"]
         net = replace(net, rows=rows, cols=cols)
         assert [net.rows, net.cols, net.link_cells, list(net.action_names), net.stages, net.n_entries,
@@ -110,7 +115,7 @@ def _edit(d, path: list, value):
 
 
 REFUSALS = {
-    "right-before-left junction": (["junctions", 1, "kind"], "right_before_left", None, None),
+    "pocket at a right-before-left junction": (["junctions", 1, "kind"], "right_before_left", None, None),
     "unequal rates": (["sources", 2, "rate_veh_h"], 100.0, "network.sources", "rates the same everywhere"),
     "uneven timing": (["signals", 0, "transitions", 0, "time_s"], 3, "network.signals", "transition times"),
     "left-hand with pockets": (["drive"], "left", "network.drive", "left-turn pockets under right-hand traffic only"),
@@ -120,10 +125,10 @@ REFUSALS = {
 @pytest.mark.parametrize("case", sorted(REFUSALS))
 def test_a_description_beyond_the_kernels_is_refused_naming_the_element_and_the_limit(case):
     path, value, where, limit = REFUSALS[case]
-    d = grid(2, 2, 10, pocket_cells=4 if case == "left-hand with pockets" else 0)
-    if case == "right-before-left junction":   # valid only without the signal that controlled it
+    d = grid(2, 2, 10, pocket_cells=4 if "pocket" in case else 0)
+    if case == "pocket at a right-before-left junction":   # valid only without the signal that controlled it
         bad = _unsignalised(d, 1, "right_before_left")
-        where, limit = "network.junctions[1] 'J1'.kind", "signal, priority, unregulated junctions for now"
+        where, limit = "network.junctions[1] 'J1'", "a left-turn pocket at a right_before_left junction"
     else:
         bad = _edit(d, path, value)
     with pytest.raises(UnsupportedNetwork) as err:
@@ -135,6 +140,8 @@ def _unsignalised(d, k: int, kind: str):
     """``d`` with junction ``k`` of ``kind`` and no signal."""
     data = copy.deepcopy(d.to_dict())
     data["junctions"][k]["kind"] = kind
+    if kind in RULE_KINDS:                        # its rule gives the yields
+        data["junctions"][k]["yields"] = []
     data["signals"] = [s for s in data["signals"] if s["junctions"] != [data["junctions"][k]["id"]]]
     return load(data)
 
@@ -202,8 +209,10 @@ def test_a_description_that_breaks_a_rule_is_refused_as_a_bad_description_first(
 # four-arm signals in a corridor (cells in ring order, links of 12 to 40 cells); three-approach signals of
 # one-way streets crossing a two-way one (approaches without a left or a right turn); a priority T (a lane that
 # ends inside the junction, one that starts in it); one signal over two joined junctions (one intersection of
-# eight approaches); a signalled cross under left-hand traffic
-RUN_TODAY = {"mixed_lengths", "one_way_pair", "t_junction", "joined_signal", "left_hand"}
+# eight approaches); a signalled cross under left-hand traffic; a priority cross beside a right-before-left one;
+# an all-way stop
+RUN_TODAY = {"mixed_lengths", "one_way_pair", "t_junction", "joined_signal", "left_hand",
+             "priority_beside_right_before_left", "all_way_stop"}
 
 
 @pytest.mark.parametrize("name", sorted(synthetic.FIXTURES))

@@ -248,8 +248,8 @@ def test_a_left_turn_on_the_lane_is_no_front_of_its_lanes_line():
     sim.place_vehicle(int(net.appr_pocket[south]), P - 3, vel=0)
     find_fronts(net.lane_cell, net.lane_apprs, net.appr_stop, net.appr_box, net.appr_first, net.appr_link_in,
                 net.appr_pocket, net.lane_len,
-                tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_mv, net.mv_turn, tr.appr_front,
-                tr.appr_front_gap)
+                tr.link_count, tr.occ, tr.lane_head, tr.lane_count, tr.lv_pos, tr.lv_vel, tr.lv_mv, net.mv_turn, 0,
+                tr.appr_front, tr.appr_front_gap, tr.line_since)
     assert tr.appr_front[north] == -1 and tr.appr_front[n_appr + north] == -1
     assert tr.appr_front[south] == 0 and tr.appr_front_gap[south] == 1
     assert tr.appr_front[n_appr + south] == LEFT and tr.appr_front_gap[n_appr + south] == 3

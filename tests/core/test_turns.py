@@ -172,6 +172,8 @@ def _check_turn_run(scenario, steps, network=None):
         before = {s: (lane, pos, turn) for s, lane, pos, turn in
                   zip(v0["serial"].tolist(), v0["lane"].tolist(), v0["pos"].tolist(), v0["turn"].tolist())}
         occupied_before = tr.occ.copy()
+        standing = {(lane, pos) for lane, pos, vel in zip(v0["lane"].tolist(), v0["pos"].tolist(), v0["vel"].tolist())
+                    if vel == 0}
         sim.step(1)
         v = sim.vehicles()
         check_cells_boxes_and_count(sim, v)
@@ -199,6 +201,8 @@ def _check_turn_run(scenario, steps, network=None):
             assert green_during[i] and net.stage_mv[i, sig.action[i], net.line_mv[a, turn0]], "crossed on red"
             movements[turn0] += 1
             assert occupied_before[net.mv_exit[a, turn0]] < 0, "entered a blocked box"
+            if net.kind_stop[net.int_kind[i]]:   # an all-way stop: it stood at the line the step before
+                assert pos0 == net.appr_stop[a] - 1 and (lane0, pos0) in standing, "crossed an all-way stop unstopped"
     sim.movements_seen = movements
     return sim, crossings, handed
 
@@ -228,7 +232,10 @@ def test_invariants_with_turns_every_step_on_uneven_blocks(controller, detection
     assert sim.world.sig.switches.sum() > 0
 
 
-@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "t_junction", "joined_signal", "left_hand"])
+UNSIGNALISED = ("t_junction", "priority_beside_right_before_left", "all_way_stop")
+
+
+@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "joined_signal", "left_hand", *UNSIGNALISED])
 @pytest.mark.parametrize("controller, detection", list(_every_controller()))
 def test_invariants_with_turns_every_step_on_synthetic_networks(controller, detection, fixture):
     """Synthetic networks that are not grids (core.network.synthetic): ``mixed_lengths``, three
@@ -239,7 +246,9 @@ def test_invariants_with_turns_every_step_on_synthetic_networks(controller, dete
     lane ends inside the junction, every vehicle turns there, and the lane away from the stem
     starts inside it); ``joined_signal``, one signal over two junctions 3 cells apart (one
     intersection of eight approaches); ``left_hand``, a signalled cross under left-hand traffic
-    (the near-side turn is the left one)."""
+    (the near-side turn is the left one); ``priority_beside_right_before_left``, a priority
+    cross 15 cells from a right-before-left one; ``all_way_stop``, where every vehicle stood at
+    its line before it crossed."""
     from core.network import synthetic
 
     own = fixture in ("one_way_pair", "t_junction")
@@ -251,7 +260,7 @@ def test_invariants_with_turns_every_step_on_synthetic_networks(controller, dete
     sim, crossings, handed = _check_turn_run(scenario, 600, net)
     # the checks saw traffic cross and turn (SOTL serves the fewest; one junction sees ~300 vehicles in 600 s)
     assert crossings > 100 and handed > 15
-    if fixture == "t_junction":   # one stage, shown for good: no controller has anything to switch
+    if fixture in UNSIGNALISED:   # one stage, shown for good: no controller has anything to switch
         assert sim.world.sig.switches.sum() == 0 and sim.world.dec.n_decisions.sum() == 0
     else:
         assert sim.world.sig.switches.sum() > 0
