@@ -54,10 +54,21 @@ class SimulationResult:
 
 
 def entry_probability(scenario: Scenario, net: Network) -> float:
-    """Probability of an arrival per entry and second: q / 3600 with q per entry, q / 3600 /
-    (the network's entries) with q for the whole network (``Scenario.demand``)."""
+    """Probability of an arrival per entry and second where every entry has the same demand:
+    q / 3600 with q per entry, q / 3600 / (the network's entries) with q for the whole network
+    (``Scenario.demand``)."""
     per_entry = scenario.q if scenario.demand == "per_entry" else scenario.q / net.n_entries
     return per_entry / 3600.0
+
+
+def entry_probabilities(scenario: Scenario, net: Network) -> np.ndarray:
+    """Each entry's arrival probability per second, ``[entry]``: :func:`entry_probability`,
+    times the entry's share where the network's sources have rates of their own
+    (:meth:`core.network.Network.entry_weights`, mean 1: ``q`` stays the mean per entry, or the
+    network's total)."""
+    p = np.full(net.n_entries, entry_probability(scenario, net))
+    weights = net.entry_weights()
+    return p if weights is None else p * weights
 
 
 def _check_network(scenario: Scenario, net: Network) -> None:
@@ -74,6 +85,11 @@ def _check_network(scenario: Scenario, net: Network) -> None:
     if net.own_turn_shares() is not None and (scenario.turn_left or scenario.turn_right):
         raise ConfigError("turn_left", "the network gives each approach its own turn shares (its description's turn "
                                        "ratios); leave the scenario's turn_left and turn_right at 0")
+    weights = net.entry_weights()
+    if weights is not None and entry_probability(scenario, net) * weights.max() > 1.0:
+        raise ConfigError("q", f"the network's busiest source takes {weights.max():.2f} × the mean demand: at most "
+                               f"{3600.0 / weights.max() * (1 if scenario.demand == 'per_entry' else net.n_entries):.0f}"
+                               " veh/h here (one arrival per entry and second)")
     if scenario.keep_clear == "room" and net.n_intersections:
         exits = np.bincount(net.arrays.cell_link[net.arrays.cell_link >= 0])[
             net.arrays.cell_link[net.arrays.mv_exit.ravel()]]
@@ -137,7 +153,7 @@ class Simulation:
         shares = net.turn_shares(scenario)
         env = Env(
             keys=keys,
-            demand_prob=np.full(net.n_entries, entry_probability(scenario, net)),
+            demand_prob=entry_probabilities(scenario, net),
             slow_fraction=np.array([scenario.slow_fraction]),
             cls_vmax=np.full(2, scenario.v_max, np.int64),
             cls_p53=np.array([rng.threshold53(p) for p in cls_p], np.int64),
@@ -222,7 +238,7 @@ class Simulation:
         if not changes:
             return
         scenario = self.scenario.replace(**changes)
-        self.world.env.demand_prob[:] = entry_probability(scenario, self.network)
+        self.world.env.demand_prob[:] = entry_probabilities(scenario, self.network)
         self.world.env.slow_fraction[0] = scenario.slow_fraction
         self.scenario = scenario
 

@@ -139,6 +139,14 @@ class Network:
         every = bool((self.arrays.mv_lane >= 0).all())       # every approach has all three movements
         return None if every and np.all(shares == shares[0]) else shares
 
+    def entry_weights(self) -> Optional[np.ndarray]:
+        """Each entry's share of the demand, ``[entry]``, mean 1: its source's rate over the
+        sources' mean, where the description's rates differ; None where every source has one
+        rate (the grid). The scenario's ``q`` is the level, these the pattern
+        (:func:`core.simulation.entry_probabilities`)."""
+        weights = (self.plan or {}).get("entry_weights")
+        return None if weights is None else np.asarray(weights, np.float64)
+
     def turn_shares(self, scenario) -> np.ndarray:
         """The turn shares a run of ``scenario`` draws, ``[approach, τ]`` (straight, left, right):
         the network's own (:meth:`own_turn_shares`), else the scenario's ``turn_left`` and

@@ -36,8 +36,7 @@ of any number of cells and approaches (a signal over joined junctions is one int
 kernels: :func:`_intersections`), whose yields order every two foes; one movement per direction
 and lane; lanes that keep one compass heading and whose turns' paths at a junction
 where they end or start are nested; one left-turn pocket of one length on every approach or
-none; one transition time, one minimum green, the same stage names at every signal; one source
-rate everywhere; no routes. A description beyond them is refused with an
+none; one transition time, one minimum green, the same stage names at every signal; no routes. A description beyond them is refused with an
 :class:`UnsupportedNetwork` that names the element and the limit.
 """
 
@@ -396,10 +395,13 @@ def _signals(d: Description, g_of: dict, mu_of: dict, int_appr: np.ndarray, appr
 
 
 def _demand(d: Description, mv_of: dict, n_appr: int) -> dict:
-    """One entry rate (the scenario's ``q``) and each approach's turn shares (``appr_shares``:
+    """The sources' mean rate (``q``), each entry's share of the demand where the rates differ
+    (``entry_weights``, mean 1; :meth:`core.network.Network.entry_weights`) and each approach's turn shares (``appr_shares``:
     straight, left, right; None without turn ratios), with ``turn_left`` and ``turn_right``
     where every approach has the same."""
-    q = _same({f"sources[{k}]": s.rate_veh_h for k, s in enumerate(d.sources)}, "sources", "rates")
+    rates = np.array([s.rate_veh_h for s in d.sources], np.float64)   # in entry order
+    q = float(rates.mean()) if len(rates) else None
+    weights = None if len(set(rates.tolist())) < 2 else (rates / rates.mean()).tolist()
     shares = np.zeros((n_appr, 3))
     for r in d.routing.turn_ratios:
         for c, share in r.shares:
@@ -410,9 +412,9 @@ def _demand(d: Description, mv_of: dict, n_appr: int) -> dict:
         _refuse("routing.turn_ratios", f"turn ratios on every approach or none, for now (got {len(given)} of "
                                        f"{n_appr})")
     if not given:
-        return {"q": q, "turn_left": 0.0, "turn_right": 0.0, "appr_shares": None}
+        return {"q": q, "entry_weights": weights, "turn_left": 0.0, "turn_right": 0.0, "appr_shares": None}
     same = bool(np.all(shares == shares[0]))
-    return {"q": q, "turn_left": float(shares[0, LEFT]) if same else None,
+    return {"q": q, "entry_weights": weights, "turn_left": float(shares[0, LEFT]) if same else None,
             "turn_right": float(shares[0, 2]) if same else None, "appr_shares": shares.tolist()}
 
 

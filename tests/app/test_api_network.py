@@ -42,13 +42,14 @@ def test_a_description_is_checked(client):
 def test_a_description_beyond_todays_kernels_is_checked_and_says_why_it_does_not_run(client):
     from core.network.synthetic import FIXTURES
 
-    r = client.post("/api/network/check", json=FIXTURES["priority_beside_right_before_left"]().to_dict())
+    r = client.post("/api/network/check", json=FIXTURES["five_arm"]().to_dict())
     assert r.status_code == 200
     body = r.json()
-    assert body["runs"] is False and body["field"] == "network.junctions[1] 'R'.kind"
-    assert "signal, priority, unregulated junctions for now" in body["limit"]
-    r = client.post("/api/network/check", json=FIXTURES["t_junction"]().to_dict())     # a priority T runs
-    assert r.status_code == 200 and r.json()["runs"] is True
+    assert body["runs"] is False and body["field"] == "network.connections[2] 'in-F0_0>F-out7_0'"
+    assert "a second straight movement from lane" in body["limit"]
+    for runs in ("t_junction", "priority_beside_right_before_left", "all_way_stop"):   # no signal: they run
+        r = client.post("/api/network/check", json=FIXTURES[runs]().to_dict())
+        assert r.status_code == 200 and r.json()["runs"] is True, runs
 
 
 def test_a_bad_description_is_refused_with_the_element_named(client):

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.config import Scenario
+from core.config import ConfigError, Scenario
 from core.network import NetArrays, Network
 from core.network import synthetic
 from core.network.builders import grid
@@ -116,7 +116,6 @@ def _edit(d, path: list, value):
 
 REFUSALS = {
     "pocket at a right-before-left junction": (["junctions", 1, "kind"], "right_before_left", None, None),
-    "unequal rates": (["sources", 2, "rate_veh_h"], 100.0, "network.sources", "rates the same everywhere"),
     "uneven timing": (["signals", 0, "transitions", 0, "time_s"], 3, "network.signals", "transition times"),
     "left-hand with pockets": (["drive"], "left", "network.drive", "left-turn pockets under right-hand traffic only"),
 }
@@ -134,6 +133,34 @@ def test_a_description_beyond_the_kernels_is_refused_naming_the_element_and_the_
     with pytest.raises(UnsupportedNetwork) as err:
         Network.from_description(bad)
     assert err.value.field == where and limit in err.value.message, str(err.value)
+
+
+def test_sources_of_their_own_rates_share_the_scenarios_demand_in_proportion():
+    """The description's rates are the pattern, the scenario's q the level (mean per entry): a
+    source at a fifth of the others' rate gets a fifth of their arrivals, and the mean stays q."""
+    d = grid(2, 2, 10)
+    n = len(d.sources)
+    data = copy.deepcopy(d.to_dict())
+    for k, s in enumerate(data["sources"]):
+        s["rate_veh_h"] = 100.0 if k == 2 else 500.0
+    net = Network.from_description(load(data))
+    w = net.entry_weights()
+    assert w is not None and np.isclose(w.mean(), 1.0) and np.isclose(w[2] * 5, w[0])
+    assert Network.from_description(d).entry_weights() is None            # one rate: the grid's demand as before
+    sim = Simulation(Scenario(grid=(2, 2), link_cells=10, q=600, controller="fixed", duration_s=3600, seed=4),
+                     network=net)
+    assert np.allclose(sim.world.env.demand_prob * 3600, 600 * w)
+    sim.run()
+    a = net.arrays
+    tr = sim.world.tr                             # arrivals: in through the entry link, or still queued there
+    entered = np.array([tr.link_in[np.flatnonzero(a.link_entry == e)[0]] + tr.q_count[e] for e in range(n)])
+    others = np.delete(entered, 2)
+    mean_other = 600 * w[0]                       # veh in the hour at each other entry
+    assert abs(others.mean() - mean_other) < 4 * np.sqrt(mean_other / len(others))
+    assert abs(entered[2] - 600 * w[2]) < 4 * np.sqrt(600 * w[2])
+    with pytest.raises(ConfigError) as err:       # the busiest source past one arrival a second
+        Simulation(Scenario(grid=(2, 2), link_cells=10, q=3400, duration_s=60), network=net)
+    assert err.value.field == "q"
 
 
 def _unsignalised(d, k: int, kind: str):
