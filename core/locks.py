@@ -146,12 +146,10 @@ def _describe(members, v, wait, net, box_of, pocket_of) -> Cycle:
                 links.append(link)
         if wait[k] != QUEUE or cell in box_of:
             lane, pos = int(v["lane"][k]), int(v["pos"][k])
-            if cell in box_of:
-                where = box_of[cell]
-            else:
-                a = int(net.lane_appr[lane, pos]) if lane not in pocket_of else pocket_of[lane]
-                where = int(net.appr_int[a]) if a >= 0 else -1
-            steps.append((where, DIRECTION_NAMES[int(net.lane_dir[lane])], TURN_NAMES[int(net.mv_turn[int(v["movement"][k])])],
+            a = int(net.lane_appr[lane, pos]) if lane not in pocket_of else pocket_of[lane]
+            where = box_of[cell] if cell in box_of else (int(net.appr_int[a]) if a >= 0 else -1)
+            heading = net.appr_dir[a] if a >= 0 else net.lane_dir[lane]   # where it is: a lane may bend
+            steps.append((where, DIRECTION_NAMES[int(heading)], TURN_NAMES[int(net.mv_turn[int(v["movement"][k])])],
                           "in box" if cell in box_of and wait[k] == QUEUE else WAITS[int(wait[k])]))
     kind = "box" if any(wait[k] == BOX_HELD for k in members) else "block"
     return Cycle(vehicles=tuple(int(k) for k in members), links=tuple(links), kind=kind, steps=tuple(steps))

@@ -30,9 +30,10 @@ def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv,
         kind = int_kind[i]
         conflict = kind_conflict[kind]          # the junction's own right of way
         stop = kind_stop[kind]
-        for j in range(int_box.shape[1]):
-            if int_box[i, j] >= 0:
-                box_occ[int_box[i, j]] = occ[int_box[i, j]]
+        for j in range(int_box.shape[1]):       # a row's padding (-1) is at its end
+            if int_box[i, j] < 0:
+                break
+            box_occ[int_box[i, j]] = occ[int_box[i, j]]
         for k in range(int_lines.shape[1]):
             line = int_lines[i, k]
             if line < 0:
@@ -45,7 +46,7 @@ def stopline_open(int_box, int_lines, line_mv, line_appr, appr_pocket, stage_mv,
             for j in range(int_box.shape[1]):
                 cell = int_box[i, j]
                 if not is_open or cell < 0:
-                    continue
+                    break
                 lane = occ[cell]
                 if lane >= 0 and conflict[mu, occ_mv[cell] if turns else lane_mv[lane]]:
                     is_open = False
@@ -73,8 +74,8 @@ def exit_has_room(occ, occ_mv, lane_mv, int_box, i, exit_cell, mu, turns, room):
     ahead = 0
     for j in range(int_box.shape[1]):
         cell = int_box[i, j]
-        if cell < 0:
-            continue
+        if cell < 0:                            # the row's padding, at its end
+            break
         lane = occ[cell]
         if lane >= 0 and (occ_mv[cell] if turns else lane_mv[lane]) == mu:
             ahead += 1

@@ -112,7 +112,7 @@ class FixedTime(Controller):
         net, cycle_s = self.network, self.values["cycle_s"]
         m = net.arrays.int_n_actions
         own = (net.plan or {}).get("programs") or [None] * net.n_intersections
-        names = list(net.action_names)
+        names = (net.plan or {}).get("stage_names") or [list(net.action_names)] * net.n_intersections
         out = []
         for i, offset in enumerate(self._offsets()):
             p = own[i] if self.values["program"] == "network" else None
@@ -120,7 +120,7 @@ class FixedTime(Controller):
                 out.append((cycle_s, int(offset)) + equal_program(cycle_s, int(m[i])))
             else:
                 ends = np.cumsum(p["green_s"]).tolist()
-                out.append((int(ends[-1]), int(p["offset_s"]) % int(ends[-1]), [names.index(n) for n in p["order"]],
+                out.append((int(ends[-1]), int(p["offset_s"]) % int(ends[-1]), [names[i].index(n) for n in p["order"]],
                             ends))
         return out
 

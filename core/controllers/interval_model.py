@@ -69,6 +69,8 @@ def interval_costs(i, current, n_actions, int_appr, appr_serving, appr_green, ap
     acc[:] = 0.0  # S⁻ of each action, then S⁺ of each action
     for d in range(int_appr.shape[1]):
         a = int_appr[i, d]
+        if a < 0:                  # the row's padding (a junction of fewer approaches), at its end
+            break
         n = obs_n[a]
         if n == 0:
             continue

@@ -69,7 +69,7 @@ NetArrays = namedtuple(
         "act_wait",       # [intersection, action, k] approaches red under the action, -1 padded
         "appr_serving",   # [approach, action] True if the action (of the approach's intersection) serves it
         # Turning movements (module docstring): per approach and turn τ, and per movement μ = 3 d + τ.
-        "lane_dir",       # [lane] travel direction (0 S, 1 N, 2 E, 3 W)
+        "lane_dir",       # [lane] travel direction of its first edge (0 S, 1 N, 2 E, 3 W; a lane may bend: a name)
         "appr_dir",       # [approach] travel direction of its lane
         "mv_lane",        # [approach, τ] lane the vehicle drives on after the box
         "mv_merge",       # [approach, τ] index on the approach's lane of the merge cell (NO_MERGE: straight; with

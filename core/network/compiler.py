@@ -34,9 +34,8 @@ What today's kernels run, and so what :func:`compile_description` accepts (the r
 right-hand traffic only; every junction kind (``RUN_KINDS``)
 of any number of cells and approaches (a signal over joined junctions is one intersection of the
 kernels: :func:`_intersections`), whose yields order every two foes; one movement per direction
-and lane; lanes that keep one compass heading and whose turns' paths at a junction
-where they end or start are nested; one left-turn pocket of one length on every approach or
-none; one transition time, one minimum green, the same stage names at every signal; no routes. A description beyond them is refused with an
+and lane; lanes whose turns' paths at a junction where they end or start are nested; one left-turn pocket of one length on every approach or
+none; one transition time, one minimum green; no routes. A description beyond them is refused with an
 :class:`UnsupportedNetwork` that names the element and the limit.
 """
 
@@ -182,10 +181,9 @@ def compile_description(d: Description) -> Compiled:
     box_at = {}                                   # (CA lane, global junction cell) → its index on the lane
     next_cell = 0
     for lane, chain in enumerate(chains):
-        dirs = {_edge_heading(e, e_name[e.id]) for e, _, _ in chain.segs}
-        if len(dirs) > 1:
-            _refuse(chain.where, "its lane turns: the kernels run lanes that keep one compass heading")
-        chain_dir.append(dirs.pop())
+        # a lane may bend (its straight connections join edges of any headings): its heading is
+        # its first edge's, a name only (locks' reports); each approach keeps its own (appr_dir)
+        chain_dir.append(_edge_heading(chain.segs[0][0], e_name[chain.segs[0][0].id]))
         k = 0
         for cell in chain.lead:
             lane_cell[lane, k] = jcell[cell]
@@ -354,9 +352,15 @@ def _same(values: dict, where: str, what: str):
 def _signals(d: Description, g_of: dict, mu_of: dict, int_appr: np.ndarray, appr_dir: np.ndarray,
              n_mv: int) -> tuple:
     """The actions (stages) of every junction, the STAGE_SETS entry they are, and the signals'
-    timing: one transition time, one minimum green, each junction's fixed-time program."""
+    timing: one transition time, one minimum green, each junction's fixed-time program and stage
+    names."""
     n_int = len(set(g_of.values()))
-    names = _same({s.id: tuple(st.name for st in s.stages) for s in d.signals}, "signals", "stage names")
+    own = {g_of[s.junctions[0]]: [st.name for st in s.stages] for s in d.signals}
+    lists = {tuple(v) for v in own.values()}
+    # one set of names where every signal has it (the grid), else the stages by number: each signal keeps its
+    # own names in the plan (stage_names), where its program names them
+    names = lists.pop() if len(lists) == 1 else (tuple(f"stage{k}" for k in range(max(map(len, lists))))
+                                                 if lists else None)
     stage_mv = np.zeros((n_int, max(len(names or ()), 1), n_mv), np.bool_)
     n_actions = np.ones(n_int, np.int32)
     signalled = {g_of[s.junctions[0]] for s in d.signals}
@@ -391,7 +395,8 @@ def _signals(d: Description, g_of: dict, mu_of: dict, int_appr: np.ndarray, appr
     if not d.signals:
         names = ("all",)
     return names, stage_mv, n_actions, stages, {"setup_time_s": setup, "min_green_s": min_green,
-                                                "programs": programs}
+                                                "programs": programs,
+                                                "stage_names": [own.get(i, list(names)) for i in range(n_int)]}
 
 
 def _demand(d: Description, mv_of: dict, n_appr: int) -> dict:

@@ -89,8 +89,10 @@ def network(name: str, junctions: dict, roads: list, *, drive: str = "right", ra
             eid = f"{src if isinstance(src, str) else 'in'}-{dst if isinstance(dst, str) else 'out'}" \
                   f"{len(edges)}"
             p0, p1 = pos(src), pos(dst)
+            # a lane that opens along the edge is a turn lane before its junction: none on a road out of the network
+            mine = starts if isinstance(dst, str) else tuple(s for s in starts if s == 0)
             edges.append(Edge(eid, src if isinstance(src, str) else None, dst if isinstance(dst, str) else None,
-                              cells, tuple(Lane(s) for s in starts), None,
+                              cells, tuple(Lane(s) for s in mine), None,
                               (tuple(map(float, p0)), tuple(map(float, p1)))))
         for here, there in ((a, b), (b, a)):
             if isinstance(here, str):
@@ -255,6 +257,22 @@ def left_hand() -> Description:
                    [(p, "X", 30, 1, False) for p in ((0, -30), (30, 0), (0, 30), (-30, 0))], drive="left")
 
 
+def skewed_cross() -> Description:
+    """A signalled cross of two diagonal roads, each bending 10° through the junction across a
+    compass line (45°): straight lanes whose compass heading changes on the way."""
+    return network("a skewed cross", {"X": ("signal", (0, 0))},
+                   [((-25, 21), "X", 30, 1, False), ((21, -25), "X", 30, 1, False), ((-22, -24), "X", 30, 1, False),
+                    ((24, 22), "X", 30, 1, False)])
+
+
+def t_beside_cross() -> Description:
+    """A three-arm signal (a T, three stages) beside a four-arm one (two stages), 30 cells apart:
+    signals of different sizes and stage counts in one network."""
+    return network("a T beside a cross", {"T": ("signal", (0, 0)), "X": ("signal", (30, 0))},
+                   [((-25, 0), "T", 25, 1, False), ((0, 25), "T", 25, 1, False), ("T", "X", 30, 1, False),
+                    ((30, -25), "X", 25, 1, False), ((30, 25), "X", 25, 1, False), ("X", (55, 0), 25, 1, False)])
+
+
 def all_way_stop() -> Description:
     """A four-arm all-way stop."""
     return network("all-way stop", {"X": ("all_way_stop", (0, 0))},
@@ -262,4 +280,5 @@ def all_way_stop() -> Description:
 
 
 FIXTURES = {f.__name__: f for f in (t_junction, five_arm, one_way_pair, mixed_lengths, split_approach,
-                                    priority_beside_right_before_left, joined_signal, left_hand, all_way_stop)}
+                                    priority_beside_right_before_left, joined_signal, left_hand, all_way_stop,
+                                    skewed_cross, t_beside_cross)}

@@ -237,9 +237,10 @@ def test_a_description_that_breaks_a_rule_is_refused_as_a_bad_description_first(
 # one-way streets crossing a two-way one (approaches without a left or a right turn); a priority T (a lane that
 # ends inside the junction, one that starts in it); one signal over two joined junctions (one intersection of
 # eight approaches); a signalled cross under left-hand traffic; a priority cross beside a right-before-left one;
-# an all-way stop
+# an all-way stop; a cross of two diagonal roads whose straight lanes change compass heading; a three-stage T
+# beside a two-stage cross; a cross whose approaches open a turn lane (a left-turn pocket) 10 cells before it
 RUN_TODAY = {"mixed_lengths", "one_way_pair", "t_junction", "joined_signal", "left_hand",
-             "priority_beside_right_before_left", "all_way_stop"}
+             "priority_beside_right_before_left", "all_way_stop", "skewed_cross", "t_beside_cross", "split_approach"}
 
 
 @pytest.mark.parametrize("name", sorted(synthetic.FIXTURES))

@@ -71,6 +71,7 @@ def test_mixed_lengths_and_the_turn_lane():
         lane = int(c.from_lane.rsplit("_", 1)[1])
         assert lane == (1 if c.direction == "left" else 0), c.id
     assert all(e.lanes[1].start == 20 for e in d.edges if e.target is not None)
+    assert all(len(e.lanes) == 1 for e in d.edges if e.target is None)     # no turn lane on a road out
 
 
 @pytest.mark.parametrize("name, near", [("split_approach", "right"), ("left_hand", "left")])

@@ -143,7 +143,7 @@ def _check_pocket_run(scenario, steps, each=None, network=None):
                 seen["lane_crossings"] += 1
                 seen["passed_a_waiting_left"] += a in waiting_left
             i = net.appr_int[a]
-            assert green_during[i] and net.stage_mv[i, sig.action[i], 3 * (a % 4) + turn0], "crossed on red"
+            assert green_during[i] and net.stage_mv[i, sig.action[i], net.line_mv[a, turn0]], "crossed on red"
             assert occupied_before[net.mv_exit[a, turn0]] < 0, "entered a blocked box"
         if each is not None:
             each(sim, seen)
@@ -170,6 +170,20 @@ def test_invariants_with_pockets_every_step_on_uneven_blocks(controller):
     net = Network.grid(2, 3, stages="protected-lefts", pocket_cells=4, we_links=(10, 25, 8, 30), ns_links=(12, 20, 6))
     _, seen = _check_pocket_run(scenario, 900, network=net)
     assert seen["pocket_entries"] > 50 and seen["pocket_crossings"] > 50 and seen["lane_crossings"] > 100
+
+
+@pytest.mark.parametrize("controller", ["fixed", "maxpressure", "sotl", "soc", "soc2", "socm", "soc2m"])
+def test_invariants_with_pockets_every_step_on_a_split_approach(controller):
+    """A network not a grid whose approaches open a turn lane 10 cells before the junction
+    (core.network.synthetic.split_approach): the lane is a left-turn pocket, with every rule
+    of the grid's pockets."""
+    from core.network import synthetic
+
+    net = Network.from_description(synthetic.FIXTURES["split_approach"]())
+    scenario = Scenario(q=360, slow_fraction=0.3, turn_left=0.3, turn_right=0.1, pocket_cells=10,
+                        controller=controller, duration_s=900, seed=3)
+    _, seen = _check_pocket_run(scenario, 900, network=net)
+    assert seen["pocket_entries"] > 30 and seen["pocket_crossings"] > 20 and seen["lane_crossings"] > 60
 
 
 @pytest.mark.parametrize("controller, detection", [("soc2", "vsn"), ("socm", "rvd"), ("soc2m", "rvd")])

@@ -188,11 +188,11 @@ def _check_turn_run(scenario, steps, network=None):
             if serial not in before:
                 continue
             lane0, pos0, turn0 = before[serial]
+            handed += lane != lane0          # at its line, or later from the junction's cells
             a = net.lane_appr[lane0, pos0]
             if a < 0:
                 continue
             if lane != lane0:
-                handed += 1
                 assert lane == net.mv_lane[a, turn0], "handed over to another lane than its movement's"
             elif pos < net.appr_stop[a]:
                 continue
@@ -235,7 +235,8 @@ def test_invariants_with_turns_every_step_on_uneven_blocks(controller, detection
 UNSIGNALISED = ("t_junction", "priority_beside_right_before_left", "all_way_stop")
 
 
-@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "joined_signal", "left_hand", *UNSIGNALISED])
+@pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "joined_signal", "left_hand", "skewed_cross",
+                                     "t_beside_cross", *UNSIGNALISED])
 @pytest.mark.parametrize("controller, detection", list(_every_controller()))
 def test_invariants_with_turns_every_step_on_synthetic_networks(controller, detection, fixture):
     """Synthetic networks that are not grids (core.network.synthetic): ``mixed_lengths``, three
@@ -248,14 +249,19 @@ def test_invariants_with_turns_every_step_on_synthetic_networks(controller, dete
     intersection of eight approaches); ``left_hand``, a signalled cross under left-hand traffic
     (the near-side turn is the left one); ``priority_beside_right_before_left``, a priority
     cross 15 cells from a right-before-left one; ``all_way_stop``, where every vehicle stood at
-    its line before it crossed."""
+    its line before it crossed; ``skewed_cross``, a signalled cross of diagonal roads whose
+    straight lanes change compass heading through it; ``t_beside_cross``, a three-stage T beside
+    a two-stage cross (junction rows of different widths, actions numbered). (``split_approach``,
+    whose turn lanes are left-turn pockets: tests/core/test_pockets.py.)"""
     from core.network import synthetic
 
-    own = fixture in ("one_way_pair", "t_junction")
+    own = fixture in ("one_way_pair", "t_junction", "t_beside_cross")
     scenario = Scenario(q=450, slow_fraction=0.3, turn_left=0.0 if own else 0.2, turn_right=0.0 if own else 0.1,
                         controller=controller, detection=detection, duration_s=600, seed=5,
                         # the joined junctions' inner link (3 cells) has no room for "room"'s look ahead
-                        **({"keep_clear": "cell"} if fixture == "joined_signal" else {}))
+                        **({"keep_clear": "cell"} if fixture == "joined_signal" else {}),
+                        # the T's three stages: the scenario's stage set has as many
+                        **({"stages": "lead-lefts"} if fixture == "t_beside_cross" else {}))
     net = Network.from_description(synthetic.FIXTURES[fixture]())
     sim, crossings, handed = _check_turn_run(scenario, 600, net)
     # the checks saw traffic cross and turn (SOTL serves the fewest; one junction sees ~300 vehicles in 600 s)
