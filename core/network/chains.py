@@ -81,13 +81,14 @@ def lane_chains(d: Description, lanes: dict, e_name: dict) -> list:
         if n != 0 or src.position != 0 or edge.source is not None:
             unsupported(f"sources[{k}]", "a source enters at cell 0 of lane 0 of an edge from the border")
         chains.append(Chain(f"sources[{k}]", k, (), follow(edge, f"sources[{k}]")))
+    for e in d.edges:                             # the lanes that start inside a junction (their chains run on,
+        turns_in = into.get(f"{e.id}_0", [])      # through later edges: all of them first, then what none reached)
+        if e.id not in seen and e.source is not None and turns_in and all(c.direction != "straight"
+                                                                         for c in turns_in):
+            lead = nested([c.path for c in turns_in], e_name[e.id], "reached by turns", suffix=True)
+            chains.append(Chain(e_name[e.id], -1, lead, follow(e, e_name[e.id])))
     for e in d.edges:
-        if e.id in seen:
-            continue
-        turns_in = into.get(f"{e.id}_0", [])
-        if e.source is None or not turns_in or any(c.direction == "straight" for c in turns_in):
+        if e.id not in seen:
             unsupported(e_name[e.id], "on no lane from a source: every edge lies on a source's straight path or "
                                   "leaves a junction that only turns reach")
-        lead = nested([c.path for c in turns_in], e_name[e.id], "reached by turns", suffix=True)
-        chains.append(Chain(e_name[e.id], -1, lead, follow(e, e_name[e.id])))
     return chains

@@ -4,7 +4,8 @@ network's plan (demand, turn shares, signal timing). :meth:`core.network.Network
 wraps it; the paper's grid is built through it (:meth:`core.network.Network.grid` compiles
 :func:`core.network.builders.grid`).
 
-How the description maps onto the arrays:
+How the description maps onto the arrays (after :func:`core.network.fold.fold` has joined the
+edges through every node that only joins roads; ``plan["folded"]`` names those nodes):
 
 * a **CA lane** is a chain of edge lanes joined by straight connections: it starts at a source
   (CA lane ``l`` = network entry ``l``, in the order of ``sources``) and runs edge cells, the
@@ -48,6 +49,7 @@ import numpy as np
 from core.network.arrays import LEFT, NO_MERGE, STRAIGHT, TURN_NAMES, NetArrays, identity_lines, stop_distances
 from core.network.compass import AXIS_OF_DIRECTION, four_leg_priority, movement_ids
 from core.network.description import Description
+from core.network.fold import fold
 from core.network.pockets import add_pockets
 from core.network.stages import STAGE_SETS, line_stage_tables, stage_tables, stage_tables_from_mv
 from core.network.chains import lane_chains
@@ -114,6 +116,7 @@ def compile_description(d: Description) -> Compiled:
     """The kernels' arrays of ``d`` (module docstring); raises :class:`DescriptionError` for a
     description that breaks a rule, :class:`UnsupportedNetwork` for one beyond today's kernels."""
     check(d)
+    d, folded = fold(d)                           # nodes that only join roads: one edge through them
     if d.drive != "right" and any(len(e.lanes) > 1 for e in d.edges):
         _refuse("drive", "left-turn pockets under right-hand traffic only, for now (a pocket carries the turn across "
                          "the oncoming traffic: under left-hand traffic the right turn)")
@@ -245,6 +248,7 @@ def compile_description(d: Description) -> Compiled:
     appr_dir = np.array([_edge_heading(edges[appr_edge[a]], "") for a in range(n_appr)], np.int8)
     action_names, stage_mv, n_actions, stages, plan = _signals(d, g_of, mu_of, int_appr, appr_dir, n_mv)
     plan["intersections"] = [[d.junctions[k].id for k in ks] for ks in groups]
+    plan["folded"] = list(folded)
     plan["longest_path"] = max((len(c.path) for c in d.connections), default=0)   # junction cells of a movement
     arrays = NetArrays(
         lane_cell=lane_cell, lane_len=np.array(lane_lens, np.int32), lane_stop=lane_stop,

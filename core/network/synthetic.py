@@ -273,6 +273,16 @@ def t_beside_cross() -> Description:
                     ((30, -25), "X", 25, 1, False), ((30, 25), "X", 25, 1, False), ("X", (55, 0), 25, 1, False)])
 
 
+def corridor_with_nodes() -> Description:
+    """A signalled cross whose east road passes two nodes that only join edges (a priority node
+    and a right-before-left one, each with one road in and one out per direction), then bends
+    south: the compiler folds both away into one road."""
+    return network("a corridor with nodes", {"X": ("signal", (0, 0)), "N1": ("priority", (20, 0)),
+                                             "N2": ("right_before_left", (35, 5))},
+                   [((-25, 0), "X", 25, 1, False), ((0, -25), "X", 25, 1, False), ((0, 25), "X", 25, 1, False),
+                    ("X", "N1", 20, 1, False), ("N1", "N2", 15, 1, False), ("N2", (35, 30), 25, 1, False)])
+
+
 def all_way_stop() -> Description:
     """A four-arm all-way stop."""
     return network("all-way stop", {"X": ("all_way_stop", (0, 0))},
@@ -281,4 +291,4 @@ def all_way_stop() -> Description:
 
 FIXTURES = {f.__name__: f for f in (t_junction, five_arm, one_way_pair, mixed_lengths, split_approach,
                                     priority_beside_right_before_left, joined_signal, left_hand, all_way_stop,
-                                    skewed_cross, t_beside_cross)}
+                                    skewed_cross, t_beside_cross, corridor_with_nodes)}

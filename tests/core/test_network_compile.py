@@ -163,6 +163,27 @@ def test_sources_of_their_own_rates_share_the_scenarios_demand_in_proportion():
     assert err.value.field == "q"
 
 
+def test_nodes_that_only_join_roads_are_folded_into_one_road():
+    """The corridor's east road passes a priority node and a right-before-left one at a bend,
+    each with one road in and one out per direction: both fold away, the road runs from the
+    cross to the border through their cells (20 + 1 + 15 + 1 + 25 cells out, the same back), and
+    the agents see the whole way back to the border. A node with a choice (a T) stays."""
+    from core.network.fold import fold
+
+    d = synthetic.FIXTURES["corridor_with_nodes"]()
+    folded, ids = fold(d)
+    assert ids == ("N1", "N2") and [j.id for j in folded.junctions] == ["X"]
+    assert sorted(e.cells for e in folded.edges) == [25] * 6 + [62, 62]
+    long = [e for e in folded.edges if e.cells > 25]
+    assert sorted(e.cells for e in long) == [62, 62] and {(e.source, e.target) for e in long} == {("X", None),
+                                                                                                  (None, "X")}
+    net = Network.from_description(d)
+    assert net.plan["folded"] == ["N1", "N2"] and net.n_intersections == 1 and net.link_cells == 62
+    assert sorted(net.arrays.lane_len.tolist()) == [52, 52, 89, 89]
+    assert fold(synthetic.FIXTURES["t_junction"]())[1] == ()                # a T's stem has a choice
+    assert fold(grid(2, 2, 10))[1] == ()                                    # signals never fold
+
+
 def _unsignalised(d, k: int, kind: str):
     """``d`` with junction ``k`` of ``kind`` and no signal."""
     data = copy.deepcopy(d.to_dict())
@@ -238,9 +259,11 @@ def test_a_description_that_breaks_a_rule_is_refused_as_a_bad_description_first(
 # ends inside the junction, one that starts in it); one signal over two joined junctions (one intersection of
 # eight approaches); a signalled cross under left-hand traffic; a priority cross beside a right-before-left one;
 # an all-way stop; a cross of two diagonal roads whose straight lanes change compass heading; a three-stage T
-# beside a two-stage cross; a cross whose approaches open a turn lane (a left-turn pocket) 10 cells before it
+# beside a two-stage cross; a cross whose approaches open a turn lane (a left-turn pocket) 10 cells before it; a
+# cross whose east road passes two nodes that only join edges (folded away)
 RUN_TODAY = {"mixed_lengths", "one_way_pair", "t_junction", "joined_signal", "left_hand",
-             "priority_beside_right_before_left", "all_way_stop", "skewed_cross", "t_beside_cross", "split_approach"}
+             "priority_beside_right_before_left", "all_way_stop", "skewed_cross", "t_beside_cross", "split_approach",
+             "corridor_with_nodes"}
 
 
 @pytest.mark.parametrize("name", sorted(synthetic.FIXTURES))
@@ -252,11 +275,12 @@ def test_every_synthetic_network_compiles_or_is_refused_for_a_named_limit(name):
     d = synthetic.FIXTURES[name]()
     if name in RUN_TODAY:
         net = Network.from_description(d)
-        assert net.n_intersections == len(d.signals) + sum(j.kind != "signal" for j in d.junctions)
+        kept = [j for j in d.junctions if j.id not in net.plan["folded"]]
+        assert net.n_intersections == len(d.signals) + sum(j.kind != "signal" for j in kept)
         assert net.stages == "custom"
-        assert sorted(sum(net.plan["intersections"], [])) == sorted(j.id for j in d.junctions)
+        assert sorted(sum(net.plan["intersections"], [])) == sorted(j.id for j in kept)
         # every junction cell drawn where the description puts it
-        at = sorted(tuple(np.float32(v) for v in c.position) for j in d.junctions for c in j.cells)
+        at = sorted(tuple(np.float32(v) for v in c.position) for j in kept for c in j.cells)
         box = net.arrays.int_box.ravel()
         assert sorted(tuple(p) for p in net.cell_xy[box[box >= 0]]) == at
         return

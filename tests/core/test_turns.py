@@ -236,7 +236,7 @@ UNSIGNALISED = ("t_junction", "priority_beside_right_before_left", "all_way_stop
 
 
 @pytest.mark.parametrize("fixture", ["mixed_lengths", "one_way_pair", "joined_signal", "left_hand", "skewed_cross",
-                                     "t_beside_cross", *UNSIGNALISED])
+                                     "t_beside_cross", "corridor_with_nodes", *UNSIGNALISED])
 @pytest.mark.parametrize("controller, detection", list(_every_controller()))
 def test_invariants_with_turns_every_step_on_synthetic_networks(controller, detection, fixture):
     """Synthetic networks that are not grids (core.network.synthetic): ``mixed_lengths``, three
@@ -251,7 +251,8 @@ def test_invariants_with_turns_every_step_on_synthetic_networks(controller, dete
     cross 15 cells from a right-before-left one; ``all_way_stop``, where every vehicle stood at
     its line before it crossed; ``skewed_cross``, a signalled cross of diagonal roads whose
     straight lanes change compass heading through it; ``t_beside_cross``, a three-stage T beside
-    a two-stage cross (junction rows of different widths, actions numbered). (``split_approach``,
+    a two-stage cross (junction rows of different widths, actions numbered);
+    ``corridor_with_nodes``, a cross whose east road runs through two folded nodes. (``split_approach``,
     whose turn lanes are left-turn pockets: tests/core/test_pockets.py.)"""
     from core.network import synthetic
 
