@@ -61,9 +61,10 @@ HELLO_FIELDS = (
           "serves it)"),
     Field("appr_serving", "array", "[approach][action]: 1 if the action (stage) shows any movement of the approach "
           "green"),
-    Field("stage_mv", "u1", "[intersection × action × 12]: 1 if the action (stage) shows movement μ = 3 d + τ green "
-                            "(d the travel direction as in `appr_cell`, τ 0 straight, 1 left, 2 right): a signal "
-                            "head per movement"),
+    Field("stage_mv", "u1", "[intersection × action × movement]: 1 if the action (stage) shows movement μ = 3 k + τ "
+                            "green (k the approach's column at its junction, τ 0 straight, 1 left, 2 right; 12 "
+                            "movements on the grid, k the travel direction as in `appr_cell`; the width is the "
+                            "array's length over intersections × actions): a signal head per movement"),
     Field("head_int", "i4", "[head]: the intersection of each signal head (one per movement some stage of its "
                             "intersection shows green; core.network.drawing.signal_heads), in approach order"),
     Field("head_appr", "i4", "[head]: its approach"),

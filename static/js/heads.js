@@ -7,12 +7,16 @@
 // served approach is green together, so its three heads are.
 import { COLORS } from './glyphs.js';
 
-export const N_MOVEMENTS = 12;                        // movements per intersection, as stage_mv numbers them
 export const TURN_NAMES = ['straight', 'left', 'right'];
+
+// movements per intersection as stage_mv numbers them (3 per approach column: 12 on the grid)
+export function movementWidth(hello) {
+  return hello.stage_mv.length / Math.max(1, hello.n_intersections * hello.actions.length);
+}
 
 // whether stage `s` of intersection i shows movement mv green
 export function shows(hello, i, s, mv) {
-  return hello.stage_mv[(i * hello.actions.length + s) * N_MOVEMENTS + mv] === 1;
+  return hello.stage_mv[(i * hello.actions.length + s) * movementWidth(hello) + mv] === 1;
 }
 
 // the heads of a network, once per hello, as the server computed them (hello.head_*:
