@@ -164,6 +164,16 @@ class Scenario:
 
     # ----------------------------------------------------------------------------------
     @property
+    def defaulted_fields(self) -> frozenset:
+        """The reading fields (core.readings.FIELD_DEFAULTS) the defaults rule decided here."""
+        return self._defaulted
+
+    @property
+    def defaulted_params(self) -> frozenset:
+        """The controller parameters left to their defaults here (the rule decides the readings among them)."""
+        return self._defaulted_params
+
+    @property
     def rows(self) -> int:
         return self.grid[0]
 

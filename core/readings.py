@@ -12,7 +12,10 @@ defaults:
 - max-pressure's ``variant = capacity`` (occupancy over capacity; a stage that can serve
   nobody now is passed over).
 
-:func:`physical_defaults` is the rule, the only place it is decided. A value set explicitly
+:func:`physical_defaults` is the rule, the only place it is decided. A network given to
+:class:`core.simulation.Simulation` beside a scenario may leave the paper's network where the
+scenario's own fields do not (stages or turns of its own): there the readings the scenario left to
+the rule are decided again as the physical ones (:func:`core.simulation.readings_for_network`). A value set explicitly
 (a scenario field, a controller parameter) always wins; ``Scenario.to_dict()`` records the
 value used, so a stored run names its readings and its key (:func:`core.run.scenario_key`)
 never depends on this rule. A reading that the rule decides is a scenario field listed in

@@ -29,6 +29,7 @@ from core.engine import World
 from core.jit import numba_threads
 from core.metrics import SERIES_COLUMNS, make_metrics, summarize
 from core.network import STAGE_SETS, TURN_NAMES, Network
+from core.readings import FIELD_DEFAULTS, physical_defaults
 from core.signals import make_signals, min_green_left
 
 DEFAULT_CHUNK_S = 600
@@ -90,13 +91,48 @@ def _check_network(scenario: Scenario, net: Network) -> None:
         raise ConfigError("q", f"the network's busiest source takes {weights.max():.2f} × the mean demand: at most "
                                f"{3600.0 / weights.max() * (1 if scenario.demand == 'per_entry' else net.n_entries):.0f}"
                                " veh/h here (one arrival per entry and second)")
-    if scenario.keep_clear == "room" and net.n_intersections:
-        exits = np.bincount(net.arrays.cell_link[net.arrays.cell_link >= 0])[
-            net.arrays.cell_link[net.arrays.mv_exit.ravel()]]
-        need = (net.plan or {}).get("longest_path", 3) + 1   # one more cell than the longest path through a junction
-        if exits.min() < need:
-            raise ConfigError("keep_clear", f"'room' needs links of at least {need} cells after every junction (the "
-                                            f"network has one of {int(exits.min())})")
+    shortest, need = _room_after_junctions(net)
+    if scenario.keep_clear == "room" and shortest < need:
+        raise ConfigError("keep_clear", f"'room' needs links of at least {need} cells after every junction (the "
+                                        f"network has one of {shortest}); set keep_clear = 'cell'")
+
+
+def _room_after_junctions(net: Network) -> tuple:
+    """The shortest link after a junction, and what ``keep_clear = "room"`` needs there: one
+    more cell than the longest path through a junction."""
+    if not net.n_intersections:
+        return 1 << 30, 0
+    exits = np.bincount(net.arrays.cell_link[net.arrays.cell_link >= 0])[net.arrays.cell_link[net.arrays.mv_exit.ravel()]]
+    return int(exits.min()), (net.plan or {}).get("longest_path", 3) + 1
+
+
+def leaves_paper_network(net: Network) -> bool:
+    """Whether a network given beside a scenario is not the paper's network whatever the
+    scenario says: stages of its own (any junction that is not the grid's two-phase cross: a T,
+    a priority junction, …) or turning traffic of its own (its description's turn ratios)."""
+    own = net.own_turn_shares()
+    return net.stages == "custom" or (own is not None and bool(own[:, 1:].sum() > 0))
+
+
+def readings_for_network(scenario: Scenario, net: Network) -> Scenario:
+    """``scenario`` with the readings that the defaults rule decided (core.readings) decided
+    again for the network it runs on: where the network leaves the paper's network
+    (:func:`leaves_paper_network`) but the scenario's own fields do not (its turn shares 0, as a
+    network with its own turns asks), every reading the scenario left to the rule takes its
+    physical value, set explicitly, so that the scenario still says what runs (``keep_clear``
+    only where every link after a junction has room for it). A reading set explicitly stays."""
+    if physical_defaults(scenario) or not leaves_paper_network(net):
+        return scenario
+    fields = {name: FIELD_DEFAULTS[name][1] for name in scenario.defaulted_fields}
+    shortest, need = _room_after_junctions(net)
+    if fields.get("keep_clear") == "room" and shortest < need:
+        del fields["keep_clear"]                  # no room for it after some junction: the cell rule stays
+    spec = registry.get(scenario.controller)
+    params = {p.name: p.physical for p in spec.params
+              if getattr(p, "physical", None) is not None and p.name in scenario.defaulted_params}
+    if not fields and not params:
+        return scenario
+    return scenario.replace(**fields, controller_params={**dict(scenario.controller_params), **params})
 
 
 def _turns_on(shares: np.ndarray, net: Network) -> bool:
@@ -139,6 +175,8 @@ class Simulation:
         if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
             raise ValueError(f"threads: must be an integer >= 1 (got {threads!r})")
         self.threads = min(threads, numba_threads())
+        if network is not None:
+            scenario = readings_for_network(scenario, network)
         self.scenario = scenario
         self.network = network if network is not None else Network.for_scenario(scenario)
         net = self.network

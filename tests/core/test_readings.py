@@ -131,3 +131,30 @@ def test_every_ruled_choice_is_key_neutral_at_its_papers_default():
                 assert p.physical in p.choices and p.physical != p.default
     for name, (paper, _) in FIELD_DEFAULTS.items():
         assert KEY_NEUTRAL[name] == paper
+
+
+def test_a_network_that_leaves_the_papers_network_takes_the_physical_readings():
+    """A network given beside a scenario whose own fields are the paper's (turn shares 0, as a
+    network with turns of its own asks): the one-way pair (three-approach signals, its own turn
+    ratios) leaves the paper's network, so every reading left to the rule takes its physical
+    value, and the scenario says so. Under the paper's readings max-pressure locked this
+    network (3 086 s of 3 600 at q = 300, docs/model.md); under the physical ones it does not.
+    A reading set explicitly stays; the paper's grid given as a network keeps the paper's."""
+    from core.network import Network, synthetic
+    from core.simulation import Simulation
+
+    net = Network.from_description(synthetic.FIXTURES["one_way_pair"]())
+    sim = Simulation(Scenario(q=300, controller="maxpressure", duration_s=3600, seed=3), network=net)
+    assert sim.scenario.keep_clear == "room" and sim.scenario.controller_params["variant"] == "capacity"
+    assert sim.run().measures["gridlock_s"] is None
+    kept = Simulation(Scenario(q=300, controller="maxpressure", keep_clear="cell", duration_s=60,
+                               controller_params={"variant": "varaiya"}), network=net).scenario
+    assert kept.keep_clear == "cell" and kept.controller_params["variant"] == "varaiya"
+    agent = Simulation(Scenario(q=300, controller="socm", duration_s=60), network=net).scenario
+    assert agent.controller_params["empty_stage"] == "leave" and agent.keep_clear == "room"
+    # no room after the joined junctions' 3-cell inner link: the cell rule stays
+    joined = Network.from_description(synthetic.FIXTURES["joined_signal"]())
+    assert Simulation(Scenario(q=300, controller="maxpressure", duration_s=60), network=joined).scenario.keep_clear \
+        == "cell"
+    grid = Simulation(Scenario(grid=(2, 2), controller="maxpressure", duration_s=60), network=Network.grid(2, 2))
+    assert grid.scenario.keep_clear == "cell" and grid.scenario.controller_params["variant"] == "varaiya"
