@@ -348,3 +348,27 @@ def test_a_grid_is_compiled_once_and_every_network_has_arrays_of_its_own():
     assert b.arrays.lane_cell[0, 0] != -7 and b.plan["programs"][0]["offset_s"] == 0
     assert all(_digest(x) == _digest(y) for x, y in zip(b.arrays, Network.from_description(
         grid(2, 2, 12, turn_left=0.1)).arrays))
+
+
+def test_folding_renames_what_named_the_outgoing_road_and_shifts_its_positions():
+    """What named a folded node's outgoing road names the joined one: a connection leaving it at
+    the next junction, a turn ratio on it, a sink on its lane with its cell shifted by the cells
+    before it (the incoming road's and the node's path)."""
+    from dataclasses import replace as dc_replace
+
+    from core.network.description import Sink
+    from core.network.fold import fold
+
+    d = synthetic.FIXTURES["corridor_with_nodes"]()
+    out = next(e for e in d.edges if e.source == "N2" and e.target is None)      # the road out past the bend
+    sinks = tuple(dc_replace(s, position=10) if s.lane == f"{out.id}_0" else s for s in d.sinks)
+    folded, _ = fold(dc_replace(d, sinks=sinks))
+    first = next(e for e in d.edges if e.source == "X" and e.target == "N1")
+    joined = next(e for e in folded.edges if e.id == first.id)
+    assert joined.source == "X" and joined.target is None and joined.cells == 20 + 1 + 15 + 1 + 25
+    assert Sink(f"{first.id}_0", 20 + 1 + 15 + 1 + 10) in folded.sinks
+    assert not any(s.lane == f"{out.id}_0" for s in folded.sinks)
+    lanes = {lane for e in folded.edges for lane in e.lane_ids()}
+    assert all(c.from_lane in lanes and c.to_lane in lanes for c in folded.connections)
+    assert {r.edge for r in folded.routing.turn_ratios} <= {e.id for e in folded.edges}
+    assert load(folded.to_dict()) == folded                                     # a valid description
