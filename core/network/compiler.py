@@ -122,6 +122,7 @@ def compile_description(d: Description) -> Compiled:
                          "the oncoming traffic: under left-hand traffic the right turn)")
     if d.routing.routes:
         _refuse("routing.routes", "routes are not run yet: give turn ratios")
+    _refuse_unread(d)
     groups = _intersections(d)                    # the kernels' intersections: a signal's junctions, or one junction
     g_of = {d.junctions[k].id: g for g, ks in enumerate(groups) for k in ks}
     e_name = {e.id: f"edges[{k}] {e.id!r}" for k, e in enumerate(d.edges)}
@@ -271,6 +272,24 @@ def compile_description(d: Description) -> Compiled:
     arrays = arrays._replace(**line_stage_tables(arrays))
     arrays = arrays._replace(**movement_ids(arrays))
     return Compiled(arrays, cell_xy, link_cells, action_names, stages, {**plan, **_demand(d, mv_of, n_appr)})
+
+
+def _refuse_unread(d: Description) -> None:
+    """What the description may say but today's kernels would not do, refused rather than
+    ignored: a speed limit on an edge, a maximum green, a sink before the end of a lane."""
+    for k, e in enumerate(d.edges):
+        if e.speed is not None:
+            _refuse(f"edges[{k}] {e.id!r}.speed", "speed limits per edge are not run yet (every vehicle class keeps "
+                                                 "its v_max everywhere): leave it out")
+    for k, s in enumerate(d.signals):
+        for n, st in enumerate(s.stages):
+            if st.max_green_s is not None:
+                _refuse(f"signals[{k}] {s.id!r}.stages[{n}].max_green_s", "maximum greens are not run yet: leave "
+                                                                         "it out")
+    for k, s in enumerate(d.sinks):
+        if s.position is not None:
+            _refuse(f"sinks[{k}].position", "a sink before the end of its lane is not run yet: vehicles leave past "
+                                            "the last cell of an exit lane")
 
 
 def _intersections(d: Description) -> list:

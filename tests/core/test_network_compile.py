@@ -118,6 +118,11 @@ REFUSALS = {
     "pocket at a right-before-left junction": (["junctions", 1, "kind"], "right_before_left", None, None),
     "uneven timing": (["signals", 0, "transitions", 0, "time_s"], 3, "network.signals", "transition times"),
     "left-hand with pockets": (["drive"], "left", "network.drive", "left-turn pockets under right-hand traffic only"),
+    # what the kernels would not do is refused, never silently ignored
+    "a speed limit": (["edges", 0, "speed"], 1, "network.edges[0] 'S0-0'.speed", "speed limits per edge"),
+    "a maximum green": (["signals", 0, "stages", 0, "max_green_s"], 60,
+                        "network.signals[0] 'S0'.stages[0].max_green_s", "maximum greens"),
+    "a sink before the end": (["sinks", 0, "position"], 3, "network.sinks[0].position", "a sink before the end"),
 }
 
 
