@@ -222,6 +222,8 @@ def compile_description(d: Description) -> Compiled:
     at = {}                                       # junction id → its connections
     for c in d.connections:
         at.setdefault(c.junction, []).append(c.id)
+    arrival = {a: _arrival(edges[appr_edge[a]]) for a in range(n_appr)} if any(
+        j.kind in RULE_KINDS for j in d.junctions) else {}
     for ks in groups:
         mine = {c: mu_of[c] for k in ks for c in at.get(d.junctions[k].id, ())}
         where = " + ".join(f"junctions[{k}] {d.junctions[k].id!r}" for k in ks)
@@ -230,7 +232,7 @@ def compile_description(d: Description) -> Compiled:
             if any(mv_of[c][0] in pockets for c in mine):
                 _refuse(where, f"a left-turn pocket at a {kind} junction: pockets at signals and priority junctions "
                                "only, for now")
-            pairs = rule_yields(d.drive, mine, mv_of, cells_of, {a: _arrival(edges[appr_edge[a]]) for a, _ in mv_of.values()})
+            pairs = rule_yields(d.drive, mine, mv_of, cells_of, arrival)
         else:
             pairs = [(y.connection, y.to) for k in ks for y in d.junctions[k].yields]
         tables = right_of_way(pairs, where, mine, mv_of, cells_of, n_mv, stop=kind == "all_way_stop")

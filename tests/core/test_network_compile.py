@@ -377,3 +377,20 @@ def test_folding_renames_what_named_the_outgoing_road_and_shifts_its_positions()
     assert all(c.from_lane in lanes and c.to_lane in lanes for c in folded.connections)
     assert {r.edge for r in folded.routing.turn_ratios} <= {e.id for e in folded.edges}
     assert load(folded.to_dict()) == folded                                     # a valid description
+
+
+def test_a_run_of_many_nodes_folds_into_one_road():
+    """Forty priority nodes in a row, each joining two 10-cell roads: one road of 41 × 10 + 40
+    cells each way (every node's path cell kept), and the cross at its end sees all of it."""
+    from core.network.fold import fold
+    from core.network.synthetic import network
+
+    n = 40
+    junctions = {"X": ("signal", (0, 0)), **{f"N{k}": ("priority", (10 * (k + 1), 0)) for k in range(n)}}
+    roads = [((-25, 0), "X", 25, 1, False), ((0, -25), "X", 25, 1, False), ((0, 25), "X", 25, 1, False)]
+    ends = ["X"] + [f"N{k}" for k in range(n)] + [(10 * (n + 1), 0)]
+    roads += [(a, b, 10, 1, False) for a, b in zip(ends, ends[1:])]
+    folded, ids = fold(network("a long road", junctions, roads))
+    assert ids == tuple(f"N{k}" for k in range(n)) and [j.id for j in folded.junctions] == ["X"]
+    assert sorted(e.cells for e in folded.edges)[-2:] == [(n + 1) * 10 + n] * 2
+    assert Network.from_description(folded).link_cells == (n + 1) * 10 + n
