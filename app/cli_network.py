@@ -102,7 +102,8 @@ def cmd_network(args: argparse.Namespace) -> int:
                   f"{info['connections']}; signals {info['signals']}; sources {info['sources']}; sinks "
                   f"{info['sinks']}")
             if info["runs"]:
-                print(f"  runs: yes ({info['lanes']} CA lanes, {info['cells']} cells, stages {info['stages']})")
+                folded = f"; nodes folded into their roads: {', '.join(info['folded'])}" if info["folded"] else ""
+                print(f"  runs: yes ({info['lanes']} CA lanes, {info['cells']} cells, stages {info['stages']}{folded})")
             else:
                 print(f"  runs: not yet: {info['field']}: {info['limit']}")
     return 0

@@ -450,10 +450,10 @@ def _demand(d: Description, mv_of: dict, n_appr: int) -> dict:
 
 def runnable(d: Description) -> dict:
     """Whether today's kernels run ``d`` (a checked description): ``{"runs": True, "lanes": …,
-    "cells": …}``, or ``{"runs": False, "field": …, "limit": …}`` naming the element and the limit."""
+    "cells": …, "stages": …, "folded": [the nodes joined away]}``, or ``{"runs": False, "field": …, "limit": …}`` naming the element and the limit."""
     try:
         c = compile_description(d)
     except UnsupportedNetwork as err:
         return {"runs": False, "field": err.field, "limit": err.message}
     return {"runs": True, "lanes": int(c.arrays.lane_len.shape[0]), "cells": int(c.arrays.cell_link.shape[0]),
-            "stages": c.stages}
+            "stages": c.stages, "folded": list(c.plan["folded"])}

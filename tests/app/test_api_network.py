@@ -35,7 +35,7 @@ def test_a_description_is_checked(client):
     d = grid(1, 2, 10)
     r = client.post("/api/network/check", json=d.to_dict())
     assert r.status_code == 200 and r.json() == {**d.summary(), "runs": True, "lanes": 6, "cells": 14 * 10 + 2 * 4,
-                                                 "stages": "two-phase"}
+                                                 "stages": "two-phase", "folded": []}
     assert r.json()["junctions"] == {"signal": 2} and r.json()["connections"] == 24
 
 
@@ -49,7 +49,9 @@ def test_a_description_beyond_todays_kernels_is_checked_and_says_why_it_does_not
     assert "a second straight movement from lane" in body["limit"]
     for runs in ("t_junction", "priority_beside_right_before_left", "all_way_stop"):   # no signal: they run
         r = client.post("/api/network/check", json=FIXTURES[runs]().to_dict())
-        assert r.status_code == 200 and r.json()["runs"] is True, runs
+        assert r.status_code == 200 and r.json()["runs"] is True and r.json()["folded"] == [], runs
+    r = client.post("/api/network/check", json=FIXTURES["corridor_with_nodes"]().to_dict())
+    assert r.json()["runs"] is True and r.json()["folded"] == ["N1", "N2"]
 
 
 def test_a_bad_description_is_refused_with_the_element_named(client):
